@@ -1,0 +1,17 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>xy_contour_control</name>
+  <version>0.1.0</version>
+  <description>Contour control of an X-Y stage: M1 P-PI-PI cascade, M2 cross-coupled control, M3 ACPDC (LADRC + LESO + APC), offline simulator and the xyc command line.</description>
+  <maintainer email="dev@xy-contour.invalid">xy-contour developers</maintainer>
+  <license>Apache-2.0</license>
+  <exec_depend>xy_interfaces_py</exec_depend>
+  <exec_depend>xy_plant_sim</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <test_depend>python3-pytest</test_depend>
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

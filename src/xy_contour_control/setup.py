@@ -1,0 +1,21 @@
+from setuptools import setup
+
+package_name = "xy_contour_control"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=[package_name],
+    package_data={package_name: ["py.typed", "config/*.yaml"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+        ("share/" + package_name + "/config", [package_name + "/config/experiment.yaml"]),
+    ],
+    install_requires=["setuptools", "numpy", "scipy", "xy_interfaces_py", "xy_plant_sim"],
+    zip_safe=False,
+    maintainer="xy-contour developers",
+    description="Contour control of an X-Y stage (M1, M2, M3) and the xyc command line",
+    license="Apache-2.0",
+    entry_points={"console_scripts": ["xyc = xy_contour_control.cli:main"]},
+)

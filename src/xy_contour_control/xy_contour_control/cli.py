@@ -1,0 +1,230 @@
+"""``xyc``: the project's command line.
+
+Every error a user can cause ends in one line on stderr (``xyc: error: ...``) and the exit code
+of its kind (:data:`xy_interfaces_py.errors.EXIT_CODES`), never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import yaml
+from xy_interfaces_py.errors import InputError, XycError
+from xy_interfaces_py.parameters import dump_params_file
+
+from .config import CASES, PARAMETERS, ExperimentConfig, load_config
+from .coupling import CONTROLLERS
+from .trajectory import TRAJECTORIES
+
+#: Table 3 of the paper: (eps_max, eps_rms) in um per controller and case.
+PAPER_TABLE3 = {
+    "M1": {"0": (18.0, 7.45), "1": (20.0, 9.50), "2": (24.5, 10.07)},
+    "M2": {"0": (11.5, 5.11), "1": (14.0, 6.51), "2": (16.0, 7.06)},
+    "M3": {"0": (8.0, 1.79), "1": (9.0, 1.62), "2": (7.5, 1.97)},
+}
+
+
+def _check_writable(path: str | None) -> None:
+    """Refuse an output path before a long run rather than after it."""
+    if path is None:
+        return
+    target = Path(path)
+    if target.is_dir():
+        raise InputError(f"cannot write {path}: it is a directory")
+    parent = target.parent if str(target.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(f"cannot write {path}: directory {parent} does not exist")
+    if not os.access(parent, os.W_OK) or (target.exists() and not os.access(target, os.W_OK)):
+        raise InputError(f"cannot write {path}: permission denied")
+
+
+def _write_json(path: str, payload: object) -> None:
+    try:
+        Path(path).write_text(json.dumps(payload, indent=2) + "\n", encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
+
+
+def _parse_set(items: Sequence[str]) -> dict[str, object]:
+    out: dict[str, object] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        if not sep or not name:
+            raise InputError(f"--set expects NAME=VALUE, got {item!r}")
+        out[name.strip()] = yaml.safe_load(text) if text.strip() else ""
+    return out
+
+
+def _add_experiment_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", metavar="FILE", help="ROS 2 params file (YAML)")
+    parser.add_argument("--controller", choices=CONTROLLERS)
+    parser.add_argument("--case", choices=CASES)
+    parser.add_argument("--trajectory", choices=TRAJECTORIES)
+    parser.add_argument("--duration", type=float, metavar="S", help="run length [s]")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="override one parameter (dotted name), may repeat")
+
+
+def _config_from(args: argparse.Namespace, **fixed: object) -> ExperimentConfig:
+    overrides = _parse_set(args.set)
+    for option, name in (("controller", "experiment.controller"), ("case", "experiment.case"),
+                         ("trajectory", "experiment.trajectory"),
+                         ("duration", "experiment.duration_s")):
+        value = fixed.get(option, getattr(args, option, None))
+        if value is not None:
+            overrides[name] = value
+    return load_config(args.config, overrides)
+
+
+def _progress(label: str):  # type: ignore[no-untyped-def]
+    started = time.perf_counter()
+    interactive = sys.stderr.isatty()
+
+    def report(done: int, total: int) -> None:
+        if not interactive and done != total:
+            return
+        rate = done / max(time.perf_counter() - started, 1e-9)
+        end = "\n" if done == total else "\r"
+        print(f"{label}: {done}/{total} steps, {rate:,.0f} steps/s", end=end, file=sys.stderr,
+              flush=True)
+
+    return report
+
+
+def _format_metrics(m: dict) -> str:  # type: ignore[type-arg]
+    c, a = m["contour_error_um"], m["axis_error_um"]
+    return (f"{m['controller']} case {m['case']} {m['trajectory']}, {m['steps']} steps, "
+            f"window {m['window_s'][0]:g}-{m['window_s'][1]:g} s\n"
+            f"  contour error [um]  estimated: max {c['estimated']['max']:8.3f}  "
+            f"rms {c['estimated']['rms']:8.3f}\n"
+            f"                      true:      max {c['true']['max']:8.3f}  "
+            f"rms {c['true']['rms']:8.3f}\n"
+            f"  axis error [um]     x:         max {a['x']['max']:8.3f}  "
+            f"rms {a['x']['rms']:8.3f}\n"
+            f"                      y:         max {a['y']['max']:8.3f}  "
+            f"rms {a['y']['rms']:8.3f}")
+
+
+def cmd_sim(args: argparse.Namespace) -> int:
+    from .simulator import simulate
+
+    _check_writable(args.json)
+    _check_writable(args.trace)
+    config = _config_from(args)
+    trace = simulate(config, _progress(f"sim {config.controller} case {config.case}"))
+    result = trace.metrics()
+    print(_format_metrics(result))
+    if args.json:
+        _write_json(args.json, result)
+    if args.trace:
+        trace.write(args.trace)
+    return 0
+
+
+def _improvement(base: float, value: float) -> float:
+    return 100.0 * (base - value) / base
+
+
+def table3_rows(args: argparse.Namespace) -> list[dict]:  # type: ignore[type-arg]
+    from .simulator import simulate
+
+    results = []
+    for case in CASES:
+        for controller in CONTROLLERS:
+            config = _config_from(args, controller=controller, case=case,
+                                  trajectory="clover")
+            trace = simulate(config, _progress(f"table3 {controller} case {case}"))
+            results.append(trace.metrics())
+    return results
+
+
+def format_table3(results: list[dict]) -> str:  # type: ignore[type-arg]
+    by = {(r["controller"], r["case"]): r for r in results}
+    lines = ["Contour error on the clover [um]: ours (first-order estimate eq. 4; true "
+             "distance) vs paper Table 3",
+             f"{'':4}{'case':>5} {'eps_max':>8} {'(true)':>8} {'paper':>7} "
+             f"{'eps_rms':>8} {'(true)':>8} {'paper':>7}   {'d_max%':>7} {'paper':>7} "
+             f"{'d_rms%':>7} {'paper':>7}"]
+    for case in CASES:
+        base = by[("M1", case)]["contour_error_um"]["estimated"]
+        for controller in CONTROLLERS:
+            r = by[(controller, case)]["contour_error_um"]
+            est, true = r["estimated"], r["true"]
+            pmax, prms = PAPER_TABLE3[controller][case]
+            line = (f"{controller:4}{case:>5} {est['max']:8.2f} {true['max']:8.2f} "
+                    f"{pmax:7.2f} {est['rms']:8.2f} {true['rms']:8.2f} {prms:7.2f}")
+            if controller != "M1":
+                bmax, brms = PAPER_TABLE3["M1"][case]
+                line += (f"   {_improvement(base['max'], est['max']):7.1f} "
+                         f"{_improvement(bmax, pmax):7.1f} "
+                         f"{_improvement(base['rms'], est['rms']):7.1f} "
+                         f"{_improvement(brms, prms):7.1f}")
+            lines.append(line)
+    lines.append("d_*%: reduction relative to M1 in the same case (positive = better).")
+    return "\n".join(lines)
+
+
+def cmd_table3(args: argparse.Namespace) -> int:
+    _check_writable(args.json)
+    results = table3_rows(args)
+    print(format_table3(results))
+    if args.json:
+        _write_json(args.json, results)
+    return 0
+
+
+def cmd_config(args: argparse.Namespace) -> int:
+    values = load_config(args.config).values if args.config else PARAMETERS.defaults()
+    text = dump_params_file(values, PARAMETERS)
+    if args.output:
+        _check_writable(args.output)
+        Path(args.output).write_text(text, encoding="utf-8")
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="xyc", description="xy-contour: contour control of "
+                                     "an X-Y PMLSM stage (Wang et al., IEEE Access 2022)")
+    sub = parser.add_subparsers(dest="command", required=True)
+    sim = sub.add_parser("sim", help="run one experiment offline and print its metrics")
+    _add_experiment_options(sim)
+    sim.add_argument("--json", metavar="OUT", help="write the metrics (xyc.metrics/1)")
+    sim.add_argument("--trace", metavar="OUT", help="write the per-step trace (CSV)")
+    sim.set_defaults(func=cmd_sim)
+    table3 = sub.add_parser("table3", help="M1, M2, M3 x Cases 0, 1, 2 beside Table 3")
+    table3.add_argument("--config", metavar="FILE", help="ROS 2 params file (YAML)")
+    table3.add_argument("--duration", type=float, metavar="S")
+    table3.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    table3.add_argument("--json", metavar="OUT", help="write the list of metrics objects")
+    table3.set_defaults(func=cmd_table3)
+    config = sub.add_parser("config", help="print the parameters (defaults or a file's) "
+                            "as a commented params file")
+    config.add_argument("--config", metavar="FILE")
+    config.add_argument("-o", "--output", metavar="OUT")
+    config.set_defaults(func=cmd_config)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except XycError as exc:
+        print(f"xyc: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("xyc: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,226 @@
+"""The experiment's parameters: declared once, read from one ROS 2 params file.
+
+The same file configures the offline simulator (``xyc sim``) and every node of the graph. The
+packaged default is ``config/experiment.yaml`` (generated from the table below by
+``xyc config``; a test keeps the two equal). A user file overlays the defaults; unknown names,
+wrong types and out-of-range values are refused with one line naming the parameter.
+
+Default gains and why (the paper gives tuning rules but no numbers):
+
+* M1: from the tuning rules in :mod:`.tuning` with a 0.5 ms velocity filter (the 0.5 um encoder
+  differentiated at 10 kHz has a 5 mm/s velocity quantum), ``h = 5`` (``M_r = 1.5``) and
+  ``KT = 0.25``. This gives ``k_p`` = 273 1/s on both axes: the closed position loop has a double
+  pole near 545 rad/s.
+* M2: ``C_c = 1`` and ``C_x = C_y = 270`` 1/s, about ``k_p``: along the path normal the position
+  gain doubles, i.e. ``KT = 0.5``, ``xi = 0.71`` in that direction.
+* M3: ``omega_c = 550`` rad/s and ``xi = 1``, the same double pole as M1, so that M1 and M3 are
+  compared at equal bandwidth; ``omega_o = 5 omega_c`` (Gao's 3-10 rule); ``m_x = m_y = 0.5``
+  and ``C_x = C_y = 0.5 omega_c^2`` = 151250 1/s^2, which together double the normal-direction
+  stiffness (``xi = 0.71`` along the normal), the same coupling strength as M2.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+from xy_interfaces_py.errors import ConfigError
+from xy_interfaces_py.parameters import ParameterTable, ParamSpec, ParamValue, read_params_file
+from xy_plant_sim.disturbance import EVENT_PREFIX
+from xy_plant_sim.plant import AXIS_TABLE, PlantConfig, plant_parameters
+
+from .cascade import CascadeGains
+from .coupling import CONTROLLERS, CouplingGains
+from .ladrc import FORMS, LadrcGains
+from .trajectory import TRAJECTORIES, Trajectory, make_trajectory
+
+CASES = ("0", "1", "2")
+AXES = ("x", "y")
+
+DEFAULT_CONFIG = Path(__file__).parent / "config" / "experiment.yaml"
+
+
+def _experiment_parameters() -> list[ParamSpec]:
+    return [
+        ParamSpec("experiment.controller", "M3", "M1 (P-PI-PI), M2 (M1 + CCC) or M3 (ACPDC)",
+                  choices=CONTROLLERS, read_only=True),
+        ParamSpec("experiment.case", "0", "disturbance case of the paper (0, 1, 2)",
+                  choices=CASES, read_only=True),
+        ParamSpec("experiment.trajectory", "clover", "reference trajectory",
+                  choices=TRAJECTORIES, read_only=True),
+        ParamSpec("experiment.duration_s", 4.0, "length of the run", "s", 0.0,
+                  exclusive_minimum=True, read_only=True),
+        ParamSpec("experiment.period_s", 1e-4, "control period (10 kHz in the paper)", "s",
+                  1e-6, 1e-2, read_only=True),
+        ParamSpec("experiment.window_start_s", 0.2,
+                  "metrics window start; the window ends at the last sample", "s", 0.0,
+                  read_only=True),
+        ParamSpec("experiment.coupling_delay_steps", 0,
+                  "steps between the coupling law's input and its use by the axes (0 or 1)",
+                  "", 0, 1, read_only=True),
+        ParamSpec("trajectory.clover.q_m", 0.0195, "clover size q of eq. (47)", "m", 0.0,
+                  exclusive_minimum=True),
+        ParamSpec("trajectory.clover.omega_rad_s", 3.141592653589793,
+                  "clover angular rate (pi in eq. (47): one clover per 4 s)", "rad/s", 0.0,
+                  exclusive_minimum=True),
+        ParamSpec("trajectory.circle.radius_m", 0.01, "circle radius", "m", 0.0,
+                  exclusive_minimum=True),
+        ParamSpec("trajectory.circle.period_s", 2.0, "time for one circle", "s", 0.0,
+                  exclusive_minimum=True),
+        ParamSpec("trajectory.line.angle_rad", 0.5235987755982988,
+                  "line angle to the X axis", "rad", -7.0, 7.0),
+        ParamSpec("trajectory.line.speed_mps", 0.05, "line speed", "m/s", 0.0,
+                  exclusive_minimum=True),
+    ]
+
+
+def _control_parameters() -> list[ParamSpec]:
+    specs = [
+        ParamSpec("control.max_bad_input_steps", 10,
+                  "consecutive non-finite inputs held before a safety trip", "", 0, 10000),
+        ParamSpec("control.cascade.velocity_filter_s", 5e-4,
+                  "M1/M2 velocity filter time constant", "s", 0.0, exclusive_minimum=True),
+        ParamSpec("control.cascade.velocity_h", 5.0,
+                  "M1/M2 oscillation-index width h = (Mr + 1) / (Mr - 1)", "", 1.0,
+                  exclusive_minimum=True),
+        ParamSpec("control.cascade.position_kt", 0.25, "M1/M2 position loop KT (0.25: xi = 1)",
+                  "", 0.0, exclusive_minimum=True),
+        ParamSpec("control.m2.cc", 1.0, "M2 contour compensation gain C_c", "", 0.0),
+        ParamSpec("control.m2.cx", 270.0, "M2 CCC gain C_x (velocity per contour error)",
+                  "1/s", 0.0),
+        ParamSpec("control.m2.cy", 270.0, "M2 CCC gain C_y", "1/s", 0.0),
+        ParamSpec("control.ladrc.form", "paper",
+                  "control law: paper (29)/(31), or tracking (adds v*, a* feedforward)",
+                  choices=FORMS),
+        ParamSpec("control.m3.cc", 1.0, "M3 contour compensation gain C_c", "", 0.0),
+        ParamSpec("control.m3.mx", 0.5, "M3 APC gain m_x (position pre-compensation)", "",
+                  0.0),
+        ParamSpec("control.m3.my", 0.5, "M3 APC gain m_y", "", 0.0),
+        ParamSpec("control.m3.cx", 151250.0, "M3 CCC gain C_x (acceleration per contour "
+                  "error)", "1/s^2", 0.0),
+        ParamSpec("control.m3.cy", 151250.0, "M3 CCC gain C_y", "1/s^2", 0.0),
+    ]
+    for axis in AXES:
+        specs += [
+            ParamSpec(f"control.{axis}.nominal_mass_kg", AXIS_TABLE[axis]["mass_kg"],
+                      f"{axis.upper()}: moving mass the controllers assume (M in the tuning "
+                      "rules, 1/b0 of the LESO)", "kg", 0.0, exclusive_minimum=True),
+            ParamSpec(f"control.ladrc.{axis}.omega_c_rad_s", 550.0,
+                      f"{axis.upper()}: LADRC controller bandwidth omega_c", "rad/s", 0.0,
+                      exclusive_minimum=True),
+            ParamSpec(f"control.ladrc.{axis}.xi", 1.0, f"{axis.upper()}: LADRC damping xi",
+                      "", 0.0, exclusive_minimum=True),
+            ParamSpec(f"control.ladrc.{axis}.omega_o_rad_s", 2750.0,
+                      f"{axis.upper()}: LESO bandwidth omega_o", "rad/s", 0.0,
+                      exclusive_minimum=True),
+        ]
+    return specs
+
+
+PARAMETERS = ParameterTable(_experiment_parameters() + plant_parameters()
+                            + _control_parameters())
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """A validated experiment, built by :func:`load_config`."""
+
+    values: Mapping[str, ParamValue]
+
+    def __getitem__(self, name: str) -> ParamValue:
+        return self.values[name]
+
+    @property
+    def controller(self) -> str:
+        return str(self.values["experiment.controller"])
+
+    @property
+    def case(self) -> str:
+        return str(self.values["experiment.case"])
+
+    @property
+    def period_s(self) -> float:
+        return float(self.values["experiment.period_s"])  # type: ignore[arg-type]
+
+    @property
+    def steps(self) -> int:
+        return max(1, int(round(float(self.values["experiment.duration_s"])  # type: ignore
+                                / self.period_s)))
+
+    @property
+    def delay_steps(self) -> int:
+        return int(self.values["experiment.coupling_delay_steps"])  # type: ignore[arg-type]
+
+    def window(self) -> tuple[float, float]:
+        end = (self.steps - 1) * self.period_s
+        start = float(self.values["experiment.window_start_s"])  # type: ignore[arg-type]
+        if not (start < end):
+            raise ConfigError("experiment.window_start_s",
+                              f"a start before the last sample at {end:g} s", start)
+        return start, end
+
+    def trajectory(self) -> Trajectory:
+        return make_trajectory(str(self.values["experiment.trajectory"]), dict(self.values))
+
+    def plant(self) -> PlantConfig:
+        return PlantConfig.from_params(self.values, self.case)
+
+    def current_lag_s(self) -> float:
+        """Equivalent lag of the closed current loop: 2 T_sigma (electrical) or 0 (ideal)."""
+        if self.values["plant.current_model"] == "electrical":
+            return 2.0 * float(self.values["plant.current_loop_sigma_s"])  # type: ignore
+        return 0.0
+
+    def cascade_gains(self, axis: str) -> CascadeGains:
+        v = self.values
+        return CascadeGains.from_tuning(
+            float(v[f"control.{axis}.nominal_mass_kg"]), self.period_s,  # type: ignore
+            float(v["control.cascade.velocity_filter_s"]),  # type: ignore[arg-type]
+            float(v["control.cascade.velocity_h"]),  # type: ignore[arg-type]
+            float(v["control.cascade.position_kt"]), self.current_lag_s())  # type: ignore
+
+    def ladrc_gains(self, axis: str) -> LadrcGains:
+        v = self.values
+        p = f"control.ladrc.{axis}."
+        return LadrcGains(omega_c=float(v[p + "omega_c_rad_s"]),  # type: ignore[arg-type]
+                          xi=float(v[p + "xi"]),  # type: ignore[arg-type]
+                          omega_o=float(v[p + "omega_o_rad_s"]),  # type: ignore[arg-type]
+                          mass_kg=float(v[f"control.{axis}.nominal_mass_kg"]),  # type: ignore
+                          form=str(v["control.ladrc.form"]))
+
+    def coupling_gains(self) -> CouplingGains:
+        v = self.values
+        if self.controller == "M2":
+            return CouplingGains(cc=float(v["control.m2.cc"]),  # type: ignore[arg-type]
+                                 cx=float(v["control.m2.cx"]),  # type: ignore[arg-type]
+                                 cy=float(v["control.m2.cy"]))  # type: ignore[arg-type]
+        if self.controller == "M3":
+            return CouplingGains(*(float(v[f"control.m3.{n}"])  # type: ignore[arg-type]
+                                   for n in ("cc", "cx", "cy", "mx", "my")))
+        return CouplingGains()
+
+    def force_limit_n(self, axis: str) -> float:
+        return float(self.values[f"plant.{axis}.peak_force_n"])  # type: ignore[arg-type]
+
+    @property
+    def max_bad_steps(self) -> int:
+        return int(self.values["control.max_bad_input_steps"])  # type: ignore[arg-type]
+
+
+def load_config(path: str | Path | None = None,
+                overrides: Mapping[str, object] | None = None) -> ExperimentConfig:
+    """Defaults, overlaid by the params file ``path`` (if any), overlaid by ``overrides``
+    (flat dotted names). Every value is checked; the result is validated as a whole (the
+    plant, trajectory and controllers are built once to check their constructors)."""
+    values: dict[str, object] = {}
+    if path is not None:
+        values.update(read_params_file(path))
+    if overrides:
+        values.update(overrides)
+    resolved = PARAMETERS.resolve(values, dynamic_prefixes=(EVENT_PREFIX,))
+    config = ExperimentConfig(resolved)
+    config.plant()
+    config.trajectory()
+    config.window()
+    return config

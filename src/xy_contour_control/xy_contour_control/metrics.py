@@ -1,0 +1,50 @@
+"""The paper's metrics (43)-(46) over a window of a run.
+
+For samples ``e_k`` taken every ``T`` seconds inside the window ``[t0, t1]`` (both ends
+included)::
+
+    rms = sqrt(mean(e_k^2))      (43), (45): (1/T) int e^2 dt by the rectangle rule
+    max = max |e_k|              (44), (46)
+
+Reported in micrometres. The default window skips the first 0.2 s of the run, where every
+controller settles from rest onto a reference that starts with full speed (the clover starts at
+the origin at ``q pi`` = 61 mm/s), and ends at the last sample.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+
+import numpy as np
+from numpy.typing import NDArray
+from xy_interfaces_py.errors import InputError
+
+UM_PER_M = 1e6
+
+
+def window_mask(t: NDArray[np.float64], t0: float, t1: float) -> NDArray[np.bool_]:
+    mask = (t >= t0 - 1e-12) & (t <= t1 + 1e-12)
+    if not mask.any():
+        raise InputError(f"the scoring window [{t0:g}, {t1:g}] s holds no sample "
+                         f"(the run covers [{t[0]:g}, {t[-1]:g}] s)")
+    return mask
+
+
+def max_rms_um(signal_m: NDArray[np.float64]) -> dict[str, float]:
+    """``{"max": max|e|, "rms": rms(e)}`` in micrometres."""
+    signal = np.asarray(signal_m, dtype=float)
+    return {"max": float(np.max(np.abs(signal)) * UM_PER_M),
+            "rms": float(np.sqrt(np.mean(signal * signal)) * UM_PER_M)}
+
+
+def score(t: NDArray[np.float64], signals: Mapping[str, NDArray[np.float64]], t0: float,
+          t1: float) -> dict[str, object]:
+    """Metrics of the signals ``eps_est``, ``eps_true``, ``ex``, ``ey`` [m] over ``[t0, t1]``."""
+    mask = window_mask(t, t0, t1)
+    return {
+        "window_s": [float(t0), float(t1)],
+        "contour_error_um": {"estimated": max_rms_um(signals["eps_est"][mask]),
+                             "true": max_rms_um(signals["eps_true"][mask])},
+        "axis_error_um": {"x": max_rms_um(signals["ex"][mask]),
+                          "y": max_rms_um(signals["ey"][mask])},
+    }

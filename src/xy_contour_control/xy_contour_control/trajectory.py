@@ -1,0 +1,149 @@
+"""Reference trajectories: data plus a small class each.
+
+A trajectory gives position [m], velocity [m/s] and acceleration [m/s^2] of both axes as
+closed-form functions of time [s] (numpy arrays in, arrays out), and the tangent angle
+``theta = atan2(vy, vx)`` [rad] that the contour error estimate (5) needs. Every trajectory
+starts at the origin, where the plant starts, so that there is no initial position error.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from xy_interfaces_py.checks import finite, positive
+from xy_interfaces_py.errors import ConfigError
+
+Array = NDArray[np.float64]
+
+
+class Samples(NamedTuple):
+    """Reference samples at the times ``t``; every field has the shape of ``t``."""
+
+    t: Array
+    x: Array
+    y: Array
+    vx: Array
+    vy: Array
+    ax: Array
+    ay: Array
+
+    @property
+    def theta(self) -> Array:
+        """Tangent angle to the X axis [rad], eq. (5)'s theta."""
+        return np.arctan2(self.vy, self.vx)
+
+
+class Trajectory:
+    """Base class. Subclasses implement :meth:`sample`; ``period_s`` is the time after which
+    the path repeats (None if it never does)."""
+
+    name = "trajectory"
+    period_s: float | None = None
+
+    def sample(self, t: ArrayLike) -> Samples:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+@dataclass(frozen=True)
+class Clover(Trajectory):
+    """The four-leaf clover of eq. (47)::
+
+        x(t) = q sin(w t) sin(w t / 2),   y(t) = q sin(w t) cos(w t / 2)
+
+    with ``q`` = 1.95e4 um and ``w`` = pi rad/s in the paper: one clover every 4 s, speed between
+    q w / 2 (leaf tips) and q w (centre), radius of curvature q / 5 at the tips.
+    """
+
+    q_m: float = 0.0195
+    omega_rad_s: float = math.pi
+    name = "clover"
+
+    def __post_init__(self) -> None:
+        positive("trajectory.clover.q_m", self.q_m)
+        positive("trajectory.clover.omega_rad_s", self.omega_rad_s)
+
+    @property
+    def period_s(self) -> float:  # type: ignore[override]
+        return 4.0 * math.pi / self.omega_rad_s
+
+    def sample(self, t: ArrayLike) -> Samples:
+        t = np.asarray(t, dtype=float)
+        w, q = self.omega_rad_s, self.q_m
+        sa, ca = np.sin(w * t), np.cos(w * t)
+        sb, cb = np.sin(0.5 * w * t), np.cos(0.5 * w * t)
+        return Samples(
+            t=t,
+            x=q * sa * sb,
+            y=q * sa * cb,
+            vx=q * w * (ca * sb + 0.5 * sa * cb),
+            vy=q * w * (ca * cb - 0.5 * sa * sb),
+            ax=q * w * w * (ca * cb - 1.25 * sa * sb),
+            ay=q * w * w * (-1.25 * sa * cb - ca * sb),
+        )
+
+
+@dataclass(frozen=True)
+class Line(Trajectory):
+    """A straight line through the origin at ``angle_rad`` to the X axis, at constant
+    ``speed_mps`` from t = 0 (a velocity step at the start)."""
+
+    angle_rad: float = math.pi / 6
+    speed_mps: float = 0.05
+    name = "line"
+
+    def __post_init__(self) -> None:
+        finite("trajectory.line.angle_rad", self.angle_rad)
+        positive("trajectory.line.speed_mps", self.speed_mps)
+
+    def sample(self, t: ArrayLike) -> Samples:
+        t = np.asarray(t, dtype=float)
+        c, s = math.cos(self.angle_rad), math.sin(self.angle_rad)
+        zero = np.zeros_like(t)
+        v = self.speed_mps
+        return Samples(t, v * c * t, v * s * t, zero + v * c, zero + v * s, zero, zero.copy())
+
+
+@dataclass(frozen=True)
+class Circle(Trajectory):
+    """A circle of ``radius_m`` run counter-clockwise once per ``period_s``, starting at the
+    origin heading +Y (centre at (-radius, 0))."""
+
+    radius_m: float = 0.01
+    circle_period_s: float = 2.0
+    name = "circle"
+
+    def __post_init__(self) -> None:
+        positive("trajectory.circle.radius_m", self.radius_m)
+        positive("trajectory.circle.period_s", self.circle_period_s)
+
+    @property
+    def period_s(self) -> float:  # type: ignore[override]
+        return self.circle_period_s
+
+    def sample(self, t: ArrayLike) -> Samples:
+        t = np.asarray(t, dtype=float)
+        r, w = self.radius_m, 2.0 * math.pi / self.circle_period_s
+        c, s = np.cos(w * t), np.sin(w * t)
+        return Samples(t, r * (c - 1.0), r * s, -r * w * s, r * w * c,
+                       -r * w * w * c, -r * w * w * s)
+
+
+TRAJECTORIES = ("clover", "circle", "line")
+
+
+def make_trajectory(name: str, values: dict[str, object]) -> Trajectory:
+    """Build the trajectory ``name`` from flat parameters ``trajectory.<name>.*``."""
+    if name == "clover":
+        return Clover(float(values["trajectory.clover.q_m"]),  # type: ignore[arg-type]
+                      float(values["trajectory.clover.omega_rad_s"]))  # type: ignore[arg-type]
+    if name == "circle":
+        return Circle(float(values["trajectory.circle.radius_m"]),  # type: ignore[arg-type]
+                      float(values["trajectory.circle.period_s"]))  # type: ignore[arg-type]
+    if name == "line":
+        return Line(float(values["trajectory.line.angle_rad"]),  # type: ignore[arg-type]
+                    float(values["trajectory.line.speed_mps"]))  # type: ignore[arg-type]
+    raise ConfigError("experiment.trajectory", "one of " + ", ".join(TRAJECTORIES), name)

@@ -1,0 +1,64 @@
+"""The project's small exception module.
+
+Every error a user can cause is one of these; the command line turns each into one line on
+stderr and a non-zero exit code (see ``EXIT_CODES``), never a traceback.
+"""
+
+from __future__ import annotations
+
+
+class XycError(Exception):
+    """Base class of every error the project raises on purpose."""
+
+    exit_code = 1
+
+
+class ConfigError(XycError):
+    """A parameter is unknown, of the wrong type, or outside its documented range.
+
+    ``parameter`` names the offending parameter (dotted ROS name), ``expected`` says what was
+    allowed and ``received`` what came.
+    """
+
+    exit_code = 2
+
+    def __init__(self, parameter: str, expected: str, received: object) -> None:
+        self.parameter = parameter
+        self.expected = expected
+        self.received = received
+        super().__init__(f"parameter '{parameter}': expected {expected}, got {received!r}")
+
+
+class InputError(XycError):
+    """A run-time input (a measurement, a command, a file) is not usable."""
+
+    exit_code = 3
+
+
+class SafetyTrip(XycError):
+    """A running loop stopped itself: a limit was exceeded or an input stayed bad too long."""
+
+    exit_code = 4
+
+    def __init__(self, source: str, reason: str, step: int | None = None) -> None:
+        self.source = source
+        self.reason = reason
+        self.step = step
+        at = f" at step {step}" if step is not None else ""
+        super().__init__(f"{source} tripped{at}: {reason}")
+
+
+class BagError(XycError):
+    """A recorded bag is missing, unreadable or incomplete."""
+
+    exit_code = 5
+
+
+EXIT_CODES = {
+    "ok": 0,
+    "error": XycError.exit_code,
+    "config": ConfigError.exit_code,
+    "input": InputError.exit_code,
+    "safety_trip": SafetyTrip.exit_code,
+    "bag": BagError.exit_code,
+}

@@ -1,0 +1,19 @@
+from setuptools import setup
+
+package_name = "xy_plant_sim"
+
+setup(
+    name=package_name,
+    version="0.1.0",
+    packages=[package_name],
+    package_data={package_name: ["py.typed"]},
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
+        ("share/" + package_name, ["package.xml"]),
+    ],
+    install_requires=["setuptools", "xy_interfaces_py"],
+    zip_safe=True,
+    maintainer="xy-contour developers",
+    description="X-Y PMLSM plant simulation",
+    license="Apache-2.0",
+)

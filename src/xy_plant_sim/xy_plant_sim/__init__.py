@@ -1,0 +1,1 @@
+"""PMLSM X-Y plant simulation: the pure core (``pmlsm``, ``disturbance``, ``plant``)."""
