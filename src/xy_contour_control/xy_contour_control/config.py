@@ -30,9 +30,9 @@ from xy_interfaces_py.parameters import ParameterTable, ParamSpec, ParamValue, r
 from xy_plant_sim.disturbance import EVENT_PREFIX
 from xy_plant_sim.plant import AXIS_TABLE, PlantConfig, plant_parameters
 
-from .cascade import CascadeGains
-from .coupling import CONTROLLERS, CouplingGains
-from .ladrc import FORMS, LadrcGains
+from .cascade import CascadeAxisController, CascadeGains
+from .coupling import CONTROLLERS, CouplingGains, CouplingLaw
+from .ladrc import FORMS, LadrcAxisController, LadrcGains
 from .trajectory import TRAJECTORIES, Trajectory, make_trajectory
 
 CASES = ("0", "1", "2")
@@ -84,8 +84,6 @@ def _control_parameters() -> list[ParamSpec]:
         ParamSpec("control.cascade.velocity_h", 5.0,
                   "M1/M2 oscillation-index width h = (Mr + 1) / (Mr - 1)", "", 1.0,
                   exclusive_minimum=True),
-        ParamSpec("control.cascade.position_kt", 0.25, "M1/M2 position loop KT (0.25: xi = 1)",
-                  "", 0.0, exclusive_minimum=True),
         ParamSpec("control.m2.cc", 1.0, "M2 contour compensation gain C_c", "", 0.0),
         ParamSpec("control.m2.cx", 270.0, "M2 CCC gain C_x (velocity per contour error)",
                   "1/s", 0.0),
@@ -106,6 +104,9 @@ def _control_parameters() -> list[ParamSpec]:
             ParamSpec(f"control.{axis}.nominal_mass_kg", AXIS_TABLE[axis]["mass_kg"],
                       f"{axis.upper()}: moving mass the controllers assume (M in the tuning "
                       "rules, 1/b0 of the LESO)", "kg", 0.0, exclusive_minimum=True),
+            ParamSpec(f"control.cascade.{axis}.position_kt", 0.25,
+                      f"{axis.upper()}: M1/M2 position loop KT (0.25: xi = 1)", "", 0.0,
+                      exclusive_minimum=True),
             ParamSpec(f"control.ladrc.{axis}.omega_c_rad_s", 550.0,
                       f"{axis.upper()}: LADRC controller bandwidth omega_c", "rad/s", 0.0,
                       exclusive_minimum=True),
@@ -157,7 +158,8 @@ class ExperimentConfig:
         start = float(self.values["experiment.window_start_s"])  # type: ignore[arg-type]
         if not (start < end):
             raise ConfigError("experiment.window_start_s",
-                              f"a start before the last sample at {end:g} s", start)
+                              f"a start before the last sample at {end:g} s (a short run needs "
+                              "--set experiment.window_start_s=...)", start)
         return start, end
 
     def trajectory(self) -> Trajectory:
@@ -178,7 +180,7 @@ class ExperimentConfig:
             float(v[f"control.{axis}.nominal_mass_kg"]), self.period_s,  # type: ignore
             float(v["control.cascade.velocity_filter_s"]),  # type: ignore[arg-type]
             float(v["control.cascade.velocity_h"]),  # type: ignore[arg-type]
-            float(v["control.cascade.position_kt"]), self.current_lag_s())  # type: ignore
+            float(v[f"control.cascade.{axis}.position_kt"]), self.current_lag_s())  # type: ignore
 
     def ladrc_gains(self, axis: str) -> LadrcGains:
         v = self.values
@@ -207,6 +209,14 @@ class ExperimentConfig:
     def max_bad_steps(self) -> int:
         return int(self.values["control.max_bad_input_steps"])  # type: ignore[arg-type]
 
+    def axis_controller(self, axis: str) -> CascadeAxisController | LadrcAxisController:
+        """The configured controller of one axis (M1/M2: cascade, M3: LADRC)."""
+        if self.controller == "M3":
+            return LadrcAxisController(axis, self.ladrc_gains(axis), self.force_limit_n(axis),
+                                       self.period_s, self.max_bad_steps)
+        return CascadeAxisController(axis, self.cascade_gains(axis), self.force_limit_n(axis),
+                                     self.max_bad_steps)
+
 
 def load_config(path: str | Path | None = None,
                 overrides: Mapping[str, object] | None = None) -> ExperimentConfig:
@@ -223,4 +233,7 @@ def load_config(path: str | Path | None = None,
     config.plant()
     config.trajectory()
     config.window()
+    for axis in AXES:
+        config.axis_controller(axis)
+    CouplingLaw(config.controller, config.coupling_gains())
     return config

@@ -24,13 +24,9 @@ from numpy.typing import NDArray
 from xy_plant_sim.plant import XyPlant
 
 from . import metrics
-from .cascade import CascadeAxisController
 from .config import ExperimentConfig
 from .contour import true_contour_error
 from .coupling import ZERO, CouplingLaw
-from .ladrc import LadrcAxisController
-
-AxisController = CascadeAxisController | LadrcAxisController
 
 #: Columns of a trace, one row per step k. Positions [m], velocities [m/s], forces [N],
 #: accelerations [m/s^2]. ``*_state0..2`` are the controller's internal state after step k:
@@ -94,20 +90,6 @@ class Trace:
                    fmt="%.17g")
 
 
-def build_controllers(config: ExperimentConfig) -> tuple[AxisController, AxisController]:
-    """The two axis controllers of the configured method."""
-    out: list[AxisController] = []
-    for axis in ("x", "y"):
-        if config.controller == "M3":
-            out.append(LadrcAxisController(axis, config.ladrc_gains(axis),
-                                           config.force_limit_n(axis), config.period_s,
-                                           config.max_bad_steps))
-        else:
-            out.append(CascadeAxisController(axis, config.cascade_gains(axis),
-                                             config.force_limit_n(axis), config.max_bad_steps))
-    return out[0], out[1]
-
-
 def simulate(config: ExperimentConfig,
              progress: Callable[[int, int], None] | None = None) -> Trace:
     """Run the experiment offline and return its trace."""
@@ -125,7 +107,7 @@ def simulate(config: ExperimentConfig,
     ax_x, ax_y = plant.axes
     nominal = (1.0 / float(config["control.x.nominal_mass_kg"]),  # type: ignore[arg-type]
                1.0 / float(config["control.y.nominal_mass_kg"]))  # type: ignore[arg-type]
-    ctrl_x, ctrl_y = build_controllers(config)
+    ctrl_x, ctrl_y = config.axis_controller("x"), config.axis_controller("y")
     coupling = CouplingLaw(config.controller, config.coupling_gains())
     delay = config.delay_steps
     pending: deque[tuple[tuple[float, float, float], tuple[float, float, float]]] = deque(

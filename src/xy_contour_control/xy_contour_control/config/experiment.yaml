@@ -65,7 +65,10 @@
       cascade:
         velocity_filter_s: 0.0005  # M1/M2 velocity filter time constant [s]
         velocity_h: 5.0  # M1/M2 oscillation-index width h = (Mr + 1) / (Mr - 1)
-        position_kt: 0.25  # M1/M2 position loop KT (0.25: xi = 1)
+        x:
+          position_kt: 0.25  # X: M1/M2 position loop KT (0.25: xi = 1)
+        y:
+          position_kt: 0.25  # Y: M1/M2 position loop KT (0.25: xi = 1)
       m2:
         cc: 1.0  # M2 contour compensation gain C_c
         cx: 270.0  # M2 CCC gain C_x (velocity per contour error) [1/s]

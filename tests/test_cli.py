@@ -1,0 +1,95 @@
+"""The command line: results, and one clear line for every user mistake."""
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+from xy_contour_control.cli import format_table3, main
+
+
+def run(capsys, *argv: str) -> tuple[int, str, str]:  # type: ignore[no-untyped-def]
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_sim_writes_metrics_json(tmp_path: Path, capsys) -> None:  # type: ignore
+    out = tmp_path / "m.json"
+    code, stdout, _ = run(capsys, "sim", "--duration", "0.3", "--controller", "M2",
+                          "--set", "experiment.window_start_s=0.1", "--json", str(out))
+    assert code == 0 and "M2 case 0 clover" in stdout
+    data = json.loads(out.read_text())
+    assert data["controller"] == "M2" and data["steps"] == 3000
+
+
+@pytest.mark.parametrize("argv, exit_code, message", [
+    (["--set", "plant.x.mass_kg=.nan"], 2, "plant.x.mass_kg"),
+    (["--set", "plant.y.mass_kg=-4"], 2, "plant.y.mass_kg"),
+    (["--set", "control.m2.cx=-1"], 2, "control.m2.cx"),
+    (["--set", "control.ladrc.x.omega_c_rad_s=0"], 2, "omega_c_rad_s"),
+    (["--set", "control.ladrc.y.omega_o_rad_s=50000"], 2, "omega_o"),
+    (["--set", "experiment.period_s=0"], 2, "experiment.period_s"),
+    (["--set", "plant.x.mas_kg=3"], 2, "did you mean"),
+    (["--set", "experiment.controller=M4"], 2, "experiment.controller"),
+    (["--duration", "0"], 2, "experiment.duration_s"),
+    (["--duration", "0.02"], 2, "window_start_s"),
+    (["--duration", "-1"], 2, "experiment.duration_s"),
+    (["--config", "/nonexistent/p.yaml"], 3, "cannot read"),
+    (["--json", "/nonexistent/dir/m.json"], 3, "does not exist"),
+    (["--trace", "/"], 3, "is a directory"),
+    (["--set", "novalue"], 3, "NAME=VALUE"),
+])
+def test_bad_input_one_line(capsys, argv, exit_code, message) -> None:  # type: ignore
+    code, _, err = run(capsys, "sim", "--duration", "0.1",
+                       "--set", "experiment.window_start_s=0.05", *argv)
+    assert code == exit_code
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("xyc: error:") and message in lines[0]
+    assert "Traceback" not in err
+
+
+def test_unwritable_output(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    if os.geteuid() == 0:
+        target = Path("/proc/xyc-test.json")  # not writable even for root
+    else:
+        locked = tmp_path / "locked"
+        locked.mkdir(mode=0o500)
+        target = locked / "m.json"
+    code, _, err = run(capsys, "sim", "--duration", "0.1", "--json", str(target),
+                       "--set", "experiment.window_start_s=0.05")
+    assert code == 3 and "cannot write" in err
+
+
+def test_unknown_controller_choice_is_refused(capsys) -> None:  # type: ignore
+    with pytest.raises(SystemExit) as exc:
+        main(["sim", "--controller", "M9"])
+    assert exc.value.code == 2
+    assert "invalid choice" in capsys.readouterr().err
+
+
+def test_bad_yaml_file(tmp_path: Path, capsys) -> None:  # type: ignore[no-untyped-def]
+    path = tmp_path / "bad.yaml"
+    path.write_text("/**:\n  ros__parameters:\n    plant: [\n")
+    code, _, err = run(capsys, "sim", "--config", str(path))
+    assert code == 3 and "not valid YAML" in err
+
+
+def test_config_dump_reads_back(tmp_path: Path, capsys) -> None:  # type: ignore
+    out = tmp_path / "p.yaml"
+    assert run(capsys, "config", "-o", str(out))[0] == 0
+    code, stdout, _ = run(capsys, "sim", "--config", str(out), "--duration", "0.1",
+                          "--set", "experiment.window_start_s=0")
+    assert code == 0
+
+
+def test_table3_format() -> None:
+    rows = []
+    for case in "012":
+        for i, c in enumerate(("M1", "M2", "M3")):
+            v = {"max": 3.0 - i, "rms": 2.0 - 0.5 * i}
+            rows.append({"controller": c, "case": case,
+                         "contour_error_um": {"estimated": v, "true": v}})
+    text = format_table3(rows)
+    assert "18.00" in text and "36.1" in text  # paper M1 max and M2 improvement
+    assert "33.3" in text  # ours: (3 - 2) / 3

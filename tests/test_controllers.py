@@ -1,0 +1,177 @@
+"""Tuning rules, the cascade and the LADRC/LESO against closed-form answers."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from xy_contour_control.cascade import CascadeAxisController, CascadeGains
+from xy_contour_control.config import load_config
+from xy_contour_control.ladrc import LadrcAxisController, LadrcGains
+from xy_contour_control.tuning import (
+    ladrc_gains,
+    leso_gains_continuous,
+    leso_gains_discrete,
+    leso_transition,
+    position_p_gain,
+    velocity_loop_time_constant,
+    velocity_pi_oscillation_index,
+)
+from xy_interfaces_py.errors import ConfigError, SafetyTrip
+
+T = 1e-4
+
+
+def test_oscillation_index_gives_the_designed_resonance_peak() -> None:
+    """h = 5 means M_r = (h + 1) / (h - 1) = 1.5 for the type-II velocity loop."""
+    m, teq, h = 21.0, 5.5e-4, 5.0
+    kvp, kvk = velocity_pi_oscillation_index(m, teq, h)
+    assert kvp / kvk == pytest.approx(h * teq)  # T_i = h T_eq
+    w = np.logspace(0, 5, 20000)
+    s = 1j * w
+    loop = (kvp + kvk / s) / (m * s) / (teq * s + 1)
+    peak = np.max(np.abs(loop / (1 + loop)))
+    assert peak == pytest.approx((h + 1) / (h - 1), rel=0.03)
+
+
+def test_position_gain_kt_quarter_is_critically_damped() -> None:
+    tv = velocity_loop_time_constant(5.5e-4, 5.0)
+    kp = position_p_gain(tv, 0.25)
+    roots = np.roots([tv, 1.0, kp])  # 1 + kp / (s (Tv s + 1)) = 0
+    assert abs(roots[0].imag) < 1e-6 * abs(roots[0])
+    assert roots[0].real == pytest.approx(roots[1].real, rel=1e-6)
+
+
+def test_default_cascade_gains() -> None:
+    config = load_config()
+    gx, gy = config.cascade_gains("x"), config.cascade_gains("y")
+    assert gx.kp == pytest.approx(gy.kp) == pytest.approx(0.25 / (2 * 5 * 5.5e-4 / 6))
+    assert gx.kvp / gy.kvp == pytest.approx(21.0 / 4.0)
+
+
+def test_ladrc_and_continuous_leso_gains() -> None:
+    assert ladrc_gains(100.0, 0.7) == (1e4, 140.0)
+    wo = 1000.0
+    b1, b2, b3 = leso_gains_continuous(wo)
+    a = np.array([[-b1, 1, 0], [-b2, 0, 1], [-b3, 0, 0]])
+    np.testing.assert_allclose(np.poly(a), np.poly([-wo] * 3), rtol=1e-9)
+
+
+@pytest.mark.parametrize("wo", [200.0, 2750.0, 9000.0])
+def test_discrete_leso_poles_are_exp_of_minus_wo_t(wo: float) -> None:
+    l1, l2, l3 = leso_gains_discrete(wo, T)
+    phi = leso_transition(T)
+    gain = np.array([[l1], [l2], [l3]])
+    h = np.array([[1.0, 0.0, 0.0]])
+    error_matrix = (np.eye(3) - gain @ h) @ phi
+    beta = math.exp(-wo * T)
+    np.testing.assert_allclose(np.poly(error_matrix), np.poly([beta] * 3), atol=1e-12)
+
+
+def double_integrator_run(ctrl: LadrcAxisController, steps: int, disturbance: float,
+                          mass: float, ref=lambda k: 0.0):  # type: ignore[no-untyped-def]
+    """Exact ZOH plant: dv/dt = F / mass + disturbance; returns the last force."""
+    p = v = 0.0
+    force = 0.0
+    for k in range(steps):
+        force = ctrl.step(ref(k), 0.0, 0.0, p, 0.0, 0.0, 0.0, T)
+        a = force / mass + disturbance
+        p += v * T + 0.5 * a * T * T
+        v += a * T
+    return force, p, v
+
+
+def test_observer_converges_to_a_constant_disturbance() -> None:
+    gains = LadrcGains(omega_c=300.0, xi=1.0, omega_o=1500.0, mass_kg=4.0)
+    ctrl = LadrcAxisController("y", gains, 88.0, T)
+    force, p, v = double_integrator_run(ctrl, 4000, disturbance=-1.2259, mass=4.0)
+    z1, z2, z3 = ctrl.state()
+    assert z3 == pytest.approx(-1.2259, rel=1e-6)
+    assert force == pytest.approx(1.2259 * 4.0, rel=1e-5)  # cancels it
+    assert abs(p) < 1e-9 and z1 == pytest.approx(p, abs=1e-12)
+
+
+def test_observer_absorbs_a_mass_error() -> None:
+    """b0 from a wrong mass: z3 takes up the difference, the loop still settles."""
+    gains = LadrcGains(omega_c=300.0, xi=1.0, omega_o=1500.0, mass_kg=4.0)
+    ctrl = LadrcAxisController("y", gains, 88.0, T)
+    _, p, _ = double_integrator_run(ctrl, 6000, disturbance=0.0, mass=5.0,
+                                    ref=lambda k: 1e-3)
+    assert p == pytest.approx(1e-3, rel=1e-6)
+
+
+def test_saturated_command_is_what_the_observer_sees() -> None:
+    gains = LadrcGains(omega_c=300.0, xi=1.0, omega_o=1500.0, mass_kg=4.0)
+    ctrl = LadrcAxisController("y", gains, 1.0, T)  # 1 N limit: saturates on a 1 mm step
+    force, p, v = double_integrator_run(ctrl, 200, disturbance=0.0, mass=4.0,
+                                        ref=lambda k: 1e-3)
+    assert force == 1.0
+    # fed the applied command, the observer knows the true velocity (the estimate is of the
+    # last step, one period of acceleration 1 N / 4 kg before the returned v)
+    assert ctrl.state()[1] == pytest.approx(v - 0.25 * T, rel=1e-9)
+
+
+def test_observer_bandwidth_too_large_for_the_period() -> None:
+    gains = LadrcGains(omega_c=300.0, xi=1.0, omega_o=20000.0, mass_kg=4.0)
+    with pytest.raises(ConfigError, match="omega_o"):
+        LadrcAxisController("y", gains, 88.0, T)
+
+
+def test_non_finite_input_held_then_trips() -> None:
+    gains = LadrcGains(omega_c=300.0, xi=1.0, omega_o=1500.0, mass_kg=4.0)
+    ctrl = LadrcAxisController("y", gains, 88.0, T, max_bad_steps=3)
+    good = ctrl.step(1e-5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, T)
+    for _ in range(3):
+        out = ctrl.step(1e-5, 0.0, 0.0, math.nan, 0.0, 0.0, 0.0, T)
+        assert math.isfinite(out) and all(math.isfinite(z) for z in ctrl.state())
+    assert math.isfinite(good)
+    with pytest.raises(SafetyTrip, match="non-finite"):
+        ctrl.step(1e-5, 0.0, 0.0, math.inf, 0.0, 0.0, 0.0, T)
+
+
+def cascade(limit: float = 88.0) -> CascadeAxisController:
+    config = load_config()
+    return CascadeAxisController("y", config.cascade_gains("y"), limit)
+
+
+def test_cascade_settles_on_a_step_without_offset_under_load() -> None:
+    ctrl = cascade()
+    p = v = 0.0
+    mass, load = 4.0, -4.9
+    for _ in range(20000):
+        force = ctrl.step(1e-3, 0.0, 0.0, p, 0.0, 0.0, 0.0, T)
+        a = (force + load) / mass
+        p += v * T + 0.5 * a * T * T
+        v += a * T
+    assert p == pytest.approx(1e-3, rel=1e-6)
+    assert ctrl.integral_n == pytest.approx(4.9, rel=1e-4)  # the integrator holds the load
+
+
+def test_cascade_anti_windup() -> None:
+    """With the output saturated for a long time the integrator stays bounded."""
+    ctrl = cascade(limit=1.0)
+    for _ in range(5000):
+        force = ctrl.step(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, T)  # mover blocked at 0
+        assert force == 1.0
+    assert ctrl.integral_n <= 1.0 + 1e-9
+
+
+@given(st.lists(st.tuples(*[st.floats(-1.0, 1.0)] * 5), min_size=1, max_size=30))
+def test_finite_inputs_give_finite_bounded_outputs(inputs) -> None:  # type: ignore
+    config = load_config()
+    controllers = [CascadeAxisController("x", config.cascade_gains("x"), 216.0),
+                   LadrcAxisController("x", config.ladrc_gains("x"), 216.0, T)]
+    for ctrl in controllers:
+        for ref, vel, acc, meas, comp in inputs:
+            out = ctrl.step(ref, vel, acc, meas, comp, comp, comp, T)
+            assert math.isfinite(out) and abs(out) <= 216.0
+            assert all(math.isfinite(x) for x in ctrl.state())
+
+
+def test_gains_refused_when_not_positive() -> None:
+    with pytest.raises(ConfigError):
+        CascadeAxisController("x", CascadeGains(kp=math.nan, kvp=1.0, kvk=1.0, tau_v_s=1e-3),
+                              1.0)
+    with pytest.raises(ConfigError):
+        LadrcAxisController("x", LadrcGains(-1.0, 1.0, 100.0, 1.0), 1.0, T)

@@ -1,0 +1,95 @@
+"""Metrics of known signals; the offline simulator's determinism, trace and delay."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from xy_contour_control.metrics import max_rms_um, score
+from xy_contour_control.simulator import TRACE_COLUMNS, simulate
+from xy_interfaces_py.errors import InputError
+
+from .conftest import short_config
+
+
+def test_metrics_of_a_sine() -> None:
+    t = np.arange(0, 1, 1e-4)
+    sig = 3e-6 * np.sin(2 * np.pi * 5 * t)
+    m = max_rms_um(sig)
+    assert m["max"] == pytest.approx(3.0, rel=1e-6)
+    assert m["rms"] == pytest.approx(3.0 / math.sqrt(2), rel=1e-6)
+
+
+def test_window_selects_samples() -> None:
+    t = np.arange(0, 1, 0.1)
+    sig = np.where(t < 0.5, 1.0, 2e-6)
+    out = score(t, {"eps_est": sig, "eps_true": sig, "ex": sig, "ey": sig}, 0.5, 0.9)
+    assert out["contour_error_um"]["estimated"] == {"max": 2.0, "rms": 2.0}  # type: ignore
+    with pytest.raises(InputError, match="holds no sample"):
+        score(t, {"eps_est": sig, "eps_true": sig, "ex": sig, "ey": sig}, 2.0, 3.0)
+
+
+@pytest.mark.parametrize("controller", ["M1", "M2", "M3"])
+def test_runs_are_deterministic(controller: str) -> None:
+    config = short_config(0.3, experiment__controller=controller, experiment__case="1")
+    a, b = simulate(config), simulate(config)
+    for name in TRACE_COLUMNS:
+        assert np.array_equal(a.data[name], b.data[name]), name
+
+
+def test_trace_is_finite_and_complete() -> None:
+    trace = simulate(short_config(0.3, experiment__case="2",
+                                  **{"disturbance.case2_time_s": 0.1}))
+    assert trace.steps == 3000
+    for name in TRACE_COLUMNS:
+        assert trace.data[name].shape == (3000,) and np.all(np.isfinite(trace.data[name]))
+    # the load lands at 0.1 s
+    assert trace.data["y_load_n"][999] == 0.0 and trace.data["y_load_n"][1000] != 0.0
+
+
+def test_observer_estimates_the_applied_disturbance() -> None:
+    """z3 of M3 follows the disturbance acceleration actually applied (Case 1, Y)."""
+    trace = simulate(short_config(0.5, experiment__case="1"))
+    late = trace.data["t"] > 0.2
+    z3 = trace.data["y_state2"][late]
+    actual = trace.data["y_disturbance_mps2"][late]
+    assert z3.mean() == pytest.approx(actual.mean(), rel=0.01)
+    # z3 carries encoder quantisation noise; averaged over 5 ms it follows within 5 %
+    box = np.ones(50) / 50
+    smooth_gap = np.convolve(z3, box, "valid") - np.convolve(actual, box, "valid")
+    assert np.sqrt(np.mean(smooth_gap ** 2)) < 0.05 * np.sqrt(np.mean(actual ** 2))
+
+
+def test_delay_one_step_shifts_the_compensation() -> None:
+    d0 = simulate(short_config(0.2, experiment__coupling_delay_steps=0))
+    d1 = simulate(short_config(0.2, experiment__coupling_delay_steps=1))
+    assert d1.data["comp_x_p"][0] == 0.0
+    assert not np.array_equal(d0.data["meas_x"], d1.data["meas_x"])
+    m0, m1 = (d.metrics()["contour_error_um"]["estimated"]["rms"] for d in (d0, d1))
+    assert m1 == pytest.approx(m0, rel=0.2)  # one period of delay is a small change
+
+
+def test_trace_csv_reads_back_bit_for_bit(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    trace = simulate(short_config(0.05))
+    path = tmp_path / "trace.csv"
+    trace.write(str(path))
+    header = path.read_text().splitlines()[0].split(",")
+    assert header == list(TRACE_COLUMNS) + ["eps_true"]
+    table = np.loadtxt(path, delimiter=",", skiprows=1)
+    for index, name in enumerate(TRACE_COLUMNS):
+        assert np.array_equal(table[:, index], trace.data[name]), name
+
+
+def test_metrics_schema() -> None:
+    m = simulate(short_config(0.3)).metrics()
+    assert m["schema"] == "xyc.metrics/1" and m["status"] == "complete"
+    assert set(m) == {"schema", "controller", "case", "trajectory", "steps", "period_s",
+                      "window_s", "contour_error_um", "axis_error_um", "status"}
+    json.dumps(m)
+
+
+def test_central_claim_on_a_short_clover() -> None:
+    """eps_rms (estimate) of M3 < M2 < M1 on the first second of the clover, Case 0."""
+    rms = {c: simulate(short_config(1.0, experiment__controller=c)).metrics()
+           ["contour_error_um"]["estimated"]["rms"] for c in ("M1", "M2", "M3")}  # type: ignore
+    assert rms["M3"] < rms["M2"] < rms["M1"]

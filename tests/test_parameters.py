@@ -1,0 +1,78 @@
+import math
+from pathlib import Path
+
+import pytest
+from xy_contour_control.config import DEFAULT_CONFIG, PARAMETERS, load_config
+from xy_interfaces_py.errors import ConfigError, InputError
+from xy_interfaces_py.parameters import (
+    ParamSpec,
+    dump_params_file,
+    flatten,
+    read_params_file,
+    unflatten,
+)
+
+
+def test_packaged_file_is_the_generated_defaults() -> None:
+    assert DEFAULT_CONFIG.read_text() == dump_params_file(PARAMETERS.defaults(), PARAMETERS)
+
+
+def test_packaged_file_reads_back_to_the_defaults() -> None:
+    values = read_params_file(DEFAULT_CONFIG)
+    assert PARAMETERS.resolve(values) == PARAMETERS.defaults()
+
+
+def test_flatten_roundtrip() -> None:
+    flat = {"a.b.c": 1, "a.b.d": "x", "e": [1.0]}
+    assert flatten(unflatten(flat)) == flat
+
+
+@pytest.mark.parametrize("value", [math.nan, math.inf, -1.0, 0.0, True, "1"])
+def test_positive_float_refuses(value: object) -> None:
+    spec = ParamSpec("p.mass_kg", 1.0, "mass", "kg", 0.0, exclusive_minimum=True)
+    with pytest.raises(ConfigError) as err:
+        spec.check(value)
+    assert err.value.parameter == "p.mass_kg"
+    assert "> 0" in err.value.expected
+
+
+def test_int_accepted_for_float_and_converted() -> None:
+    spec = ParamSpec("p.x", 1.0, "x")
+    assert spec.check(3) == 3.0 and isinstance(spec.check(3), float)
+
+
+def test_unknown_parameter_suggests_the_close_name() -> None:
+    with pytest.raises(ConfigError, match="did you mean 'plant.x.mass_kg'"):
+        load_config(None, {"plant.x.mas_kg": 3.0})
+
+
+def test_user_file_overlays_defaults(tmp_path: Path) -> None:
+    path = tmp_path / "p.yaml"
+    path.write_text("/**:\n  ros__parameters:\n    experiment:\n      controller: M1\n"
+                    "      case: 2\n")
+    config = load_config(path)
+    assert config.controller == "M1" and config.case == "2"
+    assert config["plant.x.mass_kg"] == 21.0
+
+
+@pytest.mark.parametrize("text, error", [
+    ("a: [1, 2", InputError),
+    ("- 1\n- 2\n", ConfigError),
+    ("node_a:\n  ros__parameters: {}\n", ConfigError),
+    ("/**:\n  params: {}\n", ConfigError),
+])
+def test_bad_params_files(tmp_path: Path, text: str, error: type) -> None:
+    path = tmp_path / "bad.yaml"
+    path.write_text(text)
+    with pytest.raises(error):
+        read_params_file(path)
+
+
+def test_missing_file_is_an_input_error(tmp_path: Path) -> None:
+    with pytest.raises(InputError, match="cannot read"):
+        read_params_file(tmp_path / "nope.yaml")
+
+
+def test_every_spec_documented() -> None:
+    for spec in PARAMETERS:
+        assert spec.description, spec.name

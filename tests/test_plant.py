@@ -1,0 +1,195 @@
+"""The PMLSM plant against closed-form answers."""
+
+import math
+from dataclasses import replace
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from xy_contour_control.config import load_config
+from xy_contour_control.simulator import simulate
+from xy_interfaces_py.errors import ConfigError, InputError
+from xy_plant_sim.disturbance import DisturbanceEvent, DisturbanceSchedule, events_from_params
+from xy_plant_sim.plant import XyPlant
+from xy_plant_sim.pmlsm import PmlsmAxis, PmlsmParams, siemens_optimum_current_pi
+
+from .conftest import short_config
+
+T = 1e-4
+
+
+def axis_params(**changes: float) -> PmlsmParams:
+    return replace(load_config().plant().x, **changes)  # type: ignore[arg-type]
+
+
+def run(axis: PmlsmAxis, force: float, seconds: float, load: float = 0.0) -> None:
+    for _ in range(int(round(seconds / T))):
+        axis.step(force, load, 0.0, T)
+
+
+def test_constant_force_without_friction_is_a_parabola() -> None:
+    axis = PmlsmAxis(axis_params(viscous_n_s_per_m=0.0, coulomb_n=0.0, static_n=0.0))
+    run(axis, 42.0, 0.05)
+    a = 42.0 / 21.0
+    assert axis.velocity_mps == pytest.approx(a * 0.05, rel=1e-12)
+    assert axis.position_m == pytest.approx(0.5 * a * 0.05 ** 2, rel=1e-12)
+
+
+def test_step_response_with_viscous_friction() -> None:
+    b, m, f = 10.0, 21.0, 50.0
+    axis = PmlsmAxis(axis_params(viscous_n_s_per_m=b, coulomb_n=0.0, static_n=0.0))
+    t = 0.3
+    run(axis, f, t)
+    tau = m / b
+    v = f / b * (1.0 - math.exp(-t / tau))
+    p = f / b * (t - tau * (1.0 - math.exp(-t / tau)))
+    assert axis.velocity_mps == pytest.approx(v, rel=1e-9)
+    assert axis.position_m == pytest.approx(p, rel=1e-9)
+
+
+def test_force_saturates_at_peak() -> None:
+    axis = PmlsmAxis(axis_params(viscous_n_s_per_m=0.0, coulomb_n=0.0, static_n=0.0))
+    run(axis, 1e6, 0.01)
+    assert axis.force_n == 216.0
+    assert axis.velocity_mps == pytest.approx(216.0 / 21.0 * 0.01, rel=1e-12)
+
+
+def test_coulomb_friction_holds_a_small_force() -> None:
+    axis = PmlsmAxis(axis_params())  # Coulomb 3 N
+    run(axis, 2.0, 0.2)
+    # the regularised model creeps at about v_sm * atanh(F / Fc); no break-away
+    assert abs(axis.velocity_mps) < 1e-4
+    run(axis, 6.0, 0.2)
+    assert axis.velocity_mps > 1e-3
+
+
+def test_stribeck_peak_exceeds_coulomb_near_zero_velocity() -> None:
+    p = axis_params(static_n=5.0)
+    assert p.friction_n(2e-4) > p.friction_n(0.05) - p.viscous_n_s_per_m * 0.05 > 2.9
+    with pytest.raises(ConfigError, match="static_n"):
+        axis_params(static_n=1.0)
+
+
+def test_encoder_rounds_to_nearest_count() -> None:
+    plant = XyPlant(load_config().plant())
+    for position in (0.0, 1.2e-7, 2.6e-7, -7.6e-7, 1.0000003e-2):
+        plant.axes[0].position_m = position
+        measured, _ = plant.measured()
+        counts = measured / 5e-7
+        assert counts == pytest.approx(round(counts), abs=1e-6)
+        assert abs(measured - position) <= 2.5e-7 + 1e-15
+
+
+def test_bad_step_size_refused() -> None:
+    axis = PmlsmAxis(axis_params())
+    for dt in (0.0, -1e-4, math.nan, math.inf):
+        with pytest.raises(InputError):
+            axis.step(0.0, 0.0, 0.0, dt)
+
+
+@pytest.mark.parametrize("name, value", [("mass_kg", math.nan), ("mass_kg", -1.0),
+                                         ("peak_force_n", 10.0), ("coulomb_n", -0.1)])
+def test_bad_axis_parameters_refused(name: str, value: float) -> None:
+    with pytest.raises(ConfigError, match=name):
+        axis_params(**{name: value})
+
+
+def test_siemens_optimum_gains() -> None:
+    kp, ki = siemens_optimum_current_pi(19.2, 6.47e-3, 1.5e-4)
+    assert kp == pytest.approx(6.47e-3 / 3e-4)
+    assert ki / kp == pytest.approx(19.2 / 6.47e-3)  # PI zero cancels L/R
+
+
+def test_electrical_model_tracks_a_current_reference() -> None:
+    axis = PmlsmAxis(axis_params(viscous_n_s_per_m=0.0, coulomb_n=0.0, static_n=0.0),
+                     electrical=True)
+    # 0.5 A, well inside the 24 V bus; a load balancing the force keeps the mover (and its
+    # back EMF) near zero, so the PI settles on the reference exactly
+    run(axis, 45.0, 0.01, load=-45.0)
+    assert abs(axis.velocity_mps) < 1e-3
+    assert axis.current_a == pytest.approx(0.5, rel=1e-4)
+    assert axis.force_n == pytest.approx(45.0, rel=1e-4)
+
+
+def test_electrical_model_is_limited_by_the_bus() -> None:
+    axis = PmlsmAxis(axis_params(viscous_n_s_per_m=0.0, coulomb_n=0.0, static_n=0.0),
+                     electrical=True)
+    run(axis, 216.0, 0.002)
+    # at most 24 V / 19.2 ohm = 1.25 A at standstill, below the 2.4 A the command asks
+    assert axis.current_a <= 24.0 / 19.2 + 1e-9
+
+
+def test_halving_the_substep_changes_the_metrics_negligibly() -> None:
+    """2 -> 4 RK4 sub-steps. The integration error itself is far below a nanometre, but a
+    difference that flips one encoder count (0.5 um) is fed back and stays: the traces may
+    part by up to a count, so a maximum may move by up to a count; rms values agree to 0.1 %."""
+    traces = []
+    for substeps in (2, 4):
+        config = short_config(1.0, plant__substeps=substeps, experiment__controller="M3",
+                              experiment__case="2", **{"disturbance.case2_time_s": 0.5})
+        traces.append(simulate(config))
+    a, b = (tr.metrics() for tr in traces)
+    for group, key in (("contour_error_um", "estimated"), ("contour_error_um", "true"),
+                       ("axis_error_um", "x"), ("axis_error_um", "y")):
+        ma, mb = a[group][key], b[group][key]  # type: ignore[index]
+        assert abs(ma["rms"] - mb["rms"]) < 1e-3 * ma["rms"], (group, key)
+        assert abs(ma["max"] - mb["max"]) <= 0.5 + 1e-9, (group, key)
+    for axis in ("x", "y"):
+        gap = abs(traces[0].data[f"true_{axis}"] - traces[1].data[f"true_{axis}"]).max()
+        assert gap < 5e-7
+
+
+def test_paper_cases_as_data() -> None:
+    assert load_config(None, {"experiment.case": "0"}).plant().events == ()
+    c1 = load_config(None, {"experiment.case": "1"}).plant().events
+    assert {(e.kind, e.axis) for e in c1} == {("force_step", "y"), ("added_mass", "y")}
+    pull = next(e for e in c1 if e.kind == "force_step")
+    assert pull.value == pytest.approx(-0.5 * 9.80665)
+    c2 = load_config(None, {"experiment.case": "2"}).plant().events
+    assert all(e.start_time_s == 1.0 for e in c2)
+    assert sum(e.value for e in c2 if e.kind == "added_mass") == pytest.approx(1.0)
+
+
+def test_schedule_time_and_position_triggers() -> None:
+    events = [DisturbanceEvent("a", "x", "force_step", 2.0, start_time_s=0.1),
+              DisturbanceEvent("b", "y", "force_ramp", 10.0, start_position_m=0.01),
+              DisturbanceEvent("c", "y", "added_mass", 0.3, duration_s=0.5),
+              DisturbanceEvent("d", "x", "force_sine", 1.0, frequency_hz=5.0)]
+    s = DisturbanceSchedule(events)
+    assert s.sample(0.0, 0.0, 0.0) == (0.0, 0.0, 0.0, 0.3)
+    fx, fy, _, my = s.sample(0.15, 0.0, 0.005)
+    assert fx == pytest.approx(2.0 + math.sin(2 * math.pi * 5 * 0.15)) and fy == 0.0
+    s.sample(0.2, 0.0, 0.011)  # crosses 0.01 here: the ramp starts at t = 0.2
+    _, fy, _, my = s.sample(0.7, 0.0, 0.02)
+    assert fy == pytest.approx(10.0 * 0.5) and my == 0.0
+
+
+def test_user_events_from_params() -> None:
+    config = load_config(None, {
+        "disturbance.events": ["kick"],
+        "disturbance.event.kick.kind": "force_sine", "disturbance.event.kick.axis": "y",
+        "disturbance.event.kick.value": 3.0, "disturbance.event.kick.frequency_hz": 22.0})
+    (event,) = config.plant().events
+    assert event.kind == "force_sine" and event.frequency_hz == 22.0
+
+
+@pytest.mark.parametrize("params, name", [
+    ({"disturbance.event.kick.kind": "force_step"}, "axis"),
+    ({"disturbance.event.kick.kind": "shove", "disturbance.event.kick.axis": "y",
+      "disturbance.event.kick.value": 1.0}, "kind"),
+    ({"disturbance.event.kick.kind": "force_step", "disturbance.event.kick.axis": "z",
+      "disturbance.event.kick.value": 1.0}, "axis"),
+    ({"disturbance.event.kick.kind": "force_step", "disturbance.event.kick.axis": "y",
+      "disturbance.event.kick.value": 1.0, "disturbance.event.kick.colour": 1}, "colour"),
+])
+def test_bad_user_events(params: dict, name: str) -> None:
+    with pytest.raises(ConfigError, match=name):
+        events_from_params(["kick"], params)
+
+
+@given(st.floats(-500, 500), st.floats(-20, 20), st.floats(0, 2))
+def test_finite_commands_give_finite_states(force: float, load: float, mass: float) -> None:
+    axis = PmlsmAxis(axis_params())
+    for _ in range(20):
+        axis.step(force, load, mass, T)
+    assert math.isfinite(axis.position_m) and math.isfinite(axis.velocity_mps)

@@ -1,0 +1,93 @@
+"""Trajectories and contour error against closed-form answers."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+from xy_contour_control.contour import contour_error_estimate, normal, true_contour_error
+from xy_contour_control.trajectory import Circle, Clover, Line
+
+
+@pytest.mark.parametrize("traj", [Clover(), Circle(), Line(0.3, 0.04)])
+def test_derivatives_match_finite_differences(traj) -> None:  # type: ignore[no-untyped-def]
+    t = np.linspace(0.05, 3.9, 200)
+    h = 1e-6
+    s, sp, sm = traj.sample(t), traj.sample(t + h), traj.sample(t - h)
+    np.testing.assert_allclose(s.vx, (sp.x - sm.x) / (2 * h), atol=1e-7)
+    np.testing.assert_allclose(s.vy, (sp.y - sm.y) / (2 * h), atol=1e-7)
+    np.testing.assert_allclose(s.ax, (sp.vx - sm.vx) / (2 * h), atol=1e-5)
+    np.testing.assert_allclose(s.ay, (sp.vy - sm.vy) / (2 * h), atol=1e-5)
+
+
+def test_clover_geometry() -> None:
+    c = Clover()
+    assert c.period_s == pytest.approx(4.0)
+    s = c.sample(np.array([0.0, 0.5, 1.0, 4.0]))
+    assert s.x[0] == 0.0 and s.y[0] == 0.0
+    speed = np.hypot(s.vx, s.vy)
+    assert speed[0] == pytest.approx(0.0195 * math.pi)      # centre: q w
+    assert speed[1] == pytest.approx(0.0195 * math.pi / 2)  # leaf tip: q w / 2
+    tip_r = np.hypot(s.x[1], s.y[1])
+    assert tip_r == pytest.approx(0.0195)
+    # radius of curvature at the tip: q / 5
+    curvature = abs(s.vx[1] * s.ay[1] - s.vy[1] * s.ax[1]) / speed[1] ** 3
+    assert 1.0 / curvature == pytest.approx(0.0195 / 5)
+    np.testing.assert_allclose([s.x[3], s.y[3]], [0.0, 0.0], atol=1e-15)
+
+
+def test_estimate_sign_convention() -> None:
+    # moving along +X (theta = 0): a point below the path (to the right) has eps > 0
+    assert contour_error_estimate(0.0, 1e-6, 0.0, 1.0) == pytest.approx(1e-6)
+    # moving along +Y (theta = 90 deg): a point at +x (to the right) has e_x < 0, eps > 0
+    assert contour_error_estimate(-1e-6, 0.0, 1.0, 0.0) == pytest.approx(1e-6)
+
+
+@given(st.floats(-math.pi, math.pi), st.floats(-1e-3, 1e-3), st.floats(-1e-2, 1e-2))
+def test_estimate_is_exact_on_a_line(angle: float, offset: float, along: float) -> None:
+    """On a straight line the first-order estimate is exact for any point."""
+    nx, ny = normal(angle)
+    tx, ty = math.cos(angle), math.sin(angle)
+    ref = np.array([0.02 * tx, 0.02 * ty])
+    point = ref + along * np.array([tx, ty]) - offset * np.array([nx, ny])
+    ex, ey = ref - point
+    eps = contour_error_estimate(ex, ey, math.sin(angle), math.cos(angle))
+    assert eps == pytest.approx(offset, abs=1e-15)
+    line = Line(angle, 0.05)
+    true = true_contour_error(line, np.array([0.4]), point[:1], point[1:])
+    assert true[0] == pytest.approx(offset, abs=1e-15)
+
+
+def test_true_error_on_a_circle() -> None:
+    circle = Circle(0.01, 2.0)
+    t = np.linspace(0, 2, 50, endpoint=False)
+    s = circle.sample(t)
+    for radius in (0.0099, 0.0101):
+        angle = np.arctan2(s.y, s.x + 0.01)
+        px, py = radius * np.cos(angle) - 0.01, radius * np.sin(angle)
+        # lag the reference time: the closest point search must not depend on it
+        err = true_contour_error(circle, t + 0.01, px, py)
+        # counter-clockwise: the outside is to the right, eps > 0
+        np.testing.assert_allclose(err, radius - 0.01, atol=1e-12)
+
+
+def test_true_error_on_the_clover_normal_offsets() -> None:
+    clover = Clover()
+    t = np.linspace(0.1, 3.9, 400)
+    s = clover.sample(t)
+    nx, ny = normal(s.theta)
+    d = 3e-6
+    err = true_contour_error(clover, t - 0.005, s.x - d * nx, s.y - d * ny)
+    np.testing.assert_allclose(err, d, atol=1e-10)
+
+
+def test_true_error_near_the_centre_uses_the_other_branch() -> None:
+    """At the origin the clover crosses itself at right angles (heading +Y at t = 0, -X at
+    t = 1 s). A point 5 um off the t = 1 s branch but 1 um beside the other branch is 1 um from
+    the curve: the search is global, not limited to the point's own reference time."""
+    clover = Clover()
+    s = clover.sample(np.array([0.0, 1.0]))
+    assert abs(s.vx[0]) < 1e-12 and s.vy[0] > 0 and s.vx[1] < 0 and abs(s.vy[1]) < 1e-12
+    err = true_contour_error(clover, np.array([1.0]), np.array([1e-6]), np.array([-5e-6]))
+    assert abs(err[0]) == pytest.approx(1e-6, rel=1e-2)
