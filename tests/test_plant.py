@@ -193,3 +193,26 @@ def test_finite_commands_give_finite_states(force: float, load: float, mass: flo
     for _ in range(20):
         axis.step(force, load, mass, T)
     assert math.isfinite(axis.position_m) and math.isfinite(axis.velocity_mps)
+
+
+def test_inlined_friction_matches_friction_n_bit_for_bit() -> None:
+    """The hot path of PmlsmAxis.step inlines friction_n; a plain RK4 over friction_n must
+    give the very same numbers."""
+    prm = axis_params()
+    axis = PmlsmAxis(prm, substeps=2)
+    p = v = 0.0
+    for k in range(300):
+        force = 40.0 * math.sin(k * 0.05)
+        axis.step(force, -1.0, 0.2, T)
+        inv_m, h = 1.0 / (prm.mass_kg + 0.2), T / 2
+        for _ in range(2):
+            a1 = (force - 1.0 - prm.friction_n(v)) * inv_m
+            v2 = v + 0.5 * h * a1
+            a2 = (force - 1.0 - prm.friction_n(v2)) * inv_m
+            v3 = v + 0.5 * h * a2
+            a3 = (force - 1.0 - prm.friction_n(v3)) * inv_m
+            v4 = v + h * a3
+            a4 = (force - 1.0 - prm.friction_n(v4)) * inv_m
+            p += h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
+            v += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        assert (axis.position_m, axis.velocity_mps) == (p, v)

@@ -154,7 +154,7 @@ class ExperimentConfig:
         return int(self.values["experiment.coupling_delay_steps"])  # type: ignore[arg-type]
 
     def window(self) -> tuple[float, float]:
-        end = (self.steps - 1) * self.period_s
+        end = round((self.steps - 1) * self.period_s, 12)
         start = float(self.values["experiment.window_start_s"])  # type: ignore[arg-type]
         if not (start < end):
             raise ConfigError("experiment.window_start_s",

@@ -78,8 +78,9 @@ class PmlsmParams:
         if self.static_n > fc:
             ratio = velocity_mps / self.stribeck_velocity_mps
             fc += (self.static_n - fc) * math.exp(-ratio * ratio)
+        # written as in the inlined hot path of PmlsmAxis.step, so both round alike
         return self.viscous_n_s_per_m * velocity_mps + fc * math.tanh(
-            velocity_mps / self.friction_smoothing_mps)
+            velocity_mps * (1.0 / self.friction_smoothing_mps))
 
 
 def siemens_optimum_current_pi(resistance_ohm: float, inductance_h: float,
@@ -144,22 +145,39 @@ class PmlsmAxis:
         self.force_n = force_cmd_n
         inv_m = 1.0 / (prm.mass_kg + added_mass_kg)
         drive = force_cmd_n + load_force_n
-        friction = prm.friction_n
         h = dt / self.substeps
         half = 0.5 * h
         sixth = h / 6.0
         p = self.position_m
         v = self.velocity_mps
-        for _ in range(self.substeps):
-            a1 = (drive - friction(v)) * inv_m
-            v2 = v + half * a1
-            a2 = (drive - friction(v2)) * inv_m
-            v3 = v + half * a2
-            a3 = (drive - friction(v3)) * inv_m
-            v4 = v + h * a3
-            a4 = (drive - friction(v4)) * inv_m
-            p += sixth * (v + 2.0 * v2 + 2.0 * v3 + v4)
-            v += sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        if prm.static_n > prm.coulomb_n:
+            friction = prm.friction_n
+            for _ in range(self.substeps):
+                a1 = (drive - friction(v)) * inv_m
+                v2 = v + half * a1
+                a2 = (drive - friction(v2)) * inv_m
+                v3 = v + half * a2
+                a3 = (drive - friction(v3)) * inv_m
+                v4 = v + h * a3
+                a4 = (drive - friction(v4)) * inv_m
+                p += sixth * (v + 2.0 * v2 + 2.0 * v3 + v4)
+                v += sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        else:
+            # the same RK4 with friction_n inlined (no Stribeck term): the hot path
+            tanh = math.tanh
+            b = prm.viscous_n_s_per_m
+            fc = prm.coulomb_n
+            inv_vs = 1.0 / prm.friction_smoothing_mps
+            for _ in range(self.substeps):
+                a1 = (drive - (b * v + fc * tanh(v * inv_vs))) * inv_m
+                v2 = v + half * a1
+                a2 = (drive - (b * v2 + fc * tanh(v2 * inv_vs))) * inv_m
+                v3 = v + half * a2
+                a3 = (drive - (b * v3 + fc * tanh(v3 * inv_vs))) * inv_m
+                v4 = v + h * a3
+                a4 = (drive - (b * v4 + fc * tanh(v4 * inv_vs))) * inv_m
+                p += sixth * (v + 2.0 * v2 + 2.0 * v3 + v4)
+                v += sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
         self.position_m = p
         self.velocity_mps = v
 
