@@ -5,6 +5,7 @@ import sys
 
 CORE_MODULES = [
     "xy_interfaces_py.errors", "xy_interfaces_py.parameters", "xy_interfaces_py.checks",
+    "xy_interfaces_py.experiment", "xy_interfaces_py.contract",
     "xy_plant_sim.pmlsm", "xy_plant_sim.disturbance", "xy_plant_sim.plant",
     "xy_contour_control.trajectory", "xy_contour_control.contour",
     "xy_contour_control.tuning", "xy_contour_control.cascade", "xy_contour_control.ladrc",

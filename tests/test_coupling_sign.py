@@ -70,12 +70,20 @@ def test_coupling_reduces_and_flipped_sign_increases_the_contour_error(
 def test_compensation_acts_along_the_normal_against_the_error(theta: float, ex: float,
                                                               ey: float) -> None:
     law = CouplingLaw("M3", CouplingGains(cc=1.0, cx=2.0, cy=2.0, mx=0.5, my=0.5))
-    eps, cx, cy = law.step(ex, ey, math.sin(theta), math.cos(theta), 0.0, 0.0)
+    speed = 0.05
+    eps, cx, cy = law.step(ex, ey, speed * math.cos(theta), speed * math.sin(theta), 0.0, 0.0)
     nx, ny = -math.sin(theta), math.cos(theta)
-    assert eps == pytest.approx(nx * ex + ny * ey, abs=1e-18)
+    assert eps == pytest.approx(nx * ex + ny * ey, abs=1e-15)
     for channel in (0, 2):
         vec = np.array([cx[channel], cy[channel]])
         tangent = np.array([math.cos(theta), math.sin(theta)])
         assert abs(vec @ tangent) <= 1e-12 * (1 + np.linalg.norm(vec))
         # the correction moves the point along +n when eps > 0: it reduces eps
         assert vec @ np.array([nx, ny]) * eps >= 0.0
+
+
+def test_direction_is_held_when_the_reference_stops() -> None:
+    law = CouplingLaw("M2", CouplingGains(cc=1.0, cx=1.0, cy=1.0))
+    law.step(0.0, 0.0, 0.0, 0.1, 0.0, 0.0)  # heading +Y
+    eps, _, _ = law.step(0.0, 0.0, 0.0, 0.0, 1e-6, 0.0)  # stopped, point to the right
+    assert eps == pytest.approx(1e-6)

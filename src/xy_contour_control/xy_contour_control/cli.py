@@ -16,11 +16,10 @@ from pathlib import Path
 
 import yaml
 from xy_interfaces_py.errors import InputError, XycError
+from xy_interfaces_py.experiment import CASES, CONTROLLERS, PARAMETERS, TRAJECTORIES
 from xy_interfaces_py.parameters import dump_params_file
 
-from .config import CASES, PARAMETERS, ExperimentConfig, load_config
-from .coupling import CONTROLLERS
-from .trajectory import TRAJECTORIES
+from .config import ExperimentConfig, load_config
 
 #: Table 3 of the paper: (eps_max, eps_rms) in um per controller and case.
 PAPER_TABLE3 = {

@@ -26,101 +26,18 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from xy_interfaces_py.errors import ConfigError
-from xy_interfaces_py.parameters import ParameterTable, ParamSpec, ParamValue, read_params_file
-from xy_plant_sim.disturbance import EVENT_PREFIX
-from xy_plant_sim.plant import AXIS_TABLE, PlantConfig, plant_parameters
+from xy_interfaces_py.experiment import AXES, CASES, PARAMETERS, load_values
+from xy_interfaces_py.parameters import ParamValue
+from xy_plant_sim.plant import PlantConfig
 
 from .cascade import CascadeAxisController, CascadeGains
-from .coupling import CONTROLLERS, CouplingGains, CouplingLaw
-from .ladrc import FORMS, LadrcAxisController, LadrcGains
-from .trajectory import TRAJECTORIES, Trajectory, make_trajectory
+from .coupling import CouplingGains, CouplingLaw
+from .ladrc import LadrcAxisController, LadrcGains
+from .trajectory import Trajectory, make_trajectory
 
-CASES = ("0", "1", "2")
-AXES = ("x", "y")
+__all__ = ["AXES", "CASES", "DEFAULT_CONFIG", "PARAMETERS", "ExperimentConfig", "load_config"]
 
 DEFAULT_CONFIG = Path(__file__).parent / "config" / "experiment.yaml"
-
-
-def _experiment_parameters() -> list[ParamSpec]:
-    return [
-        ParamSpec("experiment.controller", "M3", "M1 (P-PI-PI), M2 (M1 + CCC) or M3 (ACPDC)",
-                  choices=CONTROLLERS, read_only=True),
-        ParamSpec("experiment.case", "0", "disturbance case of the paper (0, 1, 2)",
-                  choices=CASES, read_only=True),
-        ParamSpec("experiment.trajectory", "clover", "reference trajectory",
-                  choices=TRAJECTORIES, read_only=True),
-        ParamSpec("experiment.duration_s", 4.0, "length of the run", "s", 0.0,
-                  exclusive_minimum=True, read_only=True),
-        ParamSpec("experiment.period_s", 1e-4, "control period (10 kHz in the paper)", "s",
-                  1e-6, 1e-2, read_only=True),
-        ParamSpec("experiment.window_start_s", 0.2,
-                  "metrics window start; the window ends at the last sample", "s", 0.0,
-                  read_only=True),
-        ParamSpec("experiment.coupling_delay_steps", 0,
-                  "steps between the coupling law's input and its use by the axes (0 or 1)",
-                  "", 0, 1, read_only=True),
-        ParamSpec("trajectory.clover.q_m", 0.0195, "clover size q of eq. (47)", "m", 0.0,
-                  exclusive_minimum=True),
-        ParamSpec("trajectory.clover.omega_rad_s", 3.141592653589793,
-                  "clover angular rate (pi in eq. (47): one clover per 4 s)", "rad/s", 0.0,
-                  exclusive_minimum=True),
-        ParamSpec("trajectory.circle.radius_m", 0.01, "circle radius", "m", 0.0,
-                  exclusive_minimum=True),
-        ParamSpec("trajectory.circle.period_s", 2.0, "time for one circle", "s", 0.0,
-                  exclusive_minimum=True),
-        ParamSpec("trajectory.line.angle_rad", 0.5235987755982988,
-                  "line angle to the X axis", "rad", -7.0, 7.0),
-        ParamSpec("trajectory.line.speed_mps", 0.05, "line speed", "m/s", 0.0,
-                  exclusive_minimum=True),
-    ]
-
-
-def _control_parameters() -> list[ParamSpec]:
-    specs = [
-        ParamSpec("control.max_bad_input_steps", 10,
-                  "consecutive non-finite inputs held before a safety trip", "", 0, 10000),
-        ParamSpec("control.cascade.velocity_filter_s", 5e-4,
-                  "M1/M2 velocity filter time constant", "s", 0.0, exclusive_minimum=True),
-        ParamSpec("control.cascade.velocity_h", 5.0,
-                  "M1/M2 oscillation-index width h = (Mr + 1) / (Mr - 1)", "", 1.0,
-                  exclusive_minimum=True),
-        ParamSpec("control.m2.cc", 1.0, "M2 contour compensation gain C_c", "", 0.0),
-        ParamSpec("control.m2.cx", 270.0, "M2 CCC gain C_x (velocity per contour error)",
-                  "1/s", 0.0),
-        ParamSpec("control.m2.cy", 270.0, "M2 CCC gain C_y", "1/s", 0.0),
-        ParamSpec("control.ladrc.form", "paper",
-                  "control law: paper (29)/(31), or tracking (adds v*, a* feedforward)",
-                  choices=FORMS),
-        ParamSpec("control.m3.cc", 1.0, "M3 contour compensation gain C_c", "", 0.0),
-        ParamSpec("control.m3.mx", 0.5, "M3 APC gain m_x (position pre-compensation)", "",
-                  0.0),
-        ParamSpec("control.m3.my", 0.5, "M3 APC gain m_y", "", 0.0),
-        ParamSpec("control.m3.cx", 151250.0, "M3 CCC gain C_x (acceleration per contour "
-                  "error)", "1/s^2", 0.0),
-        ParamSpec("control.m3.cy", 151250.0, "M3 CCC gain C_y", "1/s^2", 0.0),
-    ]
-    for axis in AXES:
-        specs += [
-            ParamSpec(f"control.{axis}.nominal_mass_kg", AXIS_TABLE[axis]["mass_kg"],
-                      f"{axis.upper()}: moving mass the controllers assume (M in the tuning "
-                      "rules, 1/b0 of the LESO)", "kg", 0.0, exclusive_minimum=True),
-            ParamSpec(f"control.cascade.{axis}.position_kt", 0.25,
-                      f"{axis.upper()}: M1/M2 position loop KT (0.25: xi = 1)", "", 0.0,
-                      exclusive_minimum=True),
-            ParamSpec(f"control.ladrc.{axis}.omega_c_rad_s", 550.0,
-                      f"{axis.upper()}: LADRC controller bandwidth omega_c", "rad/s", 0.0,
-                      exclusive_minimum=True),
-            ParamSpec(f"control.ladrc.{axis}.xi", 1.0, f"{axis.upper()}: LADRC damping xi",
-                      "", 0.0, exclusive_minimum=True),
-            ParamSpec(f"control.ladrc.{axis}.omega_o_rad_s", 2750.0,
-                      f"{axis.upper()}: LESO bandwidth omega_o", "rad/s", 0.0,
-                      exclusive_minimum=True),
-        ]
-    return specs
-
-
-PARAMETERS = ParameterTable(_experiment_parameters() + plant_parameters()
-                            + _control_parameters())
 
 
 @dataclass(frozen=True)
@@ -223,13 +140,7 @@ def load_config(path: str | Path | None = None,
     """Defaults, overlaid by the params file ``path`` (if any), overlaid by ``overrides``
     (flat dotted names). Every value is checked; the result is validated as a whole (the
     plant, trajectory and controllers are built once to check their constructors)."""
-    values: dict[str, object] = {}
-    if path is not None:
-        values.update(read_params_file(path))
-    if overrides:
-        values.update(overrides)
-    resolved = PARAMETERS.resolve(values, dynamic_prefixes=(EVENT_PREFIX,))
-    config = ExperimentConfig(resolved)
+    config = ExperimentConfig(load_values(path, overrides))
     config.plant()
     config.trajectory()
     config.window()

@@ -1,7 +1,8 @@
 """The coupling law: contour error estimate and the per-axis compensation.
 
-Given the reference point, the tangent angle ``theta`` of the reference and the measured
-position, it computes ``eps`` by (4)-(5) and each axis' compensation along the path normal
+Given the reference point and velocity and the measured position, it computes the tangent
+direction ``(cos theta, sin theta) = v* / |v*|`` (held from the last step where ``|v*|`` was 0),
+``eps`` by (4)-(5) and each axis' compensation along the path normal
 ``n = (-sin theta, cos theta)`` (sign derived in :mod:`.contour`):
 
 * M1 (independent axes): no compensation.
@@ -15,12 +16,12 @@ A compensation is the triple ``(dp [m], dv [m/s], da [m/s^2])``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from xy_interfaces_py.checks import nonnegative
 from xy_interfaces_py.errors import ConfigError
-
-CONTROLLERS = ("M1", "M2", "M3")
+from xy_interfaces_py.experiment import CONTROLLERS
 
 Compensation = tuple[float, float, float]
 ZERO: Compensation = (0.0, 0.0, 0.0)
@@ -59,9 +60,16 @@ class CouplingLaw:
             self._kv = (0.0, 0.0)
         else:
             self._kp = self._kv = self._ka = (0.0, 0.0)
+        self._cos = 1.0
+        self._sin = 0.0
 
-    def step(self, ref_x: float, ref_y: float, sin_theta: float, cos_theta: float,
+    def step(self, ref_x: float, ref_y: float, ref_vx: float, ref_vy: float,
              meas_x: float, meas_y: float) -> tuple[float, Compensation, Compensation]:
+        speed = math.hypot(ref_vx, ref_vy)
+        if speed > 0.0:
+            self._cos = ref_vx / speed
+            self._sin = ref_vy / speed
+        sin_theta, cos_theta = self._sin, self._cos
         eps = -sin_theta * (ref_x - meas_x) + cos_theta * (ref_y - meas_y)
         nx = -sin_theta * eps
         ny = cos_theta * eps

@@ -39,11 +39,12 @@ from dataclasses import dataclass
 
 from xy_interfaces_py.checks import positive, time_step
 from xy_interfaces_py.errors import ConfigError
+from xy_interfaces_py.experiment import LAW_FORMS
 
 from .guard import InputGuard
 from .tuning import ladrc_gains, leso_gains_discrete
 
-FORMS = ("paper", "tracking")
+FORMS = LAW_FORMS
 
 #: The largest ``omega_o T`` accepted: above it the observer's discrete poles
 #: ``exp(-omega_o T)`` fall below 0.37 and the observer amplifies encoder quantisation noise

@@ -27,12 +27,14 @@ from . import metrics
 from .config import ExperimentConfig
 from .contour import true_contour_error
 from .coupling import ZERO, CouplingLaw
+from .trajectory import reference_table
 
 #: Columns of a trace, one row per step k. Positions [m], velocities [m/s], forces [N],
 #: accelerations [m/s^2]. ``*_state0..2`` are the controller's internal state after step k:
 #: for M3 the corrected LESO estimate (z1 [m], z2 [m/s], z3 [m/s^2]); for M1/M2 the filtered
 #: velocity [m/s], the velocity-PI integrator [N] and the velocity reference [m/s].
-#: ``*_load_n`` is the external load force and ``*_friction_n`` the friction force at t_k;
+#: ``*_load_n`` is the external load force, ``*_added_mass_kg`` the load mass riding on the
+#: mover and ``*_friction_n`` the friction force at t_k;
 #: ``*_disturbance_mps2`` is the total disturbance acceleration a_L of (22) that the LESO's z3
 #: estimates: ``(load - friction) / M_true + F (1 / M_true - 1 / M_nominal)`` with ``F`` the
 #: motor force actually applied (``x_force_n``) and ``M_true`` including added load mass.
@@ -42,8 +44,8 @@ TRACE_COLUMNS = (
     "cmd_x", "cmd_y", "eps_est",
     "comp_x_p", "comp_x_v", "comp_x_a", "comp_y_p", "comp_y_v", "comp_y_a",
     "x_state0", "x_state1", "x_state2", "y_state0", "y_state1", "y_state2",
-    "x_force_n", "y_force_n", "x_load_n", "y_load_n", "x_friction_n", "y_friction_n",
-    "x_disturbance_mps2", "y_disturbance_mps2",
+    "x_force_n", "y_force_n", "x_load_n", "y_load_n", "x_added_mass_kg", "y_added_mass_kg",
+    "x_friction_n", "y_friction_n", "x_disturbance_mps2", "y_disturbance_mps2",
 )
 
 
@@ -90,6 +92,35 @@ class Trace:
                    fmt="%.17g")
 
 
+#: What a run records per step, beside the reference; the other columns are derived from these.
+RAW_COLUMNS = (
+    "meas_x", "meas_y", "true_x", "true_y", "vel_x", "vel_y", "cmd_x", "cmd_y", "eps_est",
+    "comp_x_p", "comp_x_v", "comp_x_a", "comp_y_p", "comp_y_v", "comp_y_a",
+    "x_state0", "x_state1", "x_state2", "y_state0", "y_state1", "y_state2",
+    "x_force_n", "y_force_n", "x_load_n", "y_load_n", "x_added_mass_kg", "y_added_mass_kg")
+
+
+def derive_trace(config: ExperimentConfig, raw: dict[str, NDArray[np.float64]]
+                 ) -> dict[str, NDArray[np.float64]]:
+    """The full trace (:data:`TRACE_COLUMNS`) from the recorded columns (:data:`RAW_COLUMNS`
+    and the reference). Used by the offline simulator and by the bag reader alike."""
+    n = len(raw["meas_x"])
+    data = dict(raw)
+    data["t"] = np.arange(n, dtype=np.float64) * config.period_s
+    data["theta"] = np.arctan2(raw["ref_vy"], raw["ref_vx"])
+    plant = config.plant()
+    for axis, params in (("x", plant.x), ("y", plant.y)):
+        friction = np.asarray([params.friction_n(v) for v in raw[f"vel_{axis}"].tolist()],
+                              dtype=np.float64)
+        data[f"{axis}_friction_n"] = friction
+        inv_true = 1.0 / (params.mass_kg + raw[f"{axis}_added_mass_kg"])
+        inv_nominal = 1.0 / float(config[f"control.{axis}.nominal_mass_kg"])  # type: ignore
+        data[f"{axis}_disturbance_mps2"] = ((raw[f"{axis}_load_n"] - friction) * inv_true
+                                            + raw[f"{axis}_force_n"]
+                                            * (inv_true - inv_nominal))
+    return data
+
+
 def simulate(config: ExperimentConfig,
              progress: Callable[[int, int], None] | None = None) -> Trace:
     """Run the experiment offline and return its trace."""
@@ -97,16 +128,12 @@ def simulate(config: ExperimentConfig,
     n = config.steps
     dt = config.period_s
     t = np.arange(n, dtype=np.float64) * dt
-    ref = config.trajectory().sample(t)
-    theta = ref.theta
-    sin_t, cos_t = np.sin(theta).tolist(), np.cos(theta).tolist()
+    ref = reference_table(config.trajectory(), n, dt)
     rx, ry = ref.x.tolist(), ref.y.tolist()
     rvx, rvy, rax, ray = ref.vx.tolist(), ref.vy.tolist(), ref.ax.tolist(), ref.ay.tolist()
     times = t.tolist()
     plant = XyPlant(config.plant())
     ax_x, ax_y = plant.axes
-    nominal = (1.0 / float(config["control.x.nominal_mass_kg"]),  # type: ignore[arg-type]
-               1.0 / float(config["control.y.nominal_mass_kg"]))  # type: ignore[arg-type]
     ctrl_x, ctrl_y = config.axis_controller("x"), config.axis_controller("y")
     coupling = CouplingLaw(config.controller, config.coupling_gains())
     delay = config.delay_steps
@@ -117,7 +144,7 @@ def simulate(config: ExperimentConfig,
     report_every = max(1, n // 20)
     for k in range(n):
         mx, my = plant.measured()
-        eps, comp_x, comp_y = coupling.step(rx[k], ry[k], sin_t[k], cos_t[k], mx, my)
+        eps, comp_x, comp_y = coupling.step(rx[k], ry[k], rvx[k], rvy[k], mx, my)
         if delay:
             pending.append((comp_x, comp_y))
             use_x, use_y = pending.popleft()
@@ -134,23 +161,10 @@ def simulate(config: ExperimentConfig,
         if progress is not None and (k + 1) % report_every == 0:
             progress(k + 1, n)
     table: NDArray[np.float64] = np.asarray(rows, dtype=np.float64)
-    data: dict[str, NDArray[np.float64]] = {
-        "t": t, "ref_x": ref.x, "ref_y": ref.y, "ref_vx": ref.vx, "ref_vy": ref.vy,
-        "ref_ax": ref.ax, "ref_ay": ref.ay, "theta": theta}
-    names = ("meas_x", "meas_y", "true_x", "true_y", "vel_x", "vel_y", "cmd_x", "cmd_y",
-             "eps_est", "comp_x_p", "comp_x_v", "comp_x_a", "comp_y_p", "comp_y_v", "comp_y_a",
-             "x_state0", "x_state1", "x_state2", "y_state0", "y_state1", "y_state2",
-             "x_force_n", "y_force_n", "x_load_n", "y_load_n")
-    for index, name in enumerate(names):
-        data[name] = table[:, index]
-    added_mass = {"x": table[:, len(names)], "y": table[:, len(names) + 1]}
-    for i, (axis, motor) in enumerate((("x", ax_x), ("y", ax_y))):
-        vel = data[f"vel_{axis}"]
-        friction = np.asarray([motor.params.friction_n(v) for v in vel.tolist()],
-                              dtype=np.float64)
-        data[f"{axis}_friction_n"] = friction
-        inv_true = 1.0 / (motor.params.mass_kg + added_mass[axis])
-        force = data[f"{axis}_force_n"]
-        data[f"{axis}_disturbance_mps2"] = ((data[f"{axis}_load_n"] - friction) * inv_true
-                                            + force * (inv_true - nominal[i]))
+    raw: dict[str, NDArray[np.float64]] = {
+        "ref_x": ref.x, "ref_y": ref.y, "ref_vx": ref.vx, "ref_vy": ref.vy,
+        "ref_ax": ref.ax, "ref_ay": ref.ay}
+    for index, name in enumerate(RAW_COLUMNS):
+        raw[name] = table[:, index]
+    data = derive_trace(config, raw)
     return Trace(config=config, data=data, wall_s=time.perf_counter() - started)

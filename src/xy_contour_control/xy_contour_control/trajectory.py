@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from xy_interfaces_py.checks import finite, positive
 from xy_interfaces_py.errors import ConfigError
+from xy_interfaces_py.experiment import TRAJECTORIES
 
 Array = NDArray[np.float64]
 
@@ -132,7 +133,26 @@ class Circle(Trajectory):
                        -r * w * w * c, -r * w * w * s)
 
 
-TRAJECTORIES = ("clover", "circle", "line")
+
+
+#: The reference is sampled in blocks of this many steps, aligned at multiples of it from step
+#: 0, by the offline simulator and by the trajectory node alike, so that both hand the very same
+#: numpy calls the very same arrays (and get bit-identical references).
+REFERENCE_CHUNK = 4096
+
+
+def reference_chunk(trajectory: Trajectory, first_step: int, count: int,
+                    period_s: float) -> Samples:
+    """Samples of steps ``first_step .. first_step + count - 1`` at ``t_k = k * period_s``."""
+    steps = np.arange(first_step, first_step + count, dtype=np.float64)
+    return trajectory.sample(steps * period_s)
+
+
+def reference_table(trajectory: Trajectory, steps: int, period_s: float) -> Samples:
+    """Samples of steps ``0 .. steps - 1``, computed block by block (:data:`REFERENCE_CHUNK`)."""
+    parts = [reference_chunk(trajectory, k, min(REFERENCE_CHUNK, steps - k), period_s)
+             for k in range(0, steps, REFERENCE_CHUNK)]
+    return Samples(*(np.concatenate([getattr(p, f) for p in parts]) for f in Samples._fields))
 
 
 def make_trajectory(name: str, values: dict[str, object]) -> Trajectory:

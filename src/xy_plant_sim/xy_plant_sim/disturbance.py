@@ -34,7 +34,8 @@ from xy_interfaces_py.errors import ConfigError
 
 KINDS = ("force_step", "force_ramp", "force_sine", "added_mass")
 AXES = ("x", "y")
-EVENT_PREFIX = "disturbance.event."
+from xy_interfaces_py.experiment import EVENT_PREFIX  # noqa: E402
+
 EVENT_FIELDS = ("kind", "axis", "value", "frequency_hz", "phase_rad", "start_time_s",
                 "start_position_m", "duration_s")
 
