@@ -17,5 +17,11 @@ setup(
     maintainer="xy-contour developers",
     description="Contour control of an X-Y stage (M1, M2, M3) and the xyc command line",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["xyc = xy_contour_control.cli:main"]},
+    entry_points={"console_scripts": [
+        "xyc = xy_contour_control.cli:main",
+        "trajectory_node = xy_contour_control.trajectory_node:main",
+        "coupling_node = xy_contour_control.coupling_node:main",
+        "axis_node = xy_contour_control.axis_node:main",
+        "recorder = xy_contour_control.recorder_node:main",
+    ]},
 )

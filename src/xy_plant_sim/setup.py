@@ -16,4 +16,5 @@ setup(
     maintainer="xy-contour developers",
     description="X-Y PMLSM plant simulation",
     license="Apache-2.0",
+    entry_points={"console_scripts": ["plant_node = xy_plant_sim.plant_node:main"]},
 )

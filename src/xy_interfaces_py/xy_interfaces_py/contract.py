@@ -28,6 +28,7 @@ nanoseconds. Standard messages only, chosen so that a ROS user reading a topic u
 * ``/xy/config`` (``std_msgs/msg/String``): the run's resolved params file (YAML).
 * ``/xy/ready`` (``std_msgs/msg/String``): start-up handshake, a node's name.
 * ``/xy/recorder/ack`` (``rosgraph_msgs/msg/Clock``): the last step the recorder holds.
+* ``/xy/recorder/done`` (``std_msgs/msg/String``): the bag's path, once it is closed.
 """
 
 from __future__ import annotations
@@ -49,6 +50,7 @@ RUN_END = "/xy/run_end"
 CONFIG = "/xy/config"
 READY = "/xy/ready"
 RECORDER_ACK = "/xy/recorder/ack"
+RECORDER_DONE = "/xy/recorder/done"
 
 AXES = ("x", "y")
 CONTOUR_JOINT = "contour_error"

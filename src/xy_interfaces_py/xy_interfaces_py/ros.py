@@ -41,7 +41,7 @@ MESSAGE_TYPES = {
 
 
 def qos_for(topic: str) -> QoSProfile:
-    latched = (contract.CONFIG, contract.READY, contract.RUN_END)
+    latched = (contract.CONFIG, contract.READY, contract.RUN_END, contract.RECORDER_DONE)
     return LATCHED_QOS if topic in latched else STREAM_QOS
 
 

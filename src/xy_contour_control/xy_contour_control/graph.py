@@ -1,0 +1,192 @@
+"""Start the node graph: every node in this process on one executor, or one process per node.
+
+Both run in lockstep over topics with sim time, record a bag and return its path. Every ROS
+process runs with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and the domain id given (a fresh
+one per run by default), so that DDS stays on loopback and parallel runs never meet.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from xy_interfaces_py.errors import InputError, SafetyTrip
+from xy_interfaces_py.parameters import dump_params_file
+
+from .config import ExperimentConfig
+
+#: (package, executable, extra ROS arguments) of every node of the graph.
+NODES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
+    ("xy_contour_control", "recorder", ()),
+    ("xy_contour_control", "trajectory_node", ()),
+    ("xy_contour_control", "coupling_node", ()),
+    ("xy_contour_control", "axis_node", ("-p", "axis:=x", "-r", "__node:=axis_x")),
+    ("xy_contour_control", "axis_node", ("-p", "axis:=y", "-r", "__node:=axis_y")),
+    ("xy_plant_sim", "plant_node", ()),
+)
+
+
+def pick_domain_id() -> int:
+    """A domain id for one run (1-100; LOCALHOST discovery keeps it on this machine)."""
+    return random.SystemRandom().randint(1, 100)
+
+
+def ros_environment(domain_id: int) -> dict[str, str]:
+    env = dict(os.environ)
+    env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    env["ROS_DOMAIN_ID"] = str(domain_id)
+    env.setdefault("HOME", tempfile.gettempdir())
+    env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
+    env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    return env
+
+
+def executable(package: str, name: str) -> Path:
+    """Where ``ros2 run <package> <name>`` finds the node: ``<prefix>/lib/<package>/<name>``."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
+    try:
+        prefix = Path(get_package_prefix(package))
+    except PackageNotFoundError:
+        raise InputError(f"package {package} is not in the ament index (AMENT_PREFIX_PATH="
+                         f"{os.environ.get('AMENT_PREFIX_PATH', '')}); run scripts/setup.sh"
+                         ) from None
+    path = prefix / "lib" / package / name
+    if not os.access(path, os.X_OK):
+        raise InputError(f"{path} is missing or not executable; run scripts/setup.sh")
+    return path
+
+
+def parameter_overrides(values: Mapping[str, Any]) -> list[Any]:
+    """rclpy parameters for in-process nodes from flat experiment values."""
+    from rclpy.parameter import Parameter
+
+    out = []
+    for name, value in values.items():
+        if value == []:
+            continue  # an empty list has no ROS type; the declared default is empty anyway
+        if isinstance(value, list):
+            out.append(Parameter(name, Parameter.Type.STRING_ARRAY, list(value)))
+        else:
+            out.append(Parameter(name, value=value))
+    return out
+
+
+def run_single_process(config: ExperimentConfig, bag: str | Path,
+                       domain_id: int | None = None, recorder_progress: bool = True) -> Path:
+    """Every node in this process, on one EventsExecutor, in a context of its own."""
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    from xy_interfaces_py.node_base import StopFlag, spin_nodes
+    from xy_plant_sim.plant_node import PlantNode
+
+    from .axis_node import AxisNode
+    from .coupling_node import CouplingNode
+    from .recorder_node import RecorderNode
+    from .trajectory_node import TrajectoryNode
+
+    env = ros_environment(domain_id if domain_id is not None else pick_domain_id())
+    for key in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID"):
+        os.environ[key] = env[key]
+    context = rclpy.Context()
+    rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)
+    overrides = parameter_overrides(config.values)
+    nodes: list[Any] = []
+    stop = StopFlag() if _main_thread() else (lambda: False)
+    try:
+        kw = {"context": context, "parameter_overrides": overrides}
+        nodes.append(RecorderNode(bag_path=str(bag), progress=recorder_progress,
+                                  **_copy(kw)))
+        nodes.append(TrajectoryNode(**_copy(kw)))
+        nodes.append(CouplingNode(**_copy(kw)))
+        nodes.append(AxisNode(axis="x", **_copy(kw)))
+        nodes.append(AxisNode(axis="y", **_copy(kw)))
+        nodes.append(PlantNode(**_copy(kw)))
+        spin_nodes(nodes, stop)
+        failures = [n.failure for n in nodes if n.failure]
+        if failures and not stop():
+            raise SafetyTrip("graph", "; ".join(failures))
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        if callable(stop) and isinstance(stop, StopFlag):
+            stop.restore()
+    return Path(bag)
+
+
+def _copy(kw: dict[str, Any]) -> dict[str, Any]:
+    return {"context": kw["context"], "parameter_overrides": list(kw["parameter_overrides"])}
+
+
+def _main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
+def run_multi_process(config: ExperimentConfig, bag: str | Path, domain_id: int | None = None,
+                      timeout_s: float = 3600.0) -> Path:
+    """One process per node, each started the way ``ros2 run`` would start it."""
+    env = ros_environment(domain_id if domain_id is not None else pick_domain_id())
+    workdir = Path(tempfile.mkdtemp(prefix="xyc_graph_"))
+    params = workdir / "experiment.yaml"
+    params.write_text(dump_params_file(config.values))
+    procs: list[tuple[str, subprocess.Popen[bytes]]] = []
+    try:
+        for package, name, extra in NODES:
+            args = [str(executable(package, name)), "--ros-args", "--params-file", str(params),
+                    *extra]
+            if name == "recorder":
+                args += ["-p", f"bag.path:={bag}"]
+            label = extra[-1].split(":=")[-1] if extra else name
+            procs.append((label, subprocess.Popen(args, env=env)))
+        deadline = time.monotonic() + timeout_s
+        try:
+            while any(p.poll() is None for _, p in procs):
+                if time.monotonic() > deadline:
+                    raise SafetyTrip("graph", f"the run did not end within {timeout_s:g} s")
+                failed = [(lbl, p.returncode) for lbl, p in procs
+                          if p.returncode not in (None, 0)]
+                if failed:
+                    time.sleep(1.0)  # let the others record the run end
+                    break
+                time.sleep(0.05)
+        except KeyboardInterrupt:
+            _stop(procs, signal.SIGINT)
+            raise
+        _stop(procs, signal.SIGINT)
+        failed = [f"{lbl} exited {p.returncode}" for lbl, p in procs if p.returncode != 0]
+        if failed:
+            raise SafetyTrip("graph", ", ".join(failed))
+    finally:
+        _stop(procs, signal.SIGKILL)
+        shutil.rmtree(workdir, ignore_errors=True)
+    return Path(bag)
+
+
+def _stop(procs: Sequence[tuple[str, subprocess.Popen[bytes]]], sig: int) -> None:
+    """Send ``sig`` to the processes still running and wait for them (SIGKILL: clean the
+    shared-memory files a killed Fast DDS process leaves)."""
+    alive = [p for _, p in procs if p.poll() is None]
+    for p in alive:
+        p.send_signal(sig)
+    for p in alive:
+        try:
+            p.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+    if sig == signal.SIGKILL and alive:
+        fastdds = shutil.which("fastdds") or str(Path(sys.prefix) / "bin" / "fastdds")
+        subprocess.run([fastdds, "shm", "clean"], capture_output=True, check=False)

@@ -1,0 +1,133 @@
+"""``recorder``: writes every topic of the run, ``/clock`` and the run-end marker included, to a
+rosbag2-style MCAP bag (see :mod:`.bag`), from the serialized bytes rclpy receives.
+
+It acknowledges its progress on ``/xy/recorder/ack`` so that the plant never outruns it by
+more than ``graph.recorder_window_steps`` (nothing is dropped), closes the bag when the run
+ended and every per-step topic reached the last step (or after ``graph.timeout_s``), and
+announces the closed bag on ``/xy/recorder/done``. On SIGINT/SIGTERM it records an
+"aborted" run-end marker and closes the bag cleanly.
+
+Run: ``ros2 run xy_contour_control recorder --ros-args --params-file experiment.yaml
+-p bag.path:=runs/my_run``
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from rclpy.serialization import serialize_message
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import String
+
+from xy_interfaces_py import contract, ros
+from xy_interfaces_py.node_base import LockstepNode, main_for
+from xy_interfaces_py.parameters import ParamSpec, dump_params_file
+
+from .bag import BagWriter, stamp_ns
+
+BAG_PARAMETER = ParamSpec("bag.path", "", "directory of the new bag (default: "
+                          "xyc_<date>_<time> in the working directory)", read_only=True)
+ACK_EVERY = 50
+
+
+class RecorderNode(LockstepNode):
+    holds_bag = True
+
+    def __init__(self, bag_path: str | None = None, progress: bool = True,
+                 **kwargs: Any) -> None:
+        super().__init__("recorder", extra=[BAG_PARAMETER], **kwargs)
+        path = bag_path or str(self.local["bag.path"]) or time.strftime("xyc_%Y%m%d_%H%M%S")
+        depths = {t: ros.qos_for(t).depth for t in contract.RECORDED_TOPICS}
+        self.bag = BagWriter(path, depths, dump_params_file(self.values))
+        self.show_progress = progress
+        self.last_step = {t: -1 for t in contract.PER_STEP_TOPICS}
+        self.run_end_seen = False
+        self.ack_pub = self.create_publisher(Clock, contract.RECORDER_ACK, ros.STREAM_QOS)
+        self.done_pub = self.create_publisher(String, contract.RECORDER_DONE, ros.LATCHED_QOS)
+        self._acked = -1
+        self._started_at = 0.0
+        self._next_report = max(1, self.steps // 10)
+        for topic, msgtype in contract.RECORDED_TOPICS.items():
+            sub = self.create_subscription(
+                ros.MESSAGE_TYPES[msgtype], topic,
+                lambda data, topic=topic: self.on_message(topic, data), ros.qos_for(topic),
+                raw=True)
+            if topic != contract.RUN_END:
+                self.watch(sub)
+
+    def on_message(self, topic: str, data: bytes) -> None:
+        if self.bag.closed:
+            return
+        if topic == contract.CONFIG:
+            self.bag.write(topic, 0, data)
+            return
+        log_time = stamp_ns(data)
+        self.bag.write(topic, log_time, data)
+        if topic == contract.RUN_END:
+            self.run_end_seen = True
+        else:
+            step = log_time // self.period_ns
+            if step > self.last_step[topic]:
+                self.last_step[topic] = step
+            if topic == contract.STATE:
+                self.on_state_step(step)
+        self.maybe_close()
+
+    def on_state_step(self, step: int) -> None:
+        if step == 0:
+            self._started_at = time.monotonic()
+        self.progress = step + 1
+        if step - self._acked >= ACK_EVERY:
+            self._acked = step
+            self.ack_pub.publish(ros.clock_msg(step, self.period_ns))
+        if self.show_progress and step + 1 >= self._next_report:
+            rate = (step + 1) / max(time.monotonic() - self._started_at, 1e-9)
+            print(f"recorder: {step + 1}/{self.steps} steps, {rate:,.0f} steps/s",
+                  file=sys.stderr, flush=True)
+            self._next_report += max(1, self.steps // 10)
+
+    def maybe_close(self) -> None:
+        complete = all(s >= self.steps - 1 for s in self.last_step.values())
+        if self.run_end_seen and (complete or self.run_status == contract.RUN_ABORTED):
+            self.close()
+
+    def _housekeeping(self) -> None:
+        super()._housekeeping()
+        if self._run_end_at is not None and not self.bag.closed and (
+                time.monotonic() - self._run_end_at > self.timeout_s):
+            self.get_logger().error("run ended but some per-step topics are incomplete: "
+                                    f"{self.last_step}")
+            self.close()
+
+    def close(self) -> None:
+        if self.bag.closed:
+            return
+        self.bag.close()
+        self.done_pub.publish(String(data=str(self.bag.path)))
+        self.finished = True
+
+    def on_stop(self) -> None:
+        if not self.bag.closed:
+            if not self.run_end_seen:
+                step = max(self.last_step.values())
+                msg = ros.run_end(max(step, 0), self.period_ns, contract.RUN_ABORTED,
+                                  "recorder stopped by a signal", self.steps)
+                self.bag.write(contract.RUN_END, stamp_ns(serialize_message(msg)),
+                               serialize_message(msg))
+            self.close()
+        super().on_stop()
+
+
+def make_nodes(**kwargs: Any) -> Sequence[LockstepNode]:
+    return [RecorderNode(**kwargs)]
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return main_for(make_nodes, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,68 @@
+"""``trajectory_node``: streams the reference ``/xy/reference``, stamped k, up to
+``graph.lookahead_steps`` ahead of the plant (it follows ``/clock``), so that it stays off the
+critical path. The reference is sampled block by block exactly as the offline simulator does.
+
+Run: ``ros2 run xy_contour_control trajectory_node --ros-args --params-file experiment.yaml``
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from rosgraph_msgs.msg import Clock
+from trajectory_msgs.msg import JointTrajectory
+
+from xy_interfaces_py import contract, ros
+from xy_interfaces_py.node_base import LockstepNode, main_for
+
+from .config import ExperimentConfig
+from .trajectory import REFERENCE_CHUNK, reference_chunk
+
+
+class TrajectoryNode(LockstepNode):
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("trajectory_node", **kwargs)
+        self.config = ExperimentConfig(self.values)
+        self.trajectory = self.config.trajectory()
+        self.lookahead = int(self.local["graph.lookahead_steps"])  # type: ignore[arg-type]
+        self.pub = self.create_publisher(JointTrajectory, contract.REFERENCE, ros.STREAM_QOS)
+        self.watch(self.create_subscription(Clock, contract.CLOCK, self.on_clock,
+                                            ros.STREAM_QOS))
+        self.next_k = 0
+        self._chunk_start = -1
+        self._chunk: list[list[float]] = []
+        self.publish_until(self.lookahead - 1)
+
+    def on_clock(self, msg: Clock) -> None:
+        k = contract.header_step(msg, self.period_ns)
+        self.progress = k + 1
+        self.publish_until(k + self.lookahead)
+
+    def publish_until(self, last: int) -> None:
+        last = min(last, self.steps - 1)
+        while self.next_k <= last:
+            k = self.next_k
+            start = k - k % REFERENCE_CHUNK
+            if start != self._chunk_start:
+                s = reference_chunk(self.trajectory, start,
+                                    min(REFERENCE_CHUNK, self.steps - start), self.period_s)
+                self._chunk = [a.tolist() for a in (s.x, s.y, s.vx, s.vy, s.ax, s.ay)]
+                self._chunk_start = start
+            i = k - start
+            x, y, vx, vy, ax, ay = (c[i] for c in self._chunk)
+            self.pub.publish(ros.trajectory(k, self.period_ns, contract.AXES, (x, y), (vx, vy),
+                                            (ax, ay)))
+            self.next_k = k + 1
+
+
+def make_nodes(**kwargs: Any) -> Sequence[LockstepNode]:
+    return [TrajectoryNode(**kwargs)]
+
+
+def main(args: Sequence[str] | None = None) -> int:
+    return main_for(make_nodes, args)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
