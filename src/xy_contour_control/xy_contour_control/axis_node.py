@@ -46,6 +46,7 @@ class AxisNode(LockstepNode):
                                          contract.STATE_NAMES[config.controller]))
         self.delay = config.delay_steps
         self.pub = self.create_publisher(JointState, contract.COMMAND[self.axis], ros.STREAM_QOS)
+        self.msg = ros.JointStateBuilder(self.period_ns, self.state_names)
         self.refs: dict[int, tuple[float, float, float]] = {}
         self.states: dict[int, float] = {}
         self.comps: dict[int, Compensation] = {}
@@ -68,12 +69,12 @@ class AxisNode(LockstepNode):
             self.compute()
 
     def on_ref(self, msg: JointTrajectory) -> None:
-        k = contract.header_step(msg, self.period_ns)
-        if k >= self.next_k:
-            p = msg.points[0]
-            i = self.index
-            self.refs[k] = (p.positions[i], p.velocities[i], p.accelerations[i])
-            self.compute()
+        first = contract.header_step(msg, self.period_ns)
+        i = self.index
+        for j, p in enumerate(msg.points):
+            if first + j >= self.next_k:
+                self.refs[first + j] = (p.positions[i], p.velocities[i], p.accelerations[i])
+        self.compute()
 
     def on_comp(self, msg: JointTrajectory) -> None:
         k = contract.header_step(msg, self.period_ns)
@@ -100,8 +101,7 @@ class AxisNode(LockstepNode):
                 self.abort(str(trip))
                 return
             state = self.controller.state()
-            self.pub.publish(ros.joint_state(k, self.period_ns, self.state_names,
-                                             effort=(force, *state)))
+            self.pub.publish(self.msg(k, effort=(force, *state)))
             self.next_k = k + 1
             self.progress = self.next_k
 

@@ -178,6 +178,21 @@ def per_step(recorded: Recorded, topic: str, steps: int, period: int) -> list[An
     return out
 
 
+def reference_steps(recorded: Recorded, steps: int, period: int) -> list[Any]:
+    """The reference point of every step, from the windowed reference messages."""
+    out: list[Any] = [None] * steps
+    for msg in recorded.messages.get(contract.REFERENCE, []):
+        first = contract.header_step(msg, period)
+        for i, point in enumerate(msg.points):
+            if 0 <= first + i < steps and out[first + i] is None:
+                out[first + i] = point
+    missing = [k for k, m in enumerate(out) if m is None]
+    if missing:
+        raise BagError(f"{recorded.path}: {contract.REFERENCE} lacks {len(missing)} of {steps} "
+                       f"steps (first missing: {missing[0]})")
+    return out
+
+
 def trace_from_bag(path: str | Path) -> Any:
     """Rebuild the offline simulator's trace from a bag alone."""
     import numpy as np
@@ -187,10 +202,9 @@ def trace_from_bag(path: str | Path) -> Any:
     recorded = read_bag(path)
     config = config_from_bag(recorded)
     n, period = config.steps, contract.period_ns(config.period_s)
-    ref = per_step(recorded, contract.REFERENCE, n, period)
+    ref = reference_steps(recorded, n, period)
     state = per_step(recorded, contract.STATE, n, period)
     truth = per_step(recorded, contract.TRUTH, n, period)
-    load = per_step(recorded, contract.LOAD, n, period)
     comp = per_step(recorded, contract.COMPENSATION, n, period)
     cmd = {a: per_step(recorded, contract.COMMAND[a], n, period) for a in contract.AXES}
 
@@ -199,15 +213,15 @@ def trace_from_bag(path: str | Path) -> Any:
 
     raw: dict[str, Any] = {}
     for i, axis in enumerate(contract.AXES):
-        raw[f"ref_{axis}"] = col(m.points[0].positions[i] for m in ref)
-        raw[f"ref_v{axis}"] = col(m.points[0].velocities[i] for m in ref)
-        raw[f"ref_a{axis}"] = col(m.points[0].accelerations[i] for m in ref)
+        raw[f"ref_{axis}"] = col(p.positions[i] for p in ref)
+        raw[f"ref_v{axis}"] = col(p.velocities[i] for p in ref)
+        raw[f"ref_a{axis}"] = col(p.accelerations[i] for p in ref)
         raw[f"meas_{axis}"] = col(m.position[i] for m in state)
         raw[f"true_{axis}"] = col(m.position[i] for m in truth)
         raw[f"vel_{axis}"] = col(m.velocity[i] for m in truth)
         raw[f"{axis}_force_n"] = col(m.effort[i] for m in truth)
-        raw[f"{axis}_load_n"] = col(m.effort[i] for m in load)
-        raw[f"{axis}_added_mass_kg"] = col(m.position[i] for m in load)
+        raw[f"{axis}_load_n"] = col(m.effort[2 + i] for m in truth)
+        raw[f"{axis}_added_mass_kg"] = col(m.position[2 + i] for m in truth)
         raw[f"cmd_{axis}"] = col(m.effort[0] for m in cmd[axis])
         for j in range(3):
             raw[f"{axis}_state{j}"] = col(m.effort[1 + j] for m in cmd[axis])

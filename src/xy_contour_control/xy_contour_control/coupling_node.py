@@ -28,6 +28,8 @@ class CouplingNode(LockstepNode):
         config = ExperimentConfig(self.values)
         self.law = CouplingLaw(config.controller, config.coupling_gains())
         self.pub = self.create_publisher(JointTrajectory, contract.COMPENSATION, ros.STREAM_QOS)
+        self.msg = ros.TrajectoryBuilder(self.period_ns, (*contract.AXES,
+                                                          contract.CONTOUR_JOINT))
         self.refs: dict[int, contract.Reference] = {}
         self.states: dict[int, tuple[float, float]] = {}
         self.next_k = 0
@@ -37,10 +39,11 @@ class CouplingNode(LockstepNode):
                                             ros.STREAM_QOS))
 
     def on_ref(self, msg: JointTrajectory) -> None:
-        k = contract.header_step(msg, self.period_ns)
-        if k >= self.next_k:
-            self.refs[k] = contract.parse_reference(msg)
-            self.compute()
+        first, refs = contract.parse_references(msg, self.period_ns)
+        for i, ref in enumerate(refs):
+            if first + i >= self.next_k:
+                self.refs[first + i] = ref
+        self.compute()
 
     def on_state(self, msg: JointState) -> None:
         k = contract.header_step(msg, self.period_ns)
@@ -54,9 +57,8 @@ class CouplingNode(LockstepNode):
             r = self.refs.pop(k)
             mx, my = self.states.pop(k)
             eps, cx, cy = self.law.step(r.x, r.y, r.vx, r.vy, mx, my)
-            self.pub.publish(ros.trajectory(
-                k, self.period_ns, (*contract.AXES, contract.CONTOUR_JOINT),
-                (cx[0], cy[0], eps), (cx[1], cy[1], 0.0), (cx[2], cy[2], 0.0)))
+            self.pub.publish(self.msg(k, [((cx[0], cy[0], eps), (cx[1], cy[1], 0.0),
+                                           (cx[2], cy[2], 0.0))]))
             self.next_k = k + 1
             self.progress = self.next_k
 

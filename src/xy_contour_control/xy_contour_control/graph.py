@@ -87,7 +87,7 @@ def run_single_process(config: ExperimentConfig, bag: str | Path,
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    from xy_interfaces_py.node_base import StopFlag, spin_nodes
+    from xy_interfaces_py.node_base import StopFlag, share_time_source, spin_nodes
     from xy_plant_sim.plant_node import PlantNode
 
     from .axis_node import AxisNode
@@ -112,6 +112,7 @@ def run_single_process(config: ExperimentConfig, bag: str | Path,
         nodes.append(AxisNode(axis="x", **_copy(kw)))
         nodes.append(AxisNode(axis="y", **_copy(kw)))
         nodes.append(PlantNode(**_copy(kw)))
+        share_time_source(nodes)
         spin_nodes(nodes, stop)
         failures = [n.failure for n in nodes if n.failure]
         if failures and not stop():

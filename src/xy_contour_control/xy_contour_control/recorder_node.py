@@ -43,7 +43,9 @@ class RecorderNode(LockstepNode):
         depths = {t: ros.qos_for(t).depth for t in contract.RECORDED_TOPICS}
         self.bag = BagWriter(path, depths, dump_params_file(self.values))
         self.show_progress = progress
-        self.last_step = {t: -1 for t in contract.PER_STEP_TOPICS}
+        self.last_step = {t: -1 for t in (*contract.PER_STEP_TOPICS, contract.REFERENCE)}
+        self.final_step = {t: self.steps - 1 for t in self.last_step}
+        self.final_step[contract.REFERENCE] = contract.last_reference_stamp(self.steps)
         self.run_end_seen = False
         self.ack_pub = self.create_publisher(Clock, contract.RECORDER_ACK, ros.STREAM_QOS)
         self.done_pub = self.create_publisher(String, contract.RECORDER_DONE, ros.LATCHED_QOS)
@@ -90,7 +92,7 @@ class RecorderNode(LockstepNode):
             self._next_report += max(1, self.steps // 10)
 
     def maybe_close(self) -> None:
-        complete = all(s >= self.steps - 1 for s in self.last_step.values())
+        complete = all(s >= self.final_step[t] for t, s in self.last_step.items())
         if self.run_end_seen and (complete or self.run_status == contract.RUN_ABORTED):
             self.close()
 

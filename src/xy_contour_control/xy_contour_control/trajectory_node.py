@@ -1,6 +1,7 @@
-"""``trajectory_node``: streams the reference ``/xy/reference``, stamped k, up to
-``graph.lookahead_steps`` ahead of the plant (it follows ``/clock``), so that it stays off the
-critical path. The reference is sampled block by block exactly as the offline simulator does.
+"""``trajectory_node``: streams the reference ``/xy/reference`` in windows of
+``REFERENCE_POINTS`` steps, up to ``graph.lookahead_steps`` ahead of the plant (it follows
+``/clock``), so that it stays off the critical path. The reference is sampled block by block
+exactly as the offline simulator does.
 
 Run: ``ros2 run xy_contour_control trajectory_node --ros-args --params-file experiment.yaml``
 """
@@ -27,6 +28,7 @@ class TrajectoryNode(LockstepNode):
         self.trajectory = self.config.trajectory()
         self.lookahead = int(self.local["graph.lookahead_steps"])  # type: ignore[arg-type]
         self.pub = self.create_publisher(JointTrajectory, contract.REFERENCE, ros.STREAM_QOS)
+        self.msg = ros.TrajectoryBuilder(self.period_ns, contract.AXES)
         self.watch(self.create_subscription(Clock, contract.CLOCK, self.on_clock,
                                             ros.STREAM_QOS))
         self.next_k = 0
@@ -40,8 +42,8 @@ class TrajectoryNode(LockstepNode):
         self.publish_until(k + self.lookahead)
 
     def publish_until(self, last: int) -> None:
-        last = min(last, self.steps - 1)
-        while self.next_k <= last:
+        """Publish every window whose first step is at most ``last``."""
+        while self.next_k <= min(last, self.steps - 1):
             k = self.next_k
             start = k - k % REFERENCE_CHUNK
             if start != self._chunk_start:
@@ -49,11 +51,12 @@ class TrajectoryNode(LockstepNode):
                                     min(REFERENCE_CHUNK, self.steps - start), self.period_s)
                 self._chunk = [a.tolist() for a in (s.x, s.y, s.vx, s.vy, s.ax, s.ay)]
                 self._chunk_start = start
-            i = k - start
-            x, y, vx, vy, ax, ay = (c[i] for c in self._chunk)
-            self.pub.publish(ros.trajectory(k, self.period_ns, contract.AXES, (x, y), (vx, vy),
-                                            (ax, ay)))
-            self.next_k = k + 1
+            count = min(contract.REFERENCE_POINTS, self.steps - k)
+            x, y, vx, vy, ax, ay = self._chunk
+            points = [((x[i], y[i]), (vx[i], vy[i]), (ax[i], ay[i]))
+                      for i in range(k - start, k - start + count)]
+            self.pub.publish(self.msg(k, points))
+            self.next_k = k + count
 
 
 def make_nodes(**kwargs: Any) -> Sequence[LockstepNode]:

@@ -11,12 +11,15 @@ nanoseconds. Standard messages only, chosen so that a ROS user reading a topic u
 * ``/clock`` (``rosgraph_msgs/msg/Clock``): sim time of the step the plant is at.
 * ``/xy/state`` (``sensor_msgs/msg/JointState``): name [x, y]; position = encoder readings [m]
   at step k.
-* ``/xy/plant/truth`` (``sensor_msgs/msg/JointState``): name [x, y]; position, velocity = the
-  true state at t_k [m, m/s]; effort = the motor force applied over step k [N].
-* ``/xy/plant/load`` (``sensor_msgs/msg/JointState``): name [x, y]; effort = external load force
-  over step k [N]; position = added moving mass [kg].
-* ``/xy/reference`` (``trajectory_msgs/msg/JointTrajectory``): joint_names [x, y]; one point with
-  the positions, velocities and accelerations of the reference at t_k.
+* ``/xy/plant/truth`` (``sensor_msgs/msg/JointState``): name [x, y, x_load, y_load]; for x and
+  y: position, velocity = the true state at t_k [m, m/s], effort = the motor force applied over
+  step k [N]; for x_load and y_load: effort = the external load force over step k [N],
+  position = the load mass riding on the mover [kg], velocity 0.
+* ``/xy/reference`` (``trajectory_msgs/msg/JointTrajectory``): joint_names [x, y]; stamped
+  t_k, it holds the reference of steps k .. k + REFERENCE_POINTS - 1 (k a multiple of
+  REFERENCE_POINTS; fewer points at the end of the run): point i has time_from_start = i T and
+  the positions, velocities and accelerations at t_{k+i}. Streaming the reference in windows
+  keeps it off the critical path at a sixteenth of the messages.
 * ``/xy/compensation`` (``trajectory_msgs/msg/JointTrajectory``): joint_names [x, y,
   contour_error]; one point: positions = [dp_x, dp_y, eps] [m], velocities = [dv_x, dv_y, 0]
   [m/s], accelerations = [da_x, da_y, 0] [m/s^2], computed from step k.
@@ -42,7 +45,6 @@ from .errors import InputError
 CLOCK = "/clock"
 STATE = "/xy/state"
 TRUTH = "/xy/plant/truth"
-LOAD = "/xy/plant/load"
 REFERENCE = "/xy/reference"
 COMPENSATION = "/xy/compensation"
 COMMAND = {"x": "/xy/x/command", "y": "/xy/y/command"}
@@ -60,7 +62,6 @@ RECORDED_TOPICS: dict[str, str] = {
     CLOCK: "rosgraph_msgs/msg/Clock",
     STATE: "sensor_msgs/msg/JointState",
     TRUTH: "sensor_msgs/msg/JointState",
-    LOAD: "sensor_msgs/msg/JointState",
     REFERENCE: "trajectory_msgs/msg/JointTrajectory",
     COMPENSATION: "trajectory_msgs/msg/JointTrajectory",
     COMMAND["x"]: "sensor_msgs/msg/JointState",
@@ -70,8 +71,10 @@ RECORDED_TOPICS: dict[str, str] = {
 }
 
 #: Topics carrying one message per step (stamped k for k = 0 .. steps - 1).
-PER_STEP_TOPICS = (CLOCK, STATE, TRUTH, LOAD, REFERENCE, COMPENSATION, COMMAND["x"],
-                   COMMAND["y"])
+PER_STEP_TOPICS = (CLOCK, STATE, TRUTH, COMPENSATION, COMMAND["x"], COMMAND["y"])
+#: Steps per reference message.
+REFERENCE_POINTS = 16
+TRUTH_NAMES = ("x", "y", "x_load", "y_load")
 
 #: The controller-state names carried in a command message, per controller.
 STATE_NAMES = {
@@ -125,10 +128,19 @@ class Reference:
     ay: float
 
 
-def parse_reference(msg: Any) -> Reference:
-    p = msg.points[0]
-    return Reference(p.positions[0], p.positions[1], p.velocities[0], p.velocities[1],
-                     p.accelerations[0], p.accelerations[1])
+def parse_references(msg: Any, period: int) -> tuple[int, list[Reference]]:
+    """``(first step, references)`` of a reference message."""
+    first = header_step(msg, period)
+    refs = []
+    for p in msg.points:
+        refs.append(Reference(p.positions[0], p.positions[1], p.velocities[0], p.velocities[1],
+                              p.accelerations[0], p.accelerations[1]))
+    return first, refs
+
+
+def last_reference_stamp(steps: int) -> int:
+    """Step of the stamp of the last reference message of a run of ``steps`` steps."""
+    return (steps - 1) - (steps - 1) % REFERENCE_POINTS
 
 
 def parse_state(msg: Any) -> tuple[float, float]:

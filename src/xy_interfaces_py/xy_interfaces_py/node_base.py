@@ -216,6 +216,22 @@ class LockstepNode(Node):
         self.end_run(contract.RUN_ABORTED, reason, self.progress)
 
 
+def share_time_source(nodes: Sequence[Node]) -> None:
+    """Nodes in one process need one ``/clock`` subscription, not one each: detach the time
+    sources of all but the first node and drive every node's clock from the first one. Each
+    node keeps ``use_sim_time: true`` and a sim-time clock. (This uses rclpy's per-node
+    ``_time_source``; without it, the nodes simply keep their own subscriptions.)"""
+    source = getattr(nodes[0], "_time_source", None) if nodes else None
+    if source is None or not source.ros_time_is_active:
+        return
+    for node in nodes[1:]:
+        own = getattr(node, "_time_source", None)
+        if own is None or not own.ros_time_is_active:
+            continue
+        own.detach_node()
+        source.attach_clock(node.get_clock())
+
+
 def spin_nodes(nodes: Sequence[LockstepNode], stop: Callable[[], bool] = lambda: False) -> None:
     """Spin ``nodes`` on one EventsExecutor until all are finished. When ``stop()`` turns
     true (a signal), every node's :meth:`LockstepNode.on_stop` runs and the loop ends after

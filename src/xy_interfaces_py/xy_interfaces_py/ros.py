@@ -54,29 +54,65 @@ def clock_msg(step: int, period: int) -> Clock:
     return Clock(clock=time_msg(step, period))
 
 
-def joint_state(step: int, period: int, names: Sequence[str], position: Sequence[float] = (),
-                velocity: Sequence[float] = (), effort: Sequence[float] = ()) -> JointState:
-    msg = JointState()
-    msg.header.stamp = time_msg(step, period)
-    msg.name = list(names)
-    msg.position = list(position)
-    msg.velocity = list(velocity)
-    msg.effort = list(effort)
-    return msg
+class ClockBuilder:
+    """Fills one reused Clock message (publishing copies it, so reuse is safe and cheaper
+    than building nested messages every step)."""
+
+    def __init__(self, period: int) -> None:
+        self.period = period
+        self.msg = Clock()
+
+    def __call__(self, step: int) -> Clock:
+        stamp = self.msg.clock
+        stamp.sec, stamp.nanosec = contract.stamp_of(step, self.period)
+        return self.msg
 
 
-def trajectory(step: int, period: int, names: Sequence[str], positions: Sequence[float],
-               velocities: Sequence[float], accelerations: Sequence[float]) -> JointTrajectory:
-    msg = JointTrajectory()
-    msg.header.stamp = time_msg(step, period)
-    msg.joint_names = list(names)
-    point = JointTrajectoryPoint()
-    point.positions = list(positions)
-    point.velocities = list(velocities)
-    point.accelerations = list(accelerations)
-    point.time_from_start = Duration(sec=0, nanosec=0)
-    msg.points = [point]
-    return msg
+class JointStateBuilder:
+    """Fills one reused JointState with fixed names."""
+
+    def __init__(self, period: int, names: Sequence[str]) -> None:
+        self.period = period
+        self.msg = JointState()
+        self.msg.name = list(names)
+
+    def __call__(self, step: int, position: Sequence[float] = (),
+                 velocity: Sequence[float] = (), effort: Sequence[float] = ()) -> JointState:
+        msg = self.msg
+        stamp = msg.header.stamp
+        stamp.sec, stamp.nanosec = contract.stamp_of(step, self.period)
+        msg.position = position
+        msg.velocity = velocity
+        msg.effort = effort
+        return msg
+
+
+class TrajectoryBuilder:
+    """Fills one reused JointTrajectory with fixed joint names."""
+
+    def __init__(self, period: int, names: Sequence[str]) -> None:
+        self.period = period
+        self.msg = JointTrajectory()
+        self.msg.joint_names = list(names)
+        self._points: list[JointTrajectoryPoint] = []
+
+    def __call__(self, step: int, points: Sequence[tuple[Sequence[float], Sequence[float],
+                                                          Sequence[float]]]) -> JointTrajectory:
+        msg = self.msg
+        stamp = msg.header.stamp
+        stamp.sec, stamp.nanosec = contract.stamp_of(step, self.period)
+        while len(self._points) < len(points):
+            point = JointTrajectoryPoint()
+            offset = len(self._points) * self.period
+            point.time_from_start = Duration(sec=offset // 1_000_000_000,
+                                             nanosec=offset % 1_000_000_000)
+            self._points.append(point)
+        for point, (positions, velocities, accelerations) in zip(self._points, points):
+            point.positions = positions
+            point.velocities = velocities
+            point.accelerations = accelerations
+        msg.points = self._points[:len(points)]
+        return msg
 
 
 def run_end(step: int, period: int, status: str, reason: str, steps: int) -> DiagnosticArray:

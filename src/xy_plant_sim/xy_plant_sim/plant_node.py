@@ -2,7 +2,7 @@
 
 Step k: publish ``/clock`` = t_k and the encoder readings ``/xy/state`` stamped k; wait for
 both axis commands stamped k; integrate to t_{k+1}; publish ``/xy/plant/truth`` and
-``/xy/plant/load`` stamped k. After the last step it publishes the run-end marker. It starts
+stamped k. After the last step it publishes the run-end marker. It starts
 once every node named in ``graph.expect`` announced itself, and never runs more than
 ``graph.recorder_window_steps`` ahead of the recorder's acknowledgements.
 
@@ -42,7 +42,9 @@ class PlantNode(LockstepNode):
         self.clock_pub = self.create_publisher(Clock, contract.CLOCK, ros.STREAM_QOS)
         self.state_pub = self.create_publisher(JointState, contract.STATE, ros.STREAM_QOS)
         self.truth_pub = self.create_publisher(JointState, contract.TRUTH, ros.STREAM_QOS)
-        self.load_pub = self.create_publisher(JointState, contract.LOAD, ros.STREAM_QOS)
+        self.clock_msg = ros.ClockBuilder(self.period_ns)
+        self.state_msg = ros.JointStateBuilder(self.period_ns, contract.AXES)
+        self.truth_msg = ros.JointStateBuilder(self.period_ns, contract.TRUTH_NAMES)
         config_pub = self.create_publisher(String, contract.CONFIG, ros.LATCHED_QOS)
         config_pub.publish(String(data=dump_params_file(self.values)))
         for axis in contract.AXES:
@@ -95,14 +97,11 @@ class PlantNode(LockstepNode):
                 self.abort(f"plant: non-finite command at step {k}: x {fx!r}, y {fy!r}")
                 return
             ax, ay = self.plant.axes
-            truth = (ax.position_m, ay.position_m, ax.velocity_mps, ay.velocity_mps)
+            px, py, vx, vy = ax.position_m, ay.position_m, ax.velocity_mps, ay.velocity_mps
             self.plant.step(fx, fy, k * self.period_s, self.period_s)
             (lx, ly), (mx, my) = self.plant.load_force_n, self.plant.added_mass_kg
-            self.truth_pub.publish(ros.joint_state(k, self.period_ns, contract.AXES,
-                                                   truth[:2], truth[2:],
-                                                   (ax.force_n, ay.force_n)))
-            self.load_pub.publish(ros.joint_state(k, self.period_ns, contract.AXES,
-                                                  (mx, my), (), (lx, ly)))
+            self.truth_pub.publish(self.truth_msg(k, (px, py, mx, my), (vx, vy, 0.0, 0.0),
+                                                  (ax.force_n, ay.force_n, lx, ly)))
             self.k = k + 1
             self.progress = self.k
             if self.k == self.steps:
@@ -112,9 +111,8 @@ class PlantNode(LockstepNode):
 
     def publish_step(self) -> None:
         k = self.k
-        self.clock_pub.publish(ros.clock_msg(k, self.period_ns))
-        mx, my = self.plant.measured()
-        self.state_pub.publish(ros.joint_state(k, self.period_ns, contract.AXES, (mx, my)))
+        self.clock_pub.publish(self.clock_msg(k))
+        self.state_pub.publish(self.state_msg(k, self.plant.measured()))
 
 
 def make_nodes(**kwargs: Any) -> Sequence[LockstepNode]:
