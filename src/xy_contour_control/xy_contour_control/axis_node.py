@@ -25,7 +25,8 @@ from xy_interfaces_py.parameters import ParamSpec
 from .config import ExperimentConfig
 from .coupling import ZERO, Compensation
 
-AXIS_PARAMETER = ParamSpec("axis", "x", "the axis this node controls", choices=contract.AXES,
+AXIS_PARAMETER = ParamSpec("axis", "x", "the axis this node controls (quote it: YAML reads a "
+                           "bare y as true; -p axis:=\"'y'\")", choices=contract.AXES,
                            read_only=True)
 
 

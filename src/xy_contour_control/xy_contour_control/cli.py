@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import yaml
+from xy_interfaces_py.contract import ensure_ros_environment
 from xy_interfaces_py.errors import InputError, XycError
 from xy_interfaces_py.experiment import CASES, CONTROLLERS, PARAMETERS, TRAJECTORIES
 from xy_interfaces_py.parameters import dump_params_file
@@ -178,6 +179,77 @@ def cmd_table3(args: argparse.Namespace) -> int:
     return 0
 
 
+def _default_bag(config: ExperimentConfig) -> str:
+    stamp = time.strftime("%Y%m%d_%H%M%S")
+    return str(Path("runs") / f"{stamp}_{config.controller}_case{config.case}")
+
+
+def _first_difference(a: dict, b: dict) -> str | None:  # type: ignore[type-arg]
+    import numpy as np
+
+    from .simulator import TRACE_COLUMNS
+
+    for name in TRACE_COLUMNS:
+        if not np.array_equal(a[name], b[name]):
+            k = int(np.flatnonzero(a[name] != b[name])[0])
+            return f"{name} at step {k}: {a[name][k]!r} != {b[name][k]!r}"
+    return None
+
+
+def cmd_graph(args: argparse.Namespace) -> int:
+    from .bag import trace_from_bag
+    from .graph import run_multi_process, run_single_process
+
+    _check_writable(args.json)
+    config = _config_from(args)
+    bag = Path(args.bag or _default_bag(config))
+    if bag.exists():
+        raise InputError(f"bag {bag} exists already; choose another --bag")
+    bag.parent.mkdir(parents=True, exist_ok=True)
+    mode = "single process" if args.single_process else "one process per node"
+    print(f"graph: {config.controller} case {config.case} {config['experiment.trajectory']}, "
+          f"{config.steps} steps, {mode}, bag {bag}", file=sys.stderr)
+    started = time.perf_counter()
+    if args.single_process:
+        run_single_process(config, bag, args.domain_id)
+    else:
+        run_multi_process(config, bag, args.domain_id)
+    wall = time.perf_counter() - started
+    print(f"graph: {config.steps} steps in {wall:.1f} s ({config.steps / wall:,.0f} steps/s "
+          "with start-up)", file=sys.stderr)
+    trace = trace_from_bag(bag)
+    result = trace.metrics()
+    print(_format_metrics(result))
+    if args.compare_offline:
+        from .simulator import simulate
+
+        difference = _first_difference(trace.data, simulate(config).data)
+        if difference:
+            print(f"offline comparison: DIFFERENT, first at {difference}")
+            return 1
+        print("offline comparison: the bag's trace equals xyc sim's, every sample of every "
+              "signal")
+    if args.json:
+        _write_json(args.json, result)
+    return 0
+
+
+def cmd_score(args: argparse.Namespace) -> int:
+    from .bag import trace_from_bag
+
+    _check_writable(args.json)
+    _check_writable(args.trace)
+    trace = trace_from_bag(args.bag)
+    window = tuple(args.window) if args.window else None
+    result = trace.metrics(window)  # type: ignore[arg-type]
+    print(_format_metrics(result))
+    if args.json:
+        _write_json(args.json, result)
+    if args.trace:
+        trace.write(args.trace)
+    return 0
+
+
 def cmd_config(args: argparse.Namespace) -> int:
     values = load_config(args.config).values if args.config else PARAMETERS.defaults()
     text = dump_params_file(values, PARAMETERS)
@@ -204,6 +276,25 @@ def build_parser() -> argparse.ArgumentParser:
     table3.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     table3.add_argument("--json", metavar="OUT", help="write the list of metrics objects")
     table3.set_defaults(func=cmd_table3)
+    graph = sub.add_parser("graph", help="run the experiment as the ROS 2 node graph, record "
+                           "a bag and score it")
+    _add_experiment_options(graph)
+    graph.add_argument("--bag", metavar="DIR", help="bag directory to create (default: "
+                       "runs/<date>_<time>_<controller>_case<case>)")
+    graph.add_argument("--json", metavar="OUT", help="write the metrics (xyc.metrics/1)")
+    graph.add_argument("--single-process", action="store_true",
+                       help="every node in this process on one executor")
+    graph.add_argument("--domain-id", type=int, metavar="N",
+                       help="ROS_DOMAIN_ID (default: a fresh one per run)")
+    graph.add_argument("--compare-offline", action="store_true",
+                       help="also run xyc sim and check the bag's trace equals it exactly")
+    graph.set_defaults(func=cmd_graph)
+    score = sub.add_parser("score", help="score a recorded bag (directory or .mcap)")
+    score.add_argument("bag", metavar="BAG")
+    score.add_argument("--json", metavar="OUT")
+    score.add_argument("--trace", metavar="OUT")
+    score.add_argument("--window", nargs=2, type=float, metavar=("T0", "T1"))
+    score.set_defaults(func=cmd_score)
     config = sub.add_parser("config", help="print the parameters (defaults or a file's) "
                             "as a commented params file")
     config.add_argument("--config", metavar="FILE")
@@ -215,6 +306,7 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    ensure_ros_environment()
     try:
         return int(args.func(args))
     except XycError as exc:

@@ -19,6 +19,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from xy_interfaces_py.contract import ensure_ros_environment
 from xy_interfaces_py.errors import InputError, SafetyTrip
 from xy_interfaces_py.parameters import dump_params_file
 
@@ -29,8 +30,8 @@ NODES: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("xy_contour_control", "recorder", ()),
     ("xy_contour_control", "trajectory_node", ()),
     ("xy_contour_control", "coupling_node", ()),
-    ("xy_contour_control", "axis_node", ("-p", "axis:=x", "-r", "__node:=axis_x")),
-    ("xy_contour_control", "axis_node", ("-p", "axis:=y", "-r", "__node:=axis_y")),
+    ("xy_contour_control", "axis_node", ("-p", "axis:='x'", "-r", "__node:=axis_x")),
+    ("xy_contour_control", "axis_node", ("-p", "axis:='y'", "-r", "__node:=axis_y")),
     ("xy_plant_sim", "plant_node", ()),
 )
 
@@ -41,11 +42,9 @@ def pick_domain_id() -> int:
 
 
 def ros_environment(domain_id: int) -> dict[str, str]:
-    env = dict(os.environ)
+    env = ensure_ros_environment(dict(os.environ))
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["ROS_DOMAIN_ID"] = str(domain_id)
-    env.setdefault("HOME", tempfile.gettempdir())
-    env.setdefault("AMENT_PREFIX_PATH", sys.prefix)
     env.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     return env
 
@@ -96,8 +95,7 @@ def run_single_process(config: ExperimentConfig, bag: str | Path,
     from .trajectory_node import TrajectoryNode
 
     env = ros_environment(domain_id if domain_id is not None else pick_domain_id())
-    for key in ("ROS_AUTOMATIC_DISCOVERY_RANGE", "ROS_DOMAIN_ID"):
-        os.environ[key] = env[key]
+    os.environ.update(env)
     context = rclpy.Context()
     rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)
     overrides = parameter_overrides(config.values)
@@ -154,7 +152,7 @@ def run_multi_process(config: ExperimentConfig, bag: str | Path, domain_id: int 
             procs.append((label, subprocess.Popen(args, env=env)))
         deadline = time.monotonic() + timeout_s
         try:
-            while any(p.poll() is None for _, p in procs):
+            while [p.poll() for _, p in procs].count(None):
                 if time.monotonic() > deadline:
                     raise SafetyTrip("graph", f"the run did not end within {timeout_s:g} s")
                 failed = [(lbl, p.returncode) for lbl, p in procs

@@ -87,6 +87,24 @@ RUN_COMPLETE = "complete"
 RUN_ABORTED = "aborted"
 
 
+def ensure_ros_environment(environ: dict[str, str] | None = None) -> dict[str, str]:
+    """Fill what the ROS 2 wheels need and the project's loopback rule, where unset:
+    ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, ``AMENT_PREFIX_PATH`` = this environment's
+    prefix, and a log directory (``ROS_LOG_DIR``) when there is no ``HOME``. Changes
+    ``os.environ`` unless a mapping is given; returns it."""
+    import os
+    import sys
+    import tempfile
+
+    env = os.environ if environ is None else environ
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if not env.get("AMENT_PREFIX_PATH"):
+        env["AMENT_PREFIX_PATH"] = sys.prefix
+    if not env.get("HOME") and not env.get("ROS_LOG_DIR"):
+        env["ROS_LOG_DIR"] = os.path.join(tempfile.gettempdir(), "xyc_ros_log")
+    return env  # type: ignore[return-value]
+
+
 def period_ns(period_s: float) -> int:
     """The control period in integer nanoseconds; refuses periods that are not whole ns."""
     ns = round(period_s * 1e9)

@@ -234,24 +234,38 @@ def share_time_source(nodes: Sequence[Node]) -> None:
 
 def spin_nodes(nodes: Sequence[LockstepNode], stop: Callable[[], bool] = lambda: False) -> None:
     """Spin ``nodes`` on one EventsExecutor until all are finished. When ``stop()`` turns
-    true (a signal), every node's :meth:`LockstepNode.on_stop` runs and the loop ends after
-    a short grace time that lets the run-end marker go out."""
+    true (a signal), every node's :meth:`LockstepNode.on_stop` runs and the spin ends after
+    a short grace time that lets the run-end marker go out.
+
+    The executor dispatches in C++ until a future completes; a steady 20 ms timer checks
+    whether it should (the EventsExecutor does not see signals itself)."""
     from rclpy.experimental import EventsExecutor
+    from rclpy.task import Future
 
     executor = EventsExecutor(context=nodes[0].context)
     for node in nodes:
         executor.add_node(node)
-    deadline: float | None = None
+    done = Future()
+    deadline: list[float] = []
+
+    def check() -> None:
+        if done.done():
+            return
+        if all(node.finished for node in nodes):
+            done.set_result(True)
+        elif not deadline and stop():
+            for node in nodes:
+                node.on_stop()
+            deadline.append(time.monotonic() + GRACE_S)
+        elif deadline and time.monotonic() > deadline[0]:
+            done.set_result(False)
+
+    timer = nodes[0].create_timer(0.02, check, clock=nodes[0].steady)
     try:
-        while not all(node.finished for node in nodes):
-            executor.spin_once(timeout_sec=0.05)
-            if deadline is None and stop():
-                for node in nodes:
-                    node.on_stop()
-                deadline = time.monotonic() + GRACE_S
-            if deadline is not None and time.monotonic() > deadline:
-                break
+        while not done.done():  # with a timeout: the untimed call can block in rclpy 7.1
+            executor.spin_until_future_complete(done, timeout_sec=0.5)
     finally:
+        nodes[0].destroy_timer(timer)
         for node in nodes:
             executor.remove_node(node)
         executor.shutdown()
@@ -281,6 +295,7 @@ def main_for(make_nodes: Callable[[], Sequence[LockstepNode]],
              args: Sequence[str] | None = None) -> int:
     """Console-script body: init rclpy, build the node(s), spin, map errors to one line."""
     argv = list(sys.argv if args is None else args)
+    contract.ensure_ros_environment()
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopFlag()
     nodes: Sequence[LockstepNode] = ()
