@@ -2,9 +2,14 @@
 
 from __future__ import annotations
 
+import itertools
+import os
+
 import pytest
 from hypothesis import HealthCheck, settings
+
 from xy_contour_control.config import ExperimentConfig, load_config
+from xy_interfaces_py.contract import ensure_ros_environment
 
 settings.register_profile("xyc", deadline=None, derandomize=True,
                           suppress_health_check=[HealthCheck.too_slow])
@@ -22,3 +27,24 @@ def short_config(duration_s: float = 0.5, **overrides: object) -> ExperimentConf
 @pytest.fixture
 def make_config():  # type: ignore[no-untyped-def]
     return short_config
+
+
+# --- ROS: loopback only, a domain of our own per test session --------------------------------
+os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+ensure_ros_environment()
+_DOMAIN_BASE = 1 + (os.getpid() * 7) % 60
+_domains = itertools.count()
+
+
+@pytest.fixture
+def domain_id() -> int:
+    """A ROS domain id not used by any other test of this session (1-100)."""
+    return 1 + (_DOMAIN_BASE + next(_domains)) % 100
+
+
+def have_rclpy() -> bool:
+    try:
+        import rclpy  # noqa: F401
+    except ImportError:
+        return False
+    return True

@@ -5,6 +5,7 @@ import os
 from pathlib import Path
 
 import pytest
+
 from xy_contour_control.cli import format_table3, main
 
 

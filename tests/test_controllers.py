@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+
 from xy_contour_control.cascade import CascadeAxisController, CascadeGains
 from xy_contour_control.config import load_config
 from xy_contour_control.ladrc import LadrcAxisController, LadrcGains

@@ -10,9 +10,10 @@ import math
 
 import numpy as np
 import pytest
-import xy_contour_control.simulator as simulator
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+import xy_contour_control.simulator as simulator
 from xy_contour_control.coupling import CouplingGains, CouplingLaw
 
 from .conftest import short_config

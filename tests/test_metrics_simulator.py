@@ -5,6 +5,7 @@ import math
 
 import numpy as np
 import pytest
+
 from xy_contour_control.metrics import max_rms_um, score
 from xy_contour_control.simulator import TRACE_COLUMNS, simulate
 from xy_interfaces_py.errors import InputError

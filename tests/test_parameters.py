@@ -2,6 +2,7 @@ import math
 from pathlib import Path
 
 import pytest
+
 from xy_contour_control.config import DEFAULT_CONFIG, PARAMETERS, load_config
 from xy_interfaces_py.errors import ConfigError, InputError
 from xy_interfaces_py.parameters import (

@@ -6,6 +6,7 @@ from dataclasses import replace
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+
 from xy_contour_control.config import load_config
 from xy_contour_control.simulator import simulate
 from xy_interfaces_py.errors import ConfigError, InputError

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
+
 from xy_contour_control.contour import contour_error_estimate, normal, true_contour_error
 from xy_contour_control.trajectory import Circle, Clover, Line
 

@@ -36,8 +36,14 @@ def stamp_ns(data: bytes | memoryview) -> int:
 
 
 def _qos(reliable: bool, transient: bool, depth: int) -> Any:
-    from rosbags.interfaces import (Qos, QosDurability, QosHistory, QosLiveliness,
-                                    QosReliability, QosTime)
+    from rosbags.interfaces import (
+        Qos,
+        QosDurability,
+        QosHistory,
+        QosLiveliness,
+        QosReliability,
+        QosTime,
+    )
 
     forever = QosTime(*_INFINITE)
     return Qos(QosHistory.KEEP_LAST, depth,

@@ -15,6 +15,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import yaml
+
 from xy_interfaces_py.contract import ensure_ros_environment
 from xy_interfaces_py.errors import InputError, XycError
 from xy_interfaces_py.experiment import CASES, CONTROLLERS, PARAMETERS, TRAJECTORIES
@@ -251,7 +252,9 @@ def cmd_score(args: argparse.Namespace) -> int:
 
 
 def cmd_config(args: argparse.Namespace) -> int:
-    values = load_config(args.config).values if args.config else PARAMETERS.defaults()
+    custom = args.config or args.set or any(getattr(args, o) is not None for o in
+                                            ("controller", "case", "trajectory", "duration"))
+    values = _config_from(args).values if custom else PARAMETERS.defaults()
     text = dump_params_file(values, PARAMETERS)
     if args.output:
         _check_writable(args.output)
@@ -295,9 +298,9 @@ def build_parser() -> argparse.ArgumentParser:
     score.add_argument("--trace", metavar="OUT")
     score.add_argument("--window", nargs=2, type=float, metavar=("T0", "T1"))
     score.set_defaults(func=cmd_score)
-    config = sub.add_parser("config", help="print the parameters (defaults or a file's) "
-                            "as a commented params file")
-    config.add_argument("--config", metavar="FILE")
+    config = sub.add_parser("config", help="print the parameters (defaults, or a file's and "
+                            "the options') as a commented params file")
+    _add_experiment_options(config)
     config.add_argument("-o", "--output", metavar="OUT")
     config.set_defaults(func=cmd_config)
     return parser

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from xy_interfaces_py.contract import ensure_ros_environment
-from xy_interfaces_py.errors import InputError, SafetyTrip
+from xy_interfaces_py.errors import InputError, Interrupted, SafetyTrip
 from xy_interfaces_py.parameters import dump_params_file
 
 from .config import ExperimentConfig
@@ -112,8 +112,11 @@ def run_single_process(config: ExperimentConfig, bag: str | Path,
         nodes.append(PlantNode(**_copy(kw)))
         share_time_source(nodes)
         spin_nodes(nodes, stop)
+        if stop():
+            raise Interrupted(f"stopped by a signal; bag {bag} closed with an aborted "
+                              "run-end marker")
         failures = [n.failure for n in nodes if n.failure]
-        if failures and not stop():
+        if failures:
             raise SafetyTrip("graph", "; ".join(failures))
     finally:
         for node in nodes:
@@ -142,6 +145,11 @@ def run_multi_process(config: ExperimentConfig, bag: str | Path, domain_id: int 
     params = workdir / "experiment.yaml"
     params.write_text(dump_params_file(config.values))
     procs: list[tuple[str, subprocess.Popen[bytes]]] = []
+
+    def terminate(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, terminate) if _main_thread() else None
     try:
         for package, name, extra in NODES:
             args = [str(executable(package, name)), "--ros-args", "--params-file", str(params),
@@ -155,22 +163,23 @@ def run_multi_process(config: ExperimentConfig, bag: str | Path, domain_id: int 
             while [p.poll() for _, p in procs].count(None):
                 if time.monotonic() > deadline:
                     raise SafetyTrip("graph", f"the run did not end within {timeout_s:g} s")
-                failed = [(lbl, p.returncode) for lbl, p in procs
-                          if p.returncode not in (None, 0)]
-                if failed:
+                if any(p.returncode not in (None, 0) for _, p in procs):
                     time.sleep(1.0)  # let the others record the run end
                     break
                 time.sleep(0.05)
         except KeyboardInterrupt:
             _stop(procs, signal.SIGINT)
-            raise
+            raise Interrupted(f"stopped by a signal; bag {bag} closed with an aborted "
+                              "run-end marker") from None
         _stop(procs, signal.SIGINT)
-        failed = [f"{lbl} exited {p.returncode}" for lbl, p in procs if p.returncode != 0]
-        if failed:
-            raise SafetyTrip("graph", ", ".join(failed))
+        exits = [f"{lbl} exited {p.returncode}" for lbl, p in procs if p.returncode != 0]
+        if exits:
+            raise SafetyTrip("graph", ", ".join(exits))
     finally:
         _stop(procs, signal.SIGKILL)
         shutil.rmtree(workdir, ignore_errors=True)
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
     return Path(bag)
 
 

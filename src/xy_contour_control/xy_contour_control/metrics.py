@@ -17,6 +17,7 @@ from collections.abc import Mapping
 
 import numpy as np
 from numpy.typing import NDArray
+
 from xy_interfaces_py.errors import InputError
 
 UM_PER_M = 1e6

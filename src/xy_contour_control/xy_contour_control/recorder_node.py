@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from rclpy.serialization import serialize_message
@@ -53,12 +53,14 @@ class RecorderNode(LockstepNode):
         self._started_at = 0.0
         self._next_report = max(1, self.steps // 10)
         for topic, msgtype in contract.RECORDED_TOPICS.items():
-            sub = self.create_subscription(
-                ros.MESSAGE_TYPES[msgtype], topic,
-                lambda data, topic=topic: self.on_message(topic, data), ros.qos_for(topic),
-                raw=True)
+            sub = self.create_subscription(ros.MESSAGE_TYPES[msgtype], topic,
+                                           self._raw_callback(topic), ros.qos_for(topic),
+                                           raw=True)
             if topic != contract.RUN_END:
                 self.watch(sub)
+
+    def _raw_callback(self, topic: str) -> Callable[[bytes], None]:
+        return lambda data: self.on_message(topic, data)
 
     def on_message(self, topic: str, data: bytes) -> None:
         if self.bag.closed:

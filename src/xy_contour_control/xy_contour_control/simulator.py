@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
+
 from xy_plant_sim.plant import XyPlant
 
 from . import metrics

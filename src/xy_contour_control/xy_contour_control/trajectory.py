@@ -14,6 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
 from xy_interfaces_py.checks import finite, positive
 from xy_interfaces_py.errors import ConfigError
 from xy_interfaces_py.experiment import TRAJECTORIES

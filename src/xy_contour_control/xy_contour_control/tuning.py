@@ -36,6 +36,7 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
+
 from xy_interfaces_py.checks import nonnegative, positive
 from xy_interfaces_py.errors import ConfigError
 

@@ -54,6 +54,12 @@ class BagError(XycError):
     exit_code = 5
 
 
+class Interrupted(XycError):
+    """The user stopped a run (SIGINT/SIGTERM); what was recorded was closed cleanly."""
+
+    exit_code = 130
+
+
 EXIT_CODES = {
     "ok": 0,
     "error": XycError.exit_code,
@@ -61,4 +67,5 @@ EXIT_CODES = {
     "input": InputError.exit_code,
     "safety_trip": SafetyTrip.exit_code,
     "bag": BagError.exit_code,
+    "interrupted": Interrupted.exit_code,
 }

@@ -72,12 +72,20 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
 
 
 def _declare(node: Node, spec: ParamSpec) -> object:
-    if spec.default == []:  # an empty list has no type of its own: say it
-        desc = descriptor(spec)
-        desc.dynamic_typing = False
-        param = node.declare_parameter(spec.name, Parameter.Type.STRING_ARRAY, desc)
-    else:
-        param = node.declare_parameter(spec.name, spec.default, descriptor(spec))
+    """Declare one parameter; rclpy's own refusals (range, type) become a ConfigError."""
+    from rclpy.exceptions import ParameterException
+
+    try:
+        if spec.default == []:  # an empty list has no type of its own: say it
+            desc = descriptor(spec)
+            desc.dynamic_typing = False
+            param = node.declare_parameter(spec.name, Parameter.Type.STRING_ARRAY, desc)
+        else:
+            param = node.declare_parameter(spec.name, spec.default, descriptor(spec))
+    except (ParameterException, TypeError, ValueError):
+        overrides = getattr(node, "_parameter_overrides", {})
+        given = overrides[spec.name].value if spec.name in overrides else None
+        raise ConfigError(spec.name, spec.expected(), given) from None
     return param.value
 
 
@@ -92,8 +100,8 @@ def declare_parameters(node: Node, extra: Sequence[ParamSpec] = ()
         value = _declare(node, spec)
         if value is not None:
             raw[spec.name] = value
-    names = raw.get("disturbance.events") or []
-    for name in names:  # type: ignore[union-attr]
+    names: list[str] = list(raw.get("disturbance.events") or [])  # type: ignore[call-overload]
+    for name in names:
         for field in EVENT_FIELDS:
             full = f"{EVENT_PREFIX}{name}.{field}"
             value = node.declare_parameter(

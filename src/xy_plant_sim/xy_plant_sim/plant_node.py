@@ -11,7 +11,7 @@ Run: ``ros2 run xy_plant_sim plant_node --ros-args --params-file experiment.yaml
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from rosgraph_msgs.msg import Clock
@@ -49,8 +49,8 @@ class PlantNode(LockstepNode):
         config_pub.publish(String(data=dump_params_file(self.values)))
         for axis in contract.AXES:
             self.watch(self.create_subscription(
-                JointState, contract.COMMAND[axis],
-                lambda msg, axis=axis: self.on_command(axis, msg), ros.STREAM_QOS))
+                JointState, contract.COMMAND[axis], self._command_callback(axis),
+                ros.STREAM_QOS))
         self.create_subscription(String, contract.READY, self.on_ready, ros.LATCHED_QOS)
         self.create_subscription(Clock, contract.RECORDER_ACK, self.on_ack, ros.STREAM_QOS)
 
@@ -77,6 +77,9 @@ class PlantNode(LockstepNode):
     def on_ack(self, msg: Clock) -> None:
         self.recorder_step = contract.header_step(msg, self.period_ns)
         self.advance()
+
+    def _command_callback(self, axis: str) -> Callable[[JointState], None]:
+        return lambda msg: self.on_command(axis, msg)
 
     def on_command(self, axis: str, msg: JointState) -> None:
         step = contract.header_step(msg, self.period_ns)

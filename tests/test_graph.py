@@ -1,0 +1,111 @@
+"""The node graph reproduces the offline simulator bit for bit (nodes in one process, on one
+executor, stepped in lockstep over topics), and its bag is a valid rosbag2 MCAP bag."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from xy_contour_control.bag import read_bag, trace_from_bag
+from xy_contour_control.graph import run_single_process
+from xy_contour_control.simulator import TRACE_COLUMNS, simulate
+from xy_interfaces_py import contract
+
+from .conftest import short_config
+
+
+def assert_same_trace(bag: Path, config) -> None:  # type: ignore[no-untyped-def]
+    graph = trace_from_bag(bag).data
+    offline = simulate(config).data
+    for name in TRACE_COLUMNS:
+        assert np.array_equal(graph[name], offline[name]), name
+
+
+@pytest.mark.parametrize("controller", ["M1", "M2", "M3"])
+@pytest.mark.parametrize("delay", [0, 1])
+def test_single_process_graph_equals_offline(tmp_path: Path, domain_id: int, controller: str,
+                                             delay: int) -> None:
+    config = short_config(0.04, experiment__controller=controller,
+                          experiment__coupling_delay_steps=delay, experiment__case="2",
+                          **{"disturbance.case2_time_s": 0.02})
+    bag = run_single_process(config, tmp_path / "bag", domain_id, recorder_progress=False)
+    assert_same_trace(bag, config)
+
+
+def test_graph_equals_offline_on_a_line_with_custom_events(tmp_path: Path,
+                                                           domain_id: int) -> None:
+    config = short_config(0.03, experiment__trajectory="line", **{
+        "disturbance.events": ["kick"], "disturbance.event.kick.kind": "force_sine",
+        "disturbance.event.kick.axis": "x", "disturbance.event.kick.value": 5.0,
+        "disturbance.event.kick.frequency_hz": 22.0})
+    bag = run_single_process(config, tmp_path / "bag", domain_id, recorder_progress=False)
+    assert_same_trace(bag, config)
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, object]:
+    import random
+
+    config = short_config(0.03, experiment__controller="M2")
+    bag = tmp_path_factory.mktemp("bag") / "run"
+    run_single_process(config, bag, random.randint(1, 100), recorder_progress=False)
+    return bag, config
+
+
+def test_bag_is_a_rosbag2_directory_an_independent_reader_decodes(recorded) -> None:  # type: ignore
+    """rosbags (its own metadata.yaml, MCAP and CDR code) reads and decodes every message."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    bag, config = recorded
+    counts: dict[str, int] = {}
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        assert {c.topic for c in reader.connections} == set(contract.RECORDED_TOPICS)
+        for connection, timestamp, raw in reader.messages():
+            msg = reader.deserialize(raw, connection.msgtype)
+            counts[connection.topic] = counts.get(connection.topic, 0) + 1
+            stamp = getattr(msg, "clock", None) or getattr(getattr(msg, "header", None),
+                                                          "stamp", None)
+            if stamp is not None:  # log time is the message's sim-time stamp
+                assert timestamp == stamp.sec * 1_000_000_000 + stamp.nanosec
+    steps = config.steps  # type: ignore[attr-defined]
+    for topic in contract.PER_STEP_TOPICS:
+        assert counts[topic] == steps, topic
+    assert counts[contract.RUN_END] == 1 and counts[contract.CONFIG] == 1
+    assert counts[contract.REFERENCE] == -(-steps // contract.REFERENCE_POINTS)
+
+
+def test_bag_schemas_are_ros2msg_and_messages_cdr(recorded) -> None:  # type: ignore
+    from mcap.reader import make_reader
+
+    from xy_contour_control.bag import mcap_file
+
+    bag, _ = recorded
+    with open(mcap_file(bag), "rb") as stream:
+        reader = make_reader(stream)
+        header = reader.get_header()
+        summary = reader.get_summary()
+    assert header.profile == "ros2"
+    assert summary is not None
+    for schema in summary.schemas.values():
+        assert schema.encoding == "ros2msg" and schema.data
+    joint_state = next(s for s in summary.schemas.values()
+                       if s.name == "sensor_msgs/msg/JointState")
+    assert b"MSG: std_msgs/Header" in joint_state.data  # the full definition, dependencies too
+    for channel in summary.channels.values():
+        assert channel.message_encoding == "cdr"
+        assert "offered_qos_profiles" in channel.metadata
+
+
+def test_run_end_marker_says_complete(recorded) -> None:  # type: ignore[no-untyped-def]
+    bag, config = recorded
+    (marker,) = read_bag(bag).messages[contract.RUN_END]
+    values = {kv.key: kv.value for kv in marker.status[0].values}
+    assert values == {"status": "complete", "steps": str(config.steps)}  # type: ignore
+
+
+def test_the_bag_names_its_configuration(recorded) -> None:  # type: ignore[no-untyped-def]
+    bag, config = recorded
+    assert trace_from_bag(bag).config.values == config.values  # type: ignore[attr-defined]

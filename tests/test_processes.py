@@ -1,0 +1,98 @@
+"""A few tests with real node processes, started the way a user starts them."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from xy_contour_control.bag import read_bag, trace_from_bag
+from xy_contour_control.graph import NODES, executable
+from xy_contour_control.simulator import TRACE_COLUMNS, simulate
+from xy_interfaces_py import contract
+
+ROOT = Path(__file__).resolve().parents[1]
+VENV_BIN = Path(sys.executable).parent
+
+
+def env_for(domain_id: int) -> dict[str, str]:
+    env = dict(os.environ)
+    env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               AMENT_PREFIX_PATH=sys.prefix)
+    return env
+
+
+@pytest.mark.parametrize("package, name", sorted({(p, n) for p, n, _ in NODES}))
+def test_executables_are_where_ros2_run_looks(package: str, name: str) -> None:
+    from ament_index_python.packages import get_package_prefix
+
+    path = executable(package, name)
+    assert path == Path(get_package_prefix(package)) / "lib" / package / name
+    assert os.access(path, os.X_OK)
+
+
+def test_run_experiment_script_records_and_scores(tmp_path: Path, domain_id: int) -> None:
+    bag = tmp_path / "bag"
+    done = subprocess.run(
+        ["bash", str(ROOT / "scripts" / "run_experiment.sh"), "--bag", str(bag),
+         "--controller", "M2", "--duration", "0.04", "--set", "experiment.window_start_s=0.01",
+         "--set", "experiment.coupling_delay_steps=1"],
+        env=env_for(domain_id), capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "contour error [um]" in done.stdout
+    trace = trace_from_bag(bag)
+    offline = simulate(trace.config)
+    for name in TRACE_COLUMNS:
+        assert np.array_equal(trace.data[name], offline.data[name]), name
+
+
+def test_xyc_graph_multi_process_compares_with_offline(tmp_path: Path, domain_id: int) -> None:
+    done = subprocess.run(
+        [str(VENV_BIN / "xyc"), "graph", "--controller", "M3", "--duration", "0.03",
+         "--set", "experiment.window_start_s=0.01", "--bag", str(tmp_path / "bag"),
+         "--domain-id", str(domain_id), "--compare-offline"],
+        env=env_for(domain_id), capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "equals xyc sim's, every sample of every signal" in done.stdout
+
+
+@pytest.mark.parametrize("args, message", [
+    (["-p", "plant.x.mass_kg:=-1.0"], "plant.x.mass_kg"),
+    (["-p", "plant.x.mas_kg:=1.0"], "plant.x.mas_kg"),
+    (["-p", "control.ladrc.x.omega_o_rad_s:=50000.0"], "omega_o"),
+])
+def test_a_node_refuses_bad_parameters_in_one_line(domain_id: int, args: list[str],
+                                                   message: str) -> None:
+    exe = executable("xy_contour_control", "axis_node")
+    done = subprocess.run([str(exe), "--ros-args", *args], env=env_for(domain_id),
+                          capture_output=True, text=True, timeout=60)
+    assert done.returncode == 2
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and message in lines[0] and "Traceback" not in done.stderr
+
+
+def test_sigint_stops_the_run_and_closes_the_bag(tmp_path: Path, domain_id: int) -> None:
+    bag = tmp_path / "bag"
+    proc = subprocess.Popen(
+        [str(VENV_BIN / "xyc"), "graph", "--single-process", "--duration", "20",
+         "--bag", str(bag), "--domain-id", str(domain_id)],
+        env=env_for(domain_id), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    assert proc.stderr is not None
+    for line in proc.stderr:  # wait until the run is under way
+        if line.startswith("recorder:"):
+            break
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "stopped by a signal" in err and "Traceback" not in err
+    recorded = read_bag(bag)  # closed: the summary is there and every message decodes
+    (marker,) = recorded.messages[contract.RUN_END]
+    assert {kv.key: kv.value for kv in marker.status[0].values}["status"] == "aborted"
+    assert len(recorded.messages[contract.STATE]) > 100
+    time.sleep(0)
