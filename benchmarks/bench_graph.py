@@ -1,0 +1,95 @@
+"""Lockstep speed of the node graph, recorder and /clock on, and memory per node process.
+
+Run on purpose, not as a test:  .venv/bin/python benchmarks/bench_graph.py [--duration S]
+For each mode it runs ``xyc graph`` on the default experiment (M3, clover) for ``--duration``
+simulated seconds (0.5 s = 5,000 steps) and prints the recorder's steps/s from the first to
+the last step (start-up excluded), plus each node process's peak RSS (multi-process mode).
+Targets: multi-process >= 1,000 steps/s, single-process >= 3,000 steps/s, <= 100 MB a node.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import random
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+XYC = Path(sys.executable).parent / "xyc"
+
+
+def children(pid: int) -> list[int]:
+    try:
+        text = Path(f"/proc/{pid}/task/{pid}/children").read_text()
+    except OSError:
+        return []
+    return [int(p) for p in text.split()]
+
+
+def rss_mb(pid: int) -> tuple[str, float] | None:
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+        cmd = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
+    except OSError:
+        return None
+    match = re.search(r"VmRSS:\s+(\d+) kB", status)
+    if not match:
+        return None
+    name = Path(cmd[1].decode()).name if len(cmd) > 1 else "?"
+    if b"axis:='y'" in cmd:
+        name += " (y)"
+    elif b"axis:='x'" in cmd:
+        name += " (x)"
+    return name, int(match.group(1)) / 1024.0
+
+
+def run(mode: str, duration: float) -> tuple[float, dict[str, float]]:
+    bag = Path(tempfile.mkdtemp(prefix="xyc_bench_")) / "bag"
+    args = [str(XYC), "graph", "--duration", str(duration), "--bag", str(bag),
+            "--domain-id", str(random.randint(1, 100)),
+            "--set", f"experiment.window_start_s={min(0.2, duration / 4)}"]
+    if mode == "single":
+        args.append("--single-process")
+    log = bag.parent / "stderr.txt"
+    with open(log, "w") as err:
+        proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=err,
+                                env=dict(os.environ))
+        peaks: dict[str, float] = {}
+        while proc.poll() is None:
+            for pid in [proc.pid] + children(proc.pid):
+                sample = rss_mb(pid)
+                if sample:
+                    peaks[sample[0]] = max(peaks.get(sample[0], 0.0), sample[1])
+            time.sleep(0.1)
+    lines = log.read_text().splitlines()
+    if proc.returncode != 0:
+        raise SystemExit(f"{mode}: xyc graph failed:\n" + "\n".join(lines[-10:]))
+    rates = [float(m.group(1).replace(",", "")) for line in lines
+             if (m := re.search(r"recorder: \d+/\d+ steps, ([\d,]+) steps/s", line))]
+    return rates[-1], peaks
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--duration", type=float, default=0.5)
+    args = parser.parse_args()
+    print(f"{os.cpu_count()} cores; {args.duration:g} s of sim time "
+          f"({round(args.duration / 1e-4):,} steps), recorder and /clock on")
+    for mode in ("multi", "single"):
+        rate, peaks = run(mode, args.duration)
+        print(f"{mode}-process: {rate:,.0f} steps/s")
+        if mode == "multi":
+            for name, mb in sorted(peaks.items()):
+                if name != "xyc":
+                    print(f"  {name:24} peak RSS {mb:6.1f} MB")
+        else:
+            print(f"  whole process            peak RSS {max(peaks.values()):6.1f} MB")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
