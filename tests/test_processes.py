@@ -96,3 +96,32 @@ def test_sigint_stops_the_run_and_closes_the_bag(tmp_path: Path, domain_id: int)
     assert {kv.key: kv.value for kv in marker.status[0].values}["status"] == "aborted"
     assert len(recorded.messages[contract.STATE]) > 100
     time.sleep(0)
+
+
+def test_topic_list_and_echo_on_a_live_graph(tmp_path: Path, domain_id: int) -> None:
+    env = env_for(domain_id)
+    graph = subprocess.Popen(
+        [str(VENV_BIN / "xyc"), "graph", "--single-process", "--duration", "30",
+         "--bag", str(tmp_path / "bag"), "--domain-id", str(domain_id)],
+        env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        assert graph.stderr is not None
+        for line in graph.stderr:
+            if line.startswith("recorder:"):
+                break
+        listed = subprocess.run([str(VENV_BIN / "xyc"), "topic", "list", "--wait", "2"],
+                                env=env, capture_output=True, text=True, timeout=60)
+        assert listed.returncode == 0, listed.stderr
+        assert f"{contract.STATE} [sensor_msgs/msg/JointState]" in listed.stdout
+        assert f"{contract.CLOCK} [rosgraph_msgs/msg/Clock]" in listed.stdout
+        echoed = subprocess.run([str(VENV_BIN / "xyc"), "topic", "echo", contract.STATE,
+                                 "--once"], env=env, capture_output=True, text=True,
+                                timeout=60)
+        assert echoed.returncode == 0, echoed.stderr
+        assert "name: [x, y]" in echoed.stdout and echoed.stdout.count("---") == 1
+        missing = subprocess.run([str(VENV_BIN / "xyc"), "topic", "echo", "/nope", "--wait",
+                                  "1"], env=env, capture_output=True, text=True, timeout=60)
+        assert missing.returncode == 3 and "no publisher of /nope" in missing.stderr
+    finally:
+        graph.send_signal(signal.SIGINT)
+        graph.communicate(timeout=60)

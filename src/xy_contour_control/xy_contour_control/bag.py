@@ -1,15 +1,19 @@
 """Bags: rosbag2-style MCAP written from serialized messages, read back without ROS.
 
-Writing goes through ``rosbags`` (a rosbag2 bag directory: ``metadata.yaml`` + ``<name>.mcap``,
-profile ``ros2``, schema encoding ``ros2msg`` with the full message definition, message
-encoding ``cdr``, the topics' offered QoS, log time = the message's sim-time stamp). Reading
-uses ``mcap`` with the ``mcap-ros2-support`` decoder, so scoring needs no rclpy.
+A bag is a rosbag2 directory: ``metadata.yaml`` + ``<name>.mcap``. ``rosbags`` writes the
+directory and its ``metadata.yaml`` and supplies the message definitions and type hashes; the
+``.mcap`` itself is written by the ``mcap`` library (:class:`McapStorage`): profile ``ros2``,
+schema encoding ``ros2msg`` with the full definition text, message encoding ``cdr``, channel
+metadata ``offered_qos_profiles`` and ``topic_type_hash`` as rosbag2 writes them, the
+``rosbag2`` metadata record, log time = the message's sim-time stamp, LZ4-compressed chunks of
+128 KiB with CRCs, so that damage is detected and a file cut short loses little. Reading uses
+``mcap`` with the ``mcap-ros2-support`` decoder, so scoring needs no rclpy.
 """
 
 from __future__ import annotations
 
 import struct
-from collections.abc import Iterator, Mapping
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -52,6 +56,53 @@ def _qos(reliable: bool, transient: bool, depth: int) -> Any:
                forever, forever, QosLiveliness.AUTOMATIC, forever, False)
 
 
+CHUNK_BYTES = 128 * 1024
+
+
+class McapStorage:
+    """rosbags' storage-writer interface over the ``mcap`` library's writer."""
+
+    def __init__(self, path: Path, compression: Any) -> None:
+        from importlib.metadata import version
+
+        from mcap.writer import CompressionType, Writer
+
+        self.path = path / f"{path.name}.mcap"
+        self._stream = self.path.open("xb")
+        self._writer = Writer(self._stream, chunk_size=CHUNK_BYTES,
+                              compression=CompressionType.LZ4)
+        self._writer.start(profile="ros2", library=f"xy_contour recorder, mcap "
+                                                   f"{version('mcap')}")
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[int, int] = {}
+        self._sequence = 0
+
+    def add_msgtype(self, connection: Any) -> None:
+        encoding = "ros2msg" if connection.msgdef.format.name == "MSG" else "ros2idl"
+        self._schemas[connection.msgtype] = self._writer.register_schema(
+            connection.msgtype, encoding, connection.msgdef.data.encode())
+
+    def add_connection(self, connection: Any, offered_qos_profiles: str) -> None:
+        self._channels[connection.id] = self._writer.register_channel(
+            connection.topic, connection.ext.serialization_format,
+            self._schemas[connection.msgtype],
+            {"offered_qos_profiles": offered_qos_profiles,
+             "topic_type_hash": connection.digest})
+
+    def write(self, connection: Any, timestamp: int, data: bytes | memoryview) -> None:
+        self._sequence += 1
+        self._writer.add_message(self._channels[connection.id], timestamp, bytes(data),
+                                 timestamp, self._sequence)
+
+    def close(self, version: int, metadata: str) -> None:
+        self._writer.add_metadata("rosbag2", {"serialized_metadata": metadata})
+        self._writer.finish()
+        self._stream.close()
+
+    def abort(self) -> None:
+        self._stream.close()
+
+
 class BagWriter:
     """Write recorded messages to a new rosbag2 bag directory ``path`` (must not exist)."""
 
@@ -60,13 +111,16 @@ class BagWriter:
         from rosbags.rosbag2 import StoragePlugin, Writer
         from rosbags.typesys import Stores, get_typestore
 
+        class RecorderWriter(Writer):
+            STORAGE_PLUGINS = {StoragePlugin.MCAP: McapStorage}  # type: ignore[dict-item]
+
         self.path = Path(path)
         if self.path.exists():
             raise BagError(f"bag {self.path} exists already; choose a new path")
         if not self.path.parent.is_dir():
             raise BagError(f"cannot create bag {self.path}: {self.path.parent} is not a "
                            "directory")
-        self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        self._writer = RecorderWriter(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         if config_yaml:
             self._writer.set_custom_data(CONFIG_KEY, config_yaml)
         try:
@@ -121,32 +175,78 @@ def mcap_file(path: str | Path) -> Path:
 
 @dataclass
 class Recorded:
-    """Decoded messages of one bag, per topic, in log-time order."""
+    """Decoded messages of one bag, per topic, in file order, and how reading ended.
+
+    ``ending`` is ``"complete"`` (the file ends with its footer), ``"truncated"`` (it ends
+    early: what was read before is kept) or ``"corrupt"`` (a CRC or a record failed; what was
+    read before is kept); ``problem`` says what happened, and where.
+    """
 
     path: Path
     messages: dict[str, list[Any]]
     log_times: dict[str, list[int]]
+    types: dict[str, str]
+    ending: str = "complete"
+    problem: str = ""
+    size_bytes: int = 0
 
 
-def iter_decoded(path: str | Path) -> Iterator[tuple[str, int, Any]]:
-    """``(topic, log_time_ns, decoded message)`` of every message of a bag."""
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
-
-    file = mcap_file(path)
-    with open(file, "rb") as stream:
-        reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-        for _, channel, message, decoded in reader.iter_decoded_messages():
-            yield channel.topic, message.log_time, decoded
+MCAP_MAGIC = b"\x89MCAP0\r\n"
 
 
 def read_bag(path: str | Path) -> Recorded:
-    messages: dict[str, list[Any]] = {}
-    times: dict[str, list[int]] = {}
-    for topic, log_time, decoded in iter_decoded(path):
-        messages.setdefault(topic, []).append(decoded)
-        times.setdefault(topic, []).append(log_time)
-    return Recorded(Path(path), messages, times)
+    """Read every message of a bag (directory or ``.mcap``) record by record, so that a file
+    cut short or damaged still yields what precedes the damage. Raises BagError when nothing
+    can be read: no such path, not a bag, an empty file, not MCAP."""
+    from mcap.exceptions import EndOfFile, McapError
+    from mcap.records import Channel, Footer, Message, Schema
+    from mcap.stream_reader import CRCValidationError, StreamReader
+    from mcap_ros2.decoder import DecoderFactory
+
+    file = mcap_file(path)
+    size = file.stat().st_size
+    if size == 0:
+        raise BagError(f"{file} is empty (0 bytes): not a bag")
+    out = Recorded(Path(path), {}, {}, {}, size_bytes=size)
+    with open(file, "rb") as stream:
+        if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+            raise BagError(f"{file} is not an MCAP file (no MCAP magic at its start)")
+        stream.seek(0)
+        reader = StreamReader(stream, validate_crcs=True)
+        factory = DecoderFactory()
+        schemas: dict[int, Any] = {}
+        channels: dict[int, Any] = {}
+        decoders: dict[int, Any] = {}
+        footer = False
+        try:
+            for record in reader.records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
+                    out.types[record.topic] = schemas[record.schema_id].name \
+                        if record.schema_id in schemas else ""
+                elif isinstance(record, Message):
+                    channel = channels[record.channel_id]
+                    if record.channel_id not in decoders:
+                        decoders[record.channel_id] = factory.decoder_for(
+                            channel.message_encoding, schemas.get(channel.schema_id))
+                    decoder = decoders[record.channel_id]
+                    if decoder is None:
+                        raise BagError(f"{file}: no decoder for {channel.topic}")
+                    out.messages.setdefault(channel.topic, []).append(decoder(record.data))
+                    out.log_times.setdefault(channel.topic, []).append(record.log_time)
+                elif isinstance(record, Footer):
+                    footer = True
+        except EndOfFile:
+            out.ending, out.problem = "truncated", f"the file ends early ({size} bytes)"
+        except CRCValidationError as exc:
+            out.ending, out.problem = "corrupt", f"CRC check failed: {exc}"
+        except (McapError, KeyError, ValueError, IndexError, UnicodeDecodeError) as exc:
+            out.ending, out.problem = "corrupt", f"unreadable record: {exc!r}"
+        if out.ending == "complete" and not footer:
+            out.ending, out.problem = "truncated", "the file has no footer"
+    return out
 
 
 def config_from_bag(recorded: Recorded) -> Any:
@@ -170,17 +270,12 @@ def config_from_bag(recorded: Recorded) -> Any:
 
 
 def per_step(recorded: Recorded, topic: str, steps: int, period: int) -> list[Any]:
-    """The messages of ``topic`` by step (first message per step wins); raises BagError if
-    a step is missing."""
+    """The messages of ``topic`` by step (the first per step wins; None where missing)."""
     out: list[Any] = [None] * steps
     for msg in recorded.messages.get(topic, []):
         k = contract.header_step(msg, period)
         if 0 <= k < steps and out[k] is None:
             out[k] = msg
-    missing = [k for k, m in enumerate(out) if m is None]
-    if missing:
-        raise BagError(f"{recorded.path}: {topic} lacks {len(missing)} of {steps} steps "
-                       f"(first missing: {missing[0]})")
     return out
 
 
@@ -192,50 +287,88 @@ def reference_steps(recorded: Recorded, steps: int, period: int) -> list[Any]:
         for i, point in enumerate(msg.points):
             if 0 <= first + i < steps and out[first + i] is None:
                 out[first + i] = point
-    missing = [k for k, m in enumerate(out) if m is None]
-    if missing:
-        raise BagError(f"{recorded.path}: {contract.REFERENCE} lacks {len(missing)} of {steps} "
-                       f"steps (first missing: {missing[0]})")
     return out
 
 
-def trace_from_bag(path: str | Path) -> Any:
-    """Rebuild the offline simulator's trace from a bag alone."""
+def contiguous(items: list[Any]) -> int:
+    """How many leading items are present."""
+    for k, item in enumerate(items):
+        if item is None:
+            return k
+    return len(items)
+
+
+@dataclass
+class BagTrace:
+    """A trace rebuilt from a bag, with what was missing."""
+
+    trace: Any
+    steps_expected: int
+    missing_topics: list[str]
+
+
+#: The topics a trace cannot be scored without.
+REQUIRED = (contract.REFERENCE, contract.STATE)
+
+
+def rebuild(recorded: Recorded) -> BagTrace:
+    """The offline simulator's trace from a bag, over the steps every required topic holds
+    from step 0 on; columns of topics that are missing are NaN (and named)."""
     import numpy as np
 
     from .simulator import Trace, derive_trace
 
-    recorded = read_bag(path)
     config = config_from_bag(recorded)
-    n, period = config.steps, contract.period_ns(config.period_s)
-    ref = reference_steps(recorded, n, period)
-    state = per_step(recorded, contract.STATE, n, period)
-    truth = per_step(recorded, contract.TRUTH, n, period)
-    comp = per_step(recorded, contract.COMPENSATION, n, period)
-    cmd = {a: per_step(recorded, contract.COMMAND[a], n, period) for a in contract.AXES}
+    n_all, period = config.steps, contract.period_ns(config.period_s)
+    ref = reference_steps(recorded, n_all, period)
+    topics = {t: per_step(recorded, t, n_all, period) for t in contract.PER_STEP_TOPICS}
+    n = min(contiguous(ref), contiguous(topics[contract.STATE]))
+    missing = [t for t in (*contract.PER_STEP_TOPICS, contract.RUN_END, contract.CONFIG)
+               if not recorded.messages.get(t)]
+    if n == 0:
+        absent = [t for t in REQUIRED if not recorded.messages.get(t)]
+        raise BagError(f"{recorded.path}: nothing to score: "
+                       + (f"no {', '.join(absent)} messages" if absent else
+                          "step 0 of the reference or the state is missing"))
+    nan = float("nan")
 
-    def col(values: Any) -> Any:
-        return np.asarray(list(values), dtype=np.float64)
+    def col(items: list[Any], pick: Any) -> Any:
+        return np.asarray([pick(m) if m is not None else nan for m in items[:n]],
+                          dtype=np.float64)
 
+    truth, comp = topics[contract.TRUTH], topics[contract.COMPENSATION]
     raw: dict[str, Any] = {}
+    d = config.delay_steps
     for i, axis in enumerate(contract.AXES):
-        raw[f"ref_{axis}"] = col(p.positions[i] for p in ref)
-        raw[f"ref_v{axis}"] = col(p.velocities[i] for p in ref)
-        raw[f"ref_a{axis}"] = col(p.accelerations[i] for p in ref)
-        raw[f"meas_{axis}"] = col(m.position[i] for m in state)
-        raw[f"true_{axis}"] = col(m.position[i] for m in truth)
-        raw[f"vel_{axis}"] = col(m.velocity[i] for m in truth)
-        raw[f"{axis}_force_n"] = col(m.effort[i] for m in truth)
-        raw[f"{axis}_load_n"] = col(m.effort[2 + i] for m in truth)
-        raw[f"{axis}_added_mass_kg"] = col(m.position[2 + i] for m in truth)
-        raw[f"cmd_{axis}"] = col(m.effort[0] for m in cmd[axis])
+        cmd = topics[contract.COMMAND[axis]]
+        raw[f"ref_{axis}"] = col(ref, lambda p, i=i: p.positions[i])
+        raw[f"ref_v{axis}"] = col(ref, lambda p, i=i: p.velocities[i])
+        raw[f"ref_a{axis}"] = col(ref, lambda p, i=i: p.accelerations[i])
+        raw[f"meas_{axis}"] = col(topics[contract.STATE], lambda m, i=i: m.position[i])
+        raw[f"true_{axis}"] = col(truth, lambda m, i=i: m.position[i])
+        raw[f"vel_{axis}"] = col(truth, lambda m, i=i: m.velocity[i])
+        raw[f"{axis}_force_n"] = col(truth, lambda m, i=i: m.effort[i])
+        raw[f"{axis}_load_n"] = col(truth, lambda m, i=i: m.effort[2 + i])
+        raw[f"{axis}_added_mass_kg"] = col(truth, lambda m, i=i: m.position[2 + i])
+        raw[f"cmd_{axis}"] = col(cmd, lambda m: m.effort[0])
         for j in range(3):
-            raw[f"{axis}_state{j}"] = col(m.effort[1 + j] for m in cmd[axis])
-        d = config.delay_steps
+            raw[f"{axis}_state{j}"] = col(cmd, lambda m, j=j: m.effort[1 + j])
+        used = [None] * d + comp[:max(0, n - d)]
         for j, name in enumerate(("positions", "velocities", "accelerations")):
-            used = [0.0] * n
-            for k in range(d, n):
-                used[k] = getattr(comp[k - d].points[0], name)[i]
-            raw[f"comp_{axis}_{'pva'[j]}"] = col(used)
-    raw["eps_est"] = col(m.points[0].positions[2] for m in comp)
-    return Trace(config=config, data=derive_trace(config, raw))
+            values = col(used, lambda m, name=name, i=i: getattr(m.points[0], name)[i])
+            values[:min(d, n)] = 0.0
+            raw[f"comp_{axis}_{'pva'[j]}"] = values
+    raw["eps_est"] = col(comp, lambda m: m.points[0].positions[2])
+    return BagTrace(Trace(config=config, data=derive_trace(config, raw)), n_all, missing)
+
+
+def trace_from_bag(path: str | Path) -> Any:
+    """Rebuild the offline simulator's trace from a complete bag (BagError otherwise)."""
+    recorded = read_bag(path)
+    rebuilt = rebuild(recorded)
+    n = len(rebuilt.trace.data["t"])
+    if recorded.ending != "complete" or n < rebuilt.steps_expected or rebuilt.missing_topics:
+        raise BagError(f"{path}: incomplete bag ({recorded.problem or 'steps missing'}; "
+                       f"{n} of {rebuilt.steps_expected} steps; missing topics: "
+                       f"{', '.join(rebuilt.missing_topics) or 'none'}): use xyc score")
+    return rebuilt.trace

@@ -235,20 +235,90 @@ def cmd_graph(args: argparse.Namespace) -> int:
     return 0
 
 
+def _format_config(config: dict) -> str:  # type: ignore[type-arg]
+    keys = ("experiment.controller", "experiment.case", "experiment.trajectory",
+            "experiment.duration_s", "experiment.period_s", "experiment.coupling_delay_steps",
+            "plant.current_model", "control.ladrc.form")
+    return "config (from the bag): " + ", ".join(
+        f"{k.split('.', 1)[1]}={config[k]}" for k in keys if k in config)
+
+
 def cmd_score(args: argparse.Namespace) -> int:
-    from .bag import trace_from_bag
+    from .scoring import INCOMPLETE_EXIT, score_bag
 
     _check_writable(args.json)
     _check_writable(args.trace)
-    trace = trace_from_bag(args.bag)
-    window = tuple(args.window) if args.window else None
-    result = trace.metrics(window)  # type: ignore[arg-type]
+    scored = score_bag(args.bag, tuple(args.window) if args.window else None)
+    result = scored.result
+    print(_format_config(result["config"]))
+    reason = f": {result['reason']}" if result["reason"] else ""
+    print(f"status: {result['status']}{reason}")
     print(_format_metrics(result))
     if args.json:
         _write_json(args.json, result)
     if args.trace:
-        trace.write(args.trace)
+        scored.trace.write(args.trace)
+    return 0 if result["status"] == "complete" else INCOMPLETE_EXIT
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from .scoring import INCOMPLETE_EXIT, score_bag
+
+    _check_writable(args.json)
+    results = [score_bag(bag).result for bag in args.bags]
+    base = results[0]
+    head = (f"{'run':34} {'status':>10} {'eps_max':>8} {'eps_rms':>8} {'true max':>8} "
+            f"{'true rms':>8} {'ex_rms':>8} {'ey_rms':>8} {'d_max%':>7} {'d_rms%':>7}")
+    print("Contour and axis errors [um]; d_*%: reduction of the estimated eps relative to "
+          "the first run")
+    print(head)
+    for bag, r in zip(args.bags, results):
+        c, a = r["contour_error_um"], r["axis_error_um"]
+        b = base["contour_error_um"]["estimated"]
+        name = f"{r['controller']} case {r['case']} ({Path(bag).name})"[:34]
+        print(f"{name:34} {r['status']:>10} {c['estimated']['max']:8.3f} "
+              f"{c['estimated']['rms']:8.3f} {c['true']['max']:8.3f} {c['true']['rms']:8.3f} "
+              f"{a['x']['rms']:8.3f} {a['y']['rms']:8.3f} "
+              f"{_improvement(b['max'], c['estimated']['max']):7.1f} "
+              f"{_improvement(b['rms'], c['estimated']['rms']):7.1f}")
+    if args.json:
+        _write_json(args.json, results)
+    return 0 if all(r["status"] == "complete" for r in results) else INCOMPLETE_EXIT
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from .plots import plot_runs
+    from .scoring import score_bag
+
+    traces = [score_bag(bag).trace for bag in args.bags]
+    try:
+        Path(args.out).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create {args.out}: {exc.strerror or exc}") from None
+    for path in plot_runs(traces, args.out):
+        print(path)
     return 0
+
+
+def cmd_bag(args: argparse.Namespace) -> int:
+    from .inspection import bag_echo, bag_info
+
+    if args.bag_command == "info":
+        bag_info(args.bag)
+    else:
+        if args.limit is not None and not (args.limit >= 1):
+            raise InputError(f"--limit must be >= 1, got {args.limit}")
+        bag_echo(args.bag, args.topic, args.limit, args.csv)
+    return 0
+
+
+def cmd_topic(args: argparse.Namespace) -> int:
+    from .inspection import topic_echo, topic_list
+
+    if args.topic_command == "list":
+        topic_list(args.wait)
+        return 0
+    return topic_echo(args.topic, args.once, args.wait)
 
 
 def cmd_config(args: argparse.Namespace) -> int:
@@ -292,12 +362,42 @@ def build_parser() -> argparse.ArgumentParser:
     graph.add_argument("--compare-offline", action="store_true",
                        help="also run xyc sim and check the bag's trace equals it exactly")
     graph.set_defaults(func=cmd_graph)
-    score = sub.add_parser("score", help="score a recorded bag (directory or .mcap)")
+    score = sub.add_parser("score", help="score a recorded bag (directory or .mcap); exit 0 "
+                           "complete, 6 scored but not complete, 5 unscorable")
     score.add_argument("bag", metavar="BAG")
     score.add_argument("--json", metavar="OUT")
     score.add_argument("--trace", metavar="OUT")
     score.add_argument("--window", nargs=2, type=float, metavar=("T0", "T1"))
     score.set_defaults(func=cmd_score)
+    compare = sub.add_parser("compare", help="several runs side by side")
+    compare.add_argument("bags", nargs="+", metavar="BAG")
+    compare.add_argument("--json", metavar="OUT")
+    compare.set_defaults(func=cmd_compare)
+    plot = sub.add_parser("plot", help="figures of one or several runs (PNG)")
+    plot.add_argument("bags", nargs="+", metavar="BAG")
+    plot.add_argument("--out", required=True, metavar="DIR")
+    plot.set_defaults(func=cmd_plot)
+    bag = sub.add_parser("bag", help="inspect a bag (like ros2 bag)")
+    bag_sub = bag.add_subparsers(dest="bag_command", required=True)
+    info = bag_sub.add_parser("info", help="duration, messages per topic, types, status")
+    info.add_argument("bag", metavar="BAG")
+    echo = bag_sub.add_parser("echo", help="decoded messages of one topic")
+    echo.add_argument("bag", metavar="BAG")
+    echo.add_argument("topic", metavar="TOPIC")
+    echo.add_argument("--limit", type=int, metavar="N")
+    echo.add_argument("--csv", action="store_true", help="CSV, one row per message")
+    bag.set_defaults(func=cmd_bag)
+    topic = sub.add_parser("topic", help="inspect a live graph (this ROS_DOMAIN_ID)")
+    topic_sub = topic.add_subparsers(dest="topic_command", required=True)
+    tlist = topic_sub.add_parser("list")
+    tlist.add_argument("--wait", type=float, default=1.0, metavar="S",
+                       help="discovery time [s]")
+    techo = topic_sub.add_parser("echo")
+    techo.add_argument("topic", metavar="TOPIC")
+    techo.add_argument("--once", action="store_true")
+    techo.add_argument("--wait", type=float, default=5.0, metavar="S",
+                       help="how long to look for a publisher [s]")
+    topic.set_defaults(func=cmd_topic)
     config = sub.add_parser("config", help="print the parameters (defaults, or a file's and "
                             "the options') as a commented params file")
     _add_experiment_options(config)

@@ -67,5 +67,6 @@ EXIT_CODES = {
     "input": InputError.exit_code,
     "safety_trip": SafetyTrip.exit_code,
     "bag": BagError.exit_code,
+    "incomplete_run_scored": 6,
     "interrupted": Interrupted.exit_code,
 }

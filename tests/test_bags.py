@@ -1,0 +1,189 @@
+"""Scoring and inspection from the bag alone, over fixture files of every kind: good,
+aborted, truncated, empty, not MCAP, CRC-damaged, a topic missing, NaN values."""
+
+from __future__ import annotations
+
+import math
+import random
+import shutil
+from pathlib import Path
+
+import pytest
+
+from xy_contour_control.bag import mcap_file
+from xy_contour_control.cli import main
+from xy_contour_control.graph import run_single_process
+from xy_contour_control.scoring import INCOMPLETE_EXIT, score_bag
+from xy_contour_control.simulator import simulate
+from xy_interfaces_py import contract
+
+from .conftest import short_config
+
+
+def rewrite(source: Path, target: Path, edit=None, chunk_size: int = 64 * 1024) -> Path:  # type: ignore
+    """Copy a bag's records into a new MCAP (with chunk CRCs), ``edit(topic, log_time, data)``
+    returning new bytes, or None to drop the message."""
+    from mcap.records import Channel, Message, Schema
+    from mcap.stream_reader import StreamReader
+    from mcap.writer import CompressionType, Writer
+
+    schemas: dict[int, int] = {}
+    channels: dict[int, tuple[int, str]] = {}
+    with open(mcap_file(source), "rb") as src, open(target, "wb") as dst:
+        writer = Writer(dst, chunk_size=chunk_size, compression=CompressionType.NONE)
+        writer.start(profile="ros2", library="xyc-tests")
+        for record in StreamReader(src).records:
+            if isinstance(record, Schema):
+                schemas[record.id] = writer.register_schema(record.name, record.encoding,
+                                                            record.data)
+            elif isinstance(record, Channel):
+                channels[record.id] = (writer.register_channel(
+                    record.topic, record.message_encoding, schemas[record.schema_id],
+                    record.metadata), record.topic)
+            elif isinstance(record, Message):
+                channel, topic = channels[record.channel_id]
+                data = record.data if edit is None else edit(topic, record.log_time,
+                                                             record.data)
+                if data is not None:
+                    writer.add_message(channel, record.log_time, data, record.publish_time)
+        writer.finish()
+    return target
+
+
+@pytest.fixture(scope="module")
+def fixtures(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import JointState
+
+    from xy_interfaces_py import ros
+
+    root = tmp_path_factory.mktemp("bags")
+    config = short_config(0.05, experiment__controller="M2")
+    good = run_single_process(config, root / "good", random.randint(1, 100),
+                              recorder_progress=False)
+    out = {"good": good}
+    data = mcap_file(good).read_bytes()
+    (root / "truncated.mcap").write_bytes(data[: int(len(data) * 0.6)])
+    out["truncated"] = root / "truncated.mcap"
+    (root / "empty.mcap").write_bytes(b"")
+    out["empty"] = root / "empty.mcap"
+    (root / "random.mcap").write_bytes(random.Random(7).randbytes(5000))
+    out["not_mcap"] = root / "random.mcap"
+    crc = rewrite(good, root / "crc.mcap")
+    damaged = bytearray(crc.read_bytes())
+    damaged[int(len(damaged) * 0.7)] ^= 0xFF
+    crc.write_bytes(bytes(damaged))
+    out["crc_damaged"] = crc
+    out["topic_missing"] = rewrite(
+        good, root / "no_truth.mcap",
+        lambda topic, t, d: None if topic == contract.TRUTH else d)
+    period = contract.period_ns(config.period_s)
+
+    def poison(topic: str, t: int, d: bytes) -> bytes:
+        if topic == contract.STATE and t == 100 * period:
+            msg = deserialize_message(d, JointState)
+            msg.position = [math.nan, msg.position[1]]
+            return serialize_message(msg)
+        return d
+
+    out["nan_values"] = rewrite(good, root / "nan.mcap", poison)
+    aborted_marker = serialize_message(ros.run_end(300, period, contract.RUN_ABORTED,
+                                                   "x axis controller tripped", 500))
+
+    def abort(topic: str, t: int, d: bytes) -> bytes | None:
+        if topic == contract.RUN_END:
+            return aborted_marker
+        return None if t > 300 * period else d
+
+    out["aborted"] = rewrite(good, root / "aborted.mcap", abort)
+    (root / "not_a_bag").mkdir()
+    (root / "not_a_bag" / "notes.txt").write_text("hello")
+    out["not_a_bag"] = root / "not_a_bag"
+    out["missing"] = root / "nothing_here"
+    return out
+
+
+def test_good_bag_scores_like_the_offline_run(fixtures: dict[str, Path]) -> None:
+    scored = score_bag(fixtures["good"])
+    r = scored.result
+    assert r["status"] == "complete" and r["reason"] == ""
+    assert r["steps_scored"] == r["steps_expected"] == 500
+    offline = simulate(scored.trace.config).metrics()
+    for key in ("contour_error_um", "axis_error_um", "window_s", "controller", "case"):
+        assert r[key] == offline[key], key
+    assert r["config"]["experiment.controller"] == "M2"
+
+
+@pytest.mark.parametrize("kind, status, words", [
+    ("truncated", "truncated", "ends early"),
+    ("crc_damaged", "corrupt", "CRC"),
+    ("topic_missing", "corrupt", "/xy/plant/truth"),
+    ("nan_values", "corrupt", "non-finite meas_x at step 100"),
+    ("aborted", "aborted", "x axis controller tripped"),
+])
+def test_damaged_bags_score_what_survived(fixtures: dict[str, Path], kind: str, status: str,
+                                          words: str) -> None:
+    r = score_bag(fixtures[kind]).result
+    assert r["status"] == status and words in r["reason"]
+    c = r["contour_error_um"]["estimated"]
+    assert math.isfinite(c["rms"]) and math.isfinite(c["max"])
+    if kind in ("truncated", "nan_values", "aborted"):
+        assert 0 < r["steps_scored"] < r["steps_expected"]
+        assert f"{r['steps_scored']} of 500 steps scored" in r["reason"]
+    if kind == "nan_values":
+        assert r["steps_scored"] == 100
+
+
+@pytest.mark.parametrize("kind, words", [
+    ("empty", "empty"), ("not_mcap", "not an MCAP file"), ("not_a_bag", "not a bag"),
+    ("missing", "no bag at"),
+])
+def test_unreadable_inputs_are_one_line_exit_5(fixtures: dict[str, Path], kind: str,
+                                               words: str, capsys) -> None:  # type: ignore
+    for argv in (["score"], ["bag", "info"], ["compare"], ["plot", "--out", "/tmp/xyc_p"]):
+        args = [*argv[:1], *argv[1:2]] if argv[0] == "bag" else argv[:1]
+        args += [str(fixtures[kind])] + (argv[1:] if argv[0] == "plot" else [])
+        code = main(args)
+        err = capsys.readouterr().err
+        assert code == 5, (argv, err)
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and words in lines[0] and "Traceback" not in err
+
+
+@pytest.mark.parametrize("kind", ["good", "truncated", "crc_damaged", "topic_missing",
+                                  "nan_values", "aborted"])
+def test_every_reader_handles_every_scorable_fixture(fixtures: dict[str, Path], kind: str,
+                                                     tmp_path: Path, capsys) -> None:  # type: ignore
+    expected = 0 if kind == "good" else INCOMPLETE_EXIT
+    bag = str(fixtures[kind])
+    assert main(["score", bag, "--json", str(tmp_path / "m.json")]) == expected
+    assert main(["compare", str(fixtures["good"]), bag]) == expected
+    assert main(["bag", "info", bag]) == 0
+    assert main(["bag", "echo", bag, contract.STATE, "--limit", "3"]) == 0
+    assert main(["plot", bag, "--out", str(tmp_path / "plots")]) == 0
+    out = capsys.readouterr()
+    assert "Traceback" not in out.err
+    assert len(list((tmp_path / "plots").glob("*.png"))) == 5
+
+
+def test_bag_info_and_echo(fixtures: dict[str, Path], capsys) -> None:  # type: ignore
+    assert main(["bag", "info", str(fixtures["good"])]) == 0
+    info = capsys.readouterr().out
+    assert "Status:           complete" in info
+    assert f"Topic: {contract.STATE} | Type: sensor_msgs/msg/JointState | Count: 500" in info
+    assert main(["bag", "echo", str(fixtures["good"]), contract.COMMAND["x"], "--limit",
+                 "2", "--csv"]) == 0
+    lines = capsys.readouterr().out.strip().splitlines()
+    assert lines[0].startswith("log_time_ns,header.stamp.sec,header.stamp.nanosec")
+    assert len(lines) == 3
+    assert main(["bag", "echo", str(fixtures["good"]), "/nope"]) == 3
+    assert "not in" in capsys.readouterr().err
+
+
+def test_compare_puts_runs_side_by_side(fixtures: dict[str, Path], tmp_path: Path,
+                                        capsys) -> None:  # type: ignore[no-untyped-def]
+    other = tmp_path / "copy"
+    shutil.copytree(fixtures["good"], other)
+    assert main(["compare", str(fixtures["good"]), str(other)]) == 0
+    out = capsys.readouterr().out
+    assert out.count("M2 case 0") == 2 and "     0.0     0.0" in out
