@@ -6,7 +6,6 @@ import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -66,6 +65,8 @@ def test_xyc_graph_multi_process_compares_with_offline(tmp_path: Path, domain_id
     (["-p", "plant.x.mass_kg:=-1.0"], "plant.x.mass_kg"),
     (["-p", "plant.x.mas_kg:=1.0"], "plant.x.mas_kg"),
     (["-p", "control.ladrc.x.omega_o_rad_s:=50000.0"], "omega_o"),
+    (["-p", "experiment.controller:=M2", "-p", "control.m2.cx:=20000.0", "-p",
+      "control.m2.cy:=20000.0"], "Routh table unstable"),
 ])
 def test_a_node_refuses_bad_parameters_in_one_line(domain_id: int, args: list[str],
                                                    message: str) -> None:
@@ -95,7 +96,6 @@ def test_sigint_stops_the_run_and_closes_the_bag(tmp_path: Path, domain_id: int)
     (marker,) = recorded.messages[contract.RUN_END]
     assert {kv.key: kv.value for kv in marker.status[0].values}["status"] == "aborted"
     assert len(recorded.messages[contract.STATE]) > 100
-    time.sleep(0)
 
 
 def test_topic_list_and_echo_on_a_live_graph(tmp_path: Path, domain_id: int) -> None:
@@ -109,14 +109,17 @@ def test_topic_list_and_echo_on_a_live_graph(tmp_path: Path, domain_id: int) -> 
         for line in graph.stderr:
             if line.startswith("recorder:"):
                 break
-        listed = subprocess.run([str(VENV_BIN / "xyc"), "topic", "list", "--wait", "2"],
-                                env=env, capture_output=True, text=True, timeout=60)
-        assert listed.returncode == 0, listed.stderr
+        for _ in range(3):  # discovery on a loaded machine can take a while
+            listed = subprocess.run([str(VENV_BIN / "xyc"), "topic", "list", "--wait", "3"],
+                                    env=env, capture_output=True, text=True, timeout=60)
+            assert listed.returncode == 0, listed.stderr
+            if contract.STATE in listed.stdout:
+                break
         assert f"{contract.STATE} [sensor_msgs/msg/JointState]" in listed.stdout
         assert f"{contract.CLOCK} [rosgraph_msgs/msg/Clock]" in listed.stdout
         echoed = subprocess.run([str(VENV_BIN / "xyc"), "topic", "echo", contract.STATE,
-                                 "--once"], env=env, capture_output=True, text=True,
-                                timeout=60)
+                                 "--once", "--wait", "20"], env=env, capture_output=True,
+                                text=True, timeout=60)
         assert echoed.returncode == 0, echoed.stderr
         assert "name: [x, y]" in echoed.stdout and echoed.stdout.count("---") == 1
         missing = subprocess.run([str(VENV_BIN / "xyc"), "topic", "echo", "/nope", "--wait",

@@ -22,6 +22,7 @@ from xy_interfaces_py.errors import SafetyTrip
 from xy_interfaces_py.node_base import LockstepNode, main_for
 from xy_interfaces_py.parameters import ParamSpec
 
+from .ceam import check_stable
 from .config import ExperimentConfig
 from .coupling import ZERO, Compensation
 
@@ -42,6 +43,7 @@ class AxisNode(LockstepNode):
         self.axis = str(self.local["axis"])
         self.index = contract.AXES.index(self.axis)
         config = ExperimentConfig(self.values)
+        check_stable(config)  # the CEAM stability gate
         self.controller = config.axis_controller(self.axis)
         self.state_names = (self.axis, *(f"{self.axis}/{n}" for n in
                                          contract.STATE_NAMES[config.controller]))

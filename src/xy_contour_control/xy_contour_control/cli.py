@@ -72,7 +72,8 @@ def _add_experiment_options(parser: argparse.ArgumentParser) -> None:
                         help="override one parameter (dotted name), may repeat")
 
 
-def _config_from(args: argparse.Namespace, **fixed: object) -> ExperimentConfig:
+def _config_from(args: argparse.Namespace, gate: bool = True,
+                 **fixed: object) -> ExperimentConfig:
     overrides = _parse_set(args.set)
     for option, name in (("controller", "experiment.controller"), ("case", "experiment.case"),
                          ("trajectory", "experiment.trajectory"),
@@ -80,6 +81,10 @@ def _config_from(args: argparse.Namespace, **fixed: object) -> ExperimentConfig:
         value = fixed.get(option, getattr(args, option, None))
         if value is not None:
             overrides[name] = value
+    if not gate:  # analyse a configuration even if it is unstable
+        from xy_interfaces_py.experiment import load_values
+
+        return ExperimentConfig(load_values(args.config, overrides))
     return load_config(args.config, overrides)
 
 
@@ -321,6 +326,51 @@ def cmd_topic(args: argparse.Namespace) -> int:
     return topic_echo(args.topic, args.once, args.wait)
 
 
+def cmd_ceam(args: argparse.Namespace) -> int:
+    from . import ceam
+
+    _check_writable(args.json)
+    names = list(CONTROLLERS) if args.controller == "all" else [args.controller]
+    configs = {}
+    for name in names:
+        configs[name] = _config_from(args, controller=name, gate=False)
+    reports = {name: ceam.report(cfg) for name, cfg in configs.items()}
+    for name, r in reports.items():
+        rt = r["routh"]
+        print(f"== CEAM of {name} ({r['model']})")
+        print(f"Routh table, order {rt['order']}, least stable path angle "
+              f"{rt['path_angle_deg']:.0f} deg:")
+        for i, row in enumerate(rt["rows"]):
+            shown = [v for v in row if v != 0.0] or [0.0]
+            print(f"  s^{rt['order'] - i:<3}" + "".join(f"{v:12.4g}" for v in shown))
+        change = "" if rt["first_sign_change_row"] is None else (
+            f", first sign change at s^{rt['order'] - rt['first_sign_change_row']}")
+        print(f"  verdict: {rt['verdict']} ({rt['sign_changes']} sign changes{change}); "
+              f"largest root real part {rt['max_root_real_part_per_s']:.1f} 1/s")
+        for note in rt["notes"]:
+            print(f"  note: {note}")
+        if "ideal_observer" in r:
+            io = r["ideal_observer"]
+            print("  ideal observer (38)-(39), 45 deg: L1..L5 = "
+                  + ", ".join(f"{v:.4g}" for v in io["L"]) + f": {io['verdict']}")
+        line = r["line"]
+        print(f"Disturbance force to contour error (line at {line['angle_deg']:.0f} deg):")
+        for axis in ("x", "y"):
+            parts = [f"{f} Hz {v['magnitude_um_per_n']:.4f} um/N {v['phase_deg']:+7.1f} deg"
+                     for f, v in r["disturbance_to_contour_error"][axis].items()]
+            print(f"  D_{axis}: " + "; ".join(parts))
+        print(f"Predicted steady contour error on that line at {line['speed_mps'] * 1e3:g} "
+              f"mm/s: {line['steady_contour_error_um']:.4f} um")
+    if args.plot:
+        from . import ceam as model
+
+        for path in model.plot(configs, args.plot):
+            print(path)
+    if args.json:
+        _write_json(args.json, {"schema": "xyc.ceam/1", "controllers": reports})
+    return 0
+
+
 def cmd_config(args: argparse.Namespace) -> int:
     custom = args.config or args.set or any(getattr(args, o) is not None for o in
                                             ("controller", "case", "trajectory", "duration"))
@@ -398,6 +448,14 @@ def build_parser() -> argparse.ArgumentParser:
     techo.add_argument("--wait", type=float, default=5.0, metavar="S",
                        help="how long to look for a publisher [s]")
     topic.set_defaults(func=cmd_topic)
+    ceam_p = sub.add_parser("ceam", help="the contour error analysis model: Routh table, "
+                            "disturbance gains, predictions, Bode plots")
+    ceam_p.add_argument("--config", metavar="FILE")
+    ceam_p.add_argument("--controller", choices=(*CONTROLLERS, "all"), default="all")
+    ceam_p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    ceam_p.add_argument("--json", metavar="OUT")
+    ceam_p.add_argument("--plot", metavar="DIR", help="write ceam_bode.png and ceam_fig3.png")
+    ceam_p.set_defaults(func=cmd_ceam)
     config = sub.add_parser("config", help="print the parameters (defaults, or a file's and "
                             "the options') as a commented params file")
     _add_experiment_options(config)

@@ -147,4 +147,7 @@ def load_config(path: str | Path | None = None,
     for axis in AXES:
         config.axis_controller(axis)
     CouplingLaw(config.controller, config.coupling_gains())
+    from .ceam import check_stable  # the stability gate (ceam imports this module)
+
+    check_stable(config)
     return config

@@ -18,6 +18,7 @@ from trajectory_msgs.msg import JointTrajectory
 from xy_interfaces_py import contract, ros
 from xy_interfaces_py.node_base import LockstepNode, main_for
 
+from .ceam import check_stable
 from .config import ExperimentConfig
 from .coupling import CouplingLaw
 
@@ -26,6 +27,7 @@ class CouplingNode(LockstepNode):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("coupling_node", **kwargs)
         config = ExperimentConfig(self.values)
+        check_stable(config)  # the CEAM stability gate
         self.law = CouplingLaw(config.controller, config.coupling_gains())
         self.pub = self.create_publisher(JointTrajectory, contract.COMPENSATION, ros.STREAM_QOS)
         self.msg = ros.TrajectoryBuilder(self.period_ns, (*contract.AXES,
