@@ -10,7 +10,6 @@ Run: ``ros2 run xy_contour_control axis_node --ros-args --params-file experiment
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
 from rclpy.parameter import Parameter
@@ -19,7 +18,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from xy_interfaces_py import contract, ros
 from xy_interfaces_py.errors import SafetyTrip
-from xy_interfaces_py.node_base import LockstepNode, main_for
+from xy_interfaces_py.node_base import LockstepNode, console_main
 from xy_interfaces_py.parameters import ParamSpec
 
 from .ceam import check_stable
@@ -109,13 +108,7 @@ class AxisNode(LockstepNode):
             self.progress = self.next_k
 
 
-def make_nodes(**kwargs: Any) -> Sequence[LockstepNode]:
-    return [AxisNode(**kwargs)]
-
-
-def main(args: Sequence[str] | None = None) -> int:
-    return main_for(make_nodes, args)
-
+main = console_main(AxisNode)
 
 if __name__ == "__main__":
     raise SystemExit(main())

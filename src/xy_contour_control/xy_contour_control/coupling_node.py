@@ -9,14 +9,13 @@ Run: ``ros2 run xy_contour_control coupling_node --ros-args --params-file experi
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
 from xy_interfaces_py import contract, ros
-from xy_interfaces_py.node_base import LockstepNode, main_for
+from xy_interfaces_py.node_base import LockstepNode, console_main
 
 from .ceam import check_stable
 from .config import ExperimentConfig
@@ -65,13 +64,7 @@ class CouplingNode(LockstepNode):
             self.progress = self.next_k
 
 
-def make_nodes(**kwargs: Any) -> Sequence[LockstepNode]:
-    return [CouplingNode(**kwargs)]
-
-
-def main(args: Sequence[str] | None = None) -> int:
-    return main_for(make_nodes, args)
-
+main = console_main(CouplingNode)
 
 if __name__ == "__main__":
     raise SystemExit(main())

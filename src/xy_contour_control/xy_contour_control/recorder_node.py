@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any
 
 from rclpy.serialization import serialize_message
@@ -23,7 +23,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
 from xy_interfaces_py import contract, ros
-from xy_interfaces_py.node_base import LockstepNode, main_for
+from xy_interfaces_py.node_base import LockstepNode, console_main
 from xy_interfaces_py.parameters import ParamSpec, dump_params_file
 
 from .bag import BagWriter, stamp_ns
@@ -125,13 +125,7 @@ class RecorderNode(LockstepNode):
         super().on_stop()
 
 
-def make_nodes(**kwargs: Any) -> Sequence[LockstepNode]:
-    return [RecorderNode(**kwargs)]
-
-
-def main(args: Sequence[str] | None = None) -> int:
-    return main_for(make_nodes, args)
-
+main = console_main(RecorderNode)
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -8,14 +8,13 @@ Run: ``ros2 run xy_contour_control trajectory_node --ros-args --params-file expe
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
 from rosgraph_msgs.msg import Clock
 from trajectory_msgs.msg import JointTrajectory
 
 from xy_interfaces_py import contract, ros
-from xy_interfaces_py.node_base import LockstepNode, main_for
+from xy_interfaces_py.node_base import LockstepNode, console_main
 
 from .config import ExperimentConfig
 from .trajectory import REFERENCE_CHUNK, reference_chunk
@@ -59,13 +58,7 @@ class TrajectoryNode(LockstepNode):
             self.next_k = k + count
 
 
-def make_nodes(**kwargs: Any) -> Sequence[LockstepNode]:
-    return [TrajectoryNode(**kwargs)]
-
-
-def main(args: Sequence[str] | None = None) -> int:
-    return main_for(make_nodes, args)
-
+main = console_main(TrajectoryNode)
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -328,5 +328,15 @@ def main_for(make_nodes: Callable[[], Sequence[LockstepNode]],
     return code
 
 
+def console_main(node_class: Callable[..., LockstepNode]) -> Callable[..., int]:
+    """The console-script ``main`` of a one-node executable."""
+
+    def main(args: Sequence[str] | None = None) -> int:
+        return main_for(lambda: [node_class()], args)
+
+    main.__doc__ = f"Run {node_class.__name__} until the run ends (console script)."
+    return main
+
+
 def finite(*values: float) -> bool:
     return all(math.isfinite(v) for v in values)

@@ -11,7 +11,7 @@ Run: ``ros2 run xy_plant_sim plant_node --ros-args --params-file experiment.yaml
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from typing import Any
 
 from rosgraph_msgs.msg import Clock
@@ -19,7 +19,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 
 from xy_interfaces_py import contract, ros
-from xy_interfaces_py.node_base import LockstepNode, finite, main_for
+from xy_interfaces_py.node_base import LockstepNode, console_main, finite
 from xy_interfaces_py.parameters import dump_params_file
 
 from .plant import PlantConfig, XyPlant
@@ -118,14 +118,7 @@ class PlantNode(LockstepNode):
         self.state_pub.publish(self.state_msg(k, self.plant.measured()))
 
 
-def make_nodes(**kwargs: Any) -> Sequence[LockstepNode]:
-    return [PlantNode(**kwargs)]
-
-
-def main(args: Sequence[str] | None = None) -> int:
-    return main_for(make_nodes, args)
-
+main = console_main(PlantNode)
 
 if __name__ == "__main__":
     raise SystemExit(main())
-
