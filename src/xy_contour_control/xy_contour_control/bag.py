@@ -114,6 +114,17 @@ class BagWriter:
         class RecorderWriter(Writer):
             STORAGE_PLUGINS = {StoragePlugin.MCAP: McapStorage}  # type: ignore[dict-item]
 
+            def write(self, connection: Any, timestamp: int, data: Any) -> None:
+                """rosbags' write without its per-message list search (the connections
+                are ours); the counts and times it keeps for metadata.yaml stay right."""
+                assert self.storage is not None
+                self.storage.write(connection, timestamp, data)
+                self.counts[connection.id] += 1
+                if timestamp < self.min_timestamp:
+                    self.min_timestamp = timestamp
+                if timestamp > self.max_timestamp:
+                    self.max_timestamp = timestamp
+
         self.path = Path(path)
         if self.path.exists():
             raise BagError(f"bag {self.path} exists already; choose a new path")

@@ -72,13 +72,15 @@ class RecorderNode(LockstepNode):
         self.bag.write(topic, log_time, data)
         if topic == contract.RUN_END:
             self.run_end_seen = True
+            self.maybe_close()
         else:
             step = log_time // self.period_ns
             if step > self.last_step[topic]:
                 self.last_step[topic] = step
             if topic == contract.STATE:
                 self.on_state_step(step)
-        self.maybe_close()
+            if self.run_end_seen:
+                self.maybe_close()
 
     def on_state_step(self, step: int) -> None:
         if step == 0:
