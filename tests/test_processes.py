@@ -128,3 +128,31 @@ def test_topic_list_and_echo_on_a_live_graph(tmp_path: Path, domain_id: int) -> 
     finally:
         graph.send_signal(signal.SIGINT)
         graph.communicate(timeout=60)
+
+
+def test_colcon_build_installs_where_ros2_run_looks(tmp_path: Path, domain_id: int) -> None:
+    """``colcon build`` of ros2_ws/ (as on a full ROS install) puts every executable in
+    install/<pkg>/lib/<pkg>/, and the installed node runs."""
+    colcon = VENV_BIN / "colcon"
+    if not colcon.exists():
+        pytest.skip("colcon is not installed (requirements-dev.txt installs it)")
+    install = tmp_path / "install"
+    done = subprocess.run(
+        [str(colcon), "--log-base", str(tmp_path / "log"), "build", "--build-base",
+         str(tmp_path / "build"), "--install-base", str(install)],
+        cwd=ROOT / "ros2_ws", env=env_for(domain_id), capture_output=True, text=True,
+        timeout=300)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    for package, name, _ in NODES:
+        assert os.access(install / package / "lib" / package / name, os.X_OK), name
+    env = env_for(domain_id)
+    env["PYTHONPATH"] = os.pathsep.join(
+        str(p) for p in sorted(install.glob("*/lib/python3*/site-packages")))
+    env["AMENT_PREFIX_PATH"] = os.pathsep.join(
+        [*(str(install / p) for p in ("xy_interfaces_py", "xy_plant_sim",
+                                      "xy_contour_control")), sys.prefix])
+    run = subprocess.run([sys.executable, str(install / "xy_contour_control" / "lib" /
+                                              "xy_contour_control" / "axis_node"),
+                          "--ros-args", "-p", "plant.x.mass_kg:=-1.0"],
+                         env=env, capture_output=True, text=True, timeout=60)
+    assert run.returncode == 2 and "plant.x.mass_kg" in run.stderr
