@@ -13,6 +13,7 @@ import pytest
 
 from xy_contour_control.bag import read_bag, trace_from_bag
 from xy_contour_control.graph import NODES, executable
+from xy_contour_control.scoring import score_bag
 from xy_contour_control.simulator import TRACE_COLUMNS, simulate
 from xy_interfaces_py import contract
 
@@ -81,7 +82,7 @@ def test_a_node_refuses_bad_parameters_in_one_line(domain_id: int, args: list[st
 def test_sigint_stops_the_run_and_closes_the_bag(tmp_path: Path, domain_id: int) -> None:
     bag = tmp_path / "bag"
     proc = subprocess.Popen(
-        [str(VENV_BIN / "xyc"), "graph", "--single-process", "--duration", "20",
+        [str(VENV_BIN / "xyc"), "graph", "--single-process", "--duration", "3",
          "--bag", str(bag), "--domain-id", str(domain_id)],
         env=env_for(domain_id), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     assert proc.stderr is not None
@@ -101,7 +102,7 @@ def test_sigint_stops_the_run_and_closes_the_bag(tmp_path: Path, domain_id: int)
 def test_topic_list_and_echo_on_a_live_graph(tmp_path: Path, domain_id: int) -> None:
     env = env_for(domain_id)
     graph = subprocess.Popen(
-        [str(VENV_BIN / "xyc"), "graph", "--single-process", "--duration", "30",
+        [str(VENV_BIN / "xyc"), "graph", "--single-process", "--duration", "4",
          "--bag", str(tmp_path / "bag"), "--domain-id", str(domain_id)],
         env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
     try:
@@ -156,3 +157,47 @@ def test_colcon_build_installs_where_ros2_run_looks(tmp_path: Path, domain_id: i
                           "--ros-args", "-p", "plant.x.mass_kg:=-1.0"],
                          env=env, capture_output=True, text=True, timeout=60)
     assert run.returncode == 2 and "plant.x.mass_kg" in run.stderr
+
+
+def test_a_dead_peer_trips_the_watchdog_and_the_bag_says_aborted(tmp_path: Path,
+                                                                  domain_id: int) -> None:
+    """SIGKILL one axis mid-run: the others stop on their steady-clock watchdog, the run-end
+    marker says aborted and why, the recorder closes the bag, and scoring says 'aborted'."""
+    env = env_for(domain_id)
+    params = tmp_path / "experiment.yaml"
+    subprocess.run([str(VENV_BIN / "xyc"), "config", "--duration", "2", "-o", str(params)],
+                   env=env, check=True, timeout=60)
+    bag = tmp_path / "bag"
+    procs: dict[str, subprocess.Popen[str]] = {}
+    for package, name, extra in NODES:
+        args = [str(executable(package, name)), "--ros-args", "--params-file", str(params),
+                "-p", "graph.timeout_s:=2.0", *extra]
+        if name == "recorder":
+            args += ["-p", f"bag.path:={bag}"]
+        label = extra[-1].split(":=")[-1] if extra else name
+        procs[label] = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL,
+                                        stderr=subprocess.PIPE, text=True)
+    try:
+        recorder = procs["recorder"]
+        assert recorder.stderr is not None
+        for line in recorder.stderr:
+            if line.startswith("recorder:"):
+                break
+        procs["axis_y"].kill()
+        procs["axis_y"].wait(timeout=10)
+        recorder.wait(timeout=60)
+        for label, proc in procs.items():
+            if label != "axis_y":
+                proc.wait(timeout=60)
+                assert proc.returncode in (0, 4), (label, proc.returncode)
+        scored = score_bag(bag).result
+        assert scored["status"] == "aborted"
+        assert "no progress for 2 s" in scored["reason"]
+        assert 0 < scored["steps_scored"] < scored["steps_expected"]
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+        subprocess.run([str(VENV_BIN / "fastdds"), "shm", "clean"], capture_output=True,
+                       check=False)
