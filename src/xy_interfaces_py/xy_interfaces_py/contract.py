@@ -41,6 +41,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from .errors import InputError
+from .experiment import AXES as AXES  # the axes' names, re-exported for the shells
 
 CLOCK = "/clock"
 STATE = "/xy/state"
@@ -54,7 +55,6 @@ READY = "/xy/ready"
 RECORDER_ACK = "/xy/recorder/ack"
 RECORDER_DONE = "/xy/recorder/done"
 
-AXES = ("x", "y")
 CONTOUR_JOINT = "contour_error"
 
 #: Every topic the recorder writes, with its message type.

@@ -32,6 +32,9 @@ LAW_FORMS = ("paper", "tracking")
 AXES = ("x", "y")
 #: Prefix of user-defined disturbance events (validated by ``xy_plant_sim.disturbance``).
 EVENT_PREFIX = "disturbance.event."
+#: The fields of one such event: ``disturbance.event.<name>.<field>``.
+EVENT_FIELDS = ("kind", "axis", "value", "frequency_hz", "phase_rad", "start_time_s",
+                "start_position_m", "duration_s")
 
 #: Table 2 of the paper, and the values we chose where the paper gives none.
 #: force_constant: X 144 N / 1.6 A = 90 N/A, which also equals sqrt(3) * 52 V/(m/s) (EMF

@@ -32,11 +32,8 @@ from std_msgs.msg import String
 
 from . import contract, ros
 from .errors import ConfigError, SafetyTrip, XycError
-from .experiment import EVENT_PREFIX, PARAMETERS, load_values
+from .experiment import EVENT_FIELDS, EVENT_PREFIX, PARAMETERS, load_values
 from .parameters import ParamSpec, ParamValue
-
-EVENT_FIELDS = ("kind", "axis", "value", "frequency_hz", "phase_rad", "start_time_s",
-                "start_position_m", "duration_s")
 
 #: Node-level parameters of the graph (not part of the experiment).
 GRAPH_PARAMETERS = (

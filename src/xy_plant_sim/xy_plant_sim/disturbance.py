@@ -31,13 +31,9 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 
 from xy_interfaces_py.errors import ConfigError
+from xy_interfaces_py.experiment import AXES, EVENT_FIELDS, EVENT_PREFIX
 
 KINDS = ("force_step", "force_ramp", "force_sine", "added_mass")
-AXES = ("x", "y")
-from xy_interfaces_py.experiment import EVENT_PREFIX  # noqa: E402
-
-EVENT_FIELDS = ("kind", "axis", "value", "frequency_hz", "phase_rad", "start_time_s",
-                "start_position_m", "duration_s")
 
 
 @dataclass(frozen=True)
