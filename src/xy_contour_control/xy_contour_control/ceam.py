@@ -263,7 +263,6 @@ def routh(coefficients: Any, eps: float = 1e-9) -> Routh:
     tail = next((abs(v) for v in reversed(c) if v != 0.0), 1.0)
     last = max(k for k, v in enumerate(c) if v != 0.0) if any(c) else 0
     sigma = (tail / abs(c[0])) ** (1.0 / last) if last else 1.0
-    original = c
     c = [v / sigma ** k for k, v in enumerate(c)]
 
     def pad(row: list[float]) -> list[float]:
@@ -306,7 +305,6 @@ def routh(coefficients: Any, eps: float = 1e-9) -> Routh:
         scaled.append([v / size for v in new])
     rows = [[v * k * sigma ** (i + 2 * j) for j, v in enumerate(r)]
             for i, (r, k) in enumerate(zip(scaled, scales))][:n + 1]
-    del original
     first = [r[0] for r in scaled[:n + 1]]
     changes = 0
     first_change = None
@@ -392,7 +390,6 @@ def report(config: ExperimentConfig, theta: float | None = None,
         gains[axis] = {f"{f:g}": {"magnitude_um_per_n": float(abs(v) * 1e6),
                                   "phase_deg": float(np.degrees(np.angle(v)))}
                        for f, v in zip(freqs, g)}
-    ss = coupled_system(config, theta)
     out: dict[str, Any] = {
         "controller": config.controller, "stable": table.stable,
         "routh": {"verdict": table.verdict, "path_angle_deg": math.degrees(worst),
@@ -409,7 +406,6 @@ def report(config: ExperimentConfig, theta: float | None = None,
                      "continuous LESO (23) with the gains (28)" if config.controller == "M3"
                      else "velocity filter as a first-order lag"),
     }
-    del ss
     if config.controller == "M3":
         poly = ceam_m3_ideal(config, math.pi / 4)
         ideal = routh(poly)
