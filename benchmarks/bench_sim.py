@@ -12,8 +12,8 @@ import resource
 import sys
 import time
 
-from xy_contour_control.config import load_config
-from xy_contour_control.simulator import simulate
+from xy_contour_control.core.experiment import load_experiment as load_config
+from xy_contour_control.core.simulator import simulate
 
 
 def main() -> int:
@@ -36,7 +36,7 @@ def main() -> int:
                 trace.metrics()
                 best_loop = min(best_loop, loop)
                 best_total = min(best_total, time.perf_counter() - started)
-            n = config.steps
+            n = config.experiment.steps
             print(f"{controller:10} {model:10} {n / best_loop:13,.0f} {n / best_total:13,.0f}")
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     print(f"peak RSS {peak_mb:.0f} MB")

@@ -37,14 +37,18 @@ cleanup() {
 trap cleanup EXIT
 trap 'echo "run_experiment.sh: interrupted" >&2; exit 130' INT TERM
 
+# the nodes, in start order, from the one table of the graph (xy_interfaces_py.topology):
+# one line per node: name package executable [its own ROS arguments...]
 ros=(--ros-args --params-file "$params")
-"$here/recorder.sh" "${ros[@]}" -p "bag.path:=$bag" & pids+=($!)
-recorder=$!
-"$here/trajectory_node.sh" "${ros[@]}" & pids+=($!)
-"$here/coupling_node.sh" "${ros[@]}" & pids+=($!)
-"$here/axis_node.sh" "${ros[@]}" -p "axis:='x'" -r __node:=axis_x & pids+=($!)
-"$here/axis_node.sh" "${ros[@]}" -p "axis:='y'" -r __node:=axis_y & pids+=($!)
-"$here/plant_node.sh" "${ros[@]}" & pids+=($!)
+recorder=""
+while read -r name package executable own; do
+  extra=()
+  [ "$name" = recorder ] && extra=(-p "bag.path:=$bag")
+  # shellcheck disable=SC2086  # the node's own arguments are words without spaces
+  "$here/ros2_run.sh" "$package" "$executable" "${ros[@]}" $own "${extra[@]}" & pids+=($!)
+  [ "$name" = recorder ] && recorder=$!
+done < <("$venv/bin/python" -m xy_interfaces_py.topology)
+[ -n "$recorder" ] || { echo "run_experiment.sh: the graph has no recorder" >&2; exit 1; }
 
 status=0
 wait "$recorder" || status=$?

@@ -8,8 +8,9 @@ import os
 import pytest
 from hypothesis import HealthCheck, settings
 
-from xy_contour_control.config import ExperimentConfig, load_config
-from xy_interfaces_py.contract import ensure_ros_environment
+from xy_contour_control.core.experiment import load_experiment
+from xy_interfaces_py.config import ExperimentConfig
+from xy_interfaces_py.ros.environment import ensure_ros_environment
 
 settings.register_profile("xyc", deadline=None, derandomize=True,
                           suppress_health_check=[HealthCheck.too_slow])
@@ -21,7 +22,7 @@ def short_config(duration_s: float = 0.5, **overrides: object) -> ExperimentConf
     values: dict[str, object] = {"experiment.duration_s": duration_s,
                                  "experiment.window_start_s": min(0.2, duration_s / 4)}
     values.update({k.replace("__", "."): v for k, v in overrides.items()})
-    return load_config(None, values)
+    return load_experiment(None, values)
 
 
 @pytest.fixture

@@ -8,13 +8,14 @@ import random
 import shutil
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from xy_contour_control.bag import mcap_file
-from xy_contour_control.cli import main
-from xy_contour_control.graph import run_single_process
-from xy_contour_control.scoring import INCOMPLETE_EXIT, score_bag
-from xy_contour_control.simulator import simulate
+from xy_contour_control.core.simulator import simulate
+from xy_contour_control.ros.graph import run_single_process
+from xy_contour_control.tools.bag_reader import mcap_file
+from xy_contour_control.tools.cli import main
+from xy_contour_control.tools.scoring import INCOMPLETE_EXIT, score_bag
 from xy_interfaces_py import contract
 
 from .conftest import short_config
@@ -55,7 +56,7 @@ def fixtures(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     from rclpy.serialization import deserialize_message, serialize_message
     from sensor_msgs.msg import JointState
 
-    from xy_interfaces_py import ros
+    from xy_interfaces_py.ros import messages
 
     root = tmp_path_factory.mktemp("bags")
     config = short_config(0.05, experiment__controller="M2")
@@ -77,7 +78,7 @@ def fixtures(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     out["topic_missing"] = rewrite(
         good, root / "no_truth.mcap",
         lambda topic, t, d: None if topic == contract.TRUTH else d)
-    period = contract.period_ns(config.period_s)
+    period = config.experiment.period_ns
 
     def poison(topic: str, t: int, d: bytes) -> bytes:
         if topic == contract.STATE and t == 100 * period:
@@ -87,7 +88,7 @@ def fixtures(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
         return d
 
     out["nan_values"] = rewrite(good, root / "nan.mcap", poison)
-    aborted_marker = serialize_message(ros.run_end(300, period, contract.RUN_ABORTED,
+    aborted_marker = serialize_message(messages.run_end(300, period, contract.RUN_ABORTED,
                                                    "x axis controller tripped", 500))
 
     def abort(topic: str, t: int, d: bytes) -> bytes | None:
@@ -187,3 +188,25 @@ def test_compare_puts_runs_side_by_side(fixtures: dict[str, Path], tmp_path: Pat
     assert main(["compare", str(fixtures["good"]), str(other)]) == 0
     out = capsys.readouterr().out
     assert out.count("M2 case 0") == 2 and "     0.0     0.0" in out
+
+
+FIXTURES = Path(__file__).parent / "fixtures"
+
+
+def test_a_bag_recorded_before_the_floor_plan_still_scores() -> None:
+    """``fixtures/bag_0_1_m2_case2_delay1``: 300 steps of M2, Case 2 (the weights land at
+    10 ms), coupling delay 1, recorded by the single-process graph of version 0.1 before the
+    code was reorganised. It still scores complete, to the offline run's trace, bit for bit."""
+    from xy_contour_control.core.trace import TRACE_COLUMNS
+    from xy_contour_control.tools.rebuild import trace_from_bag
+
+    bag = FIXTURES / "bag_0_1_m2_case2_delay1"
+    scored = score_bag(bag)
+    assert scored.result["status"] == "complete" and scored.result["steps_scored"] == 300
+    config = scored.trace.config
+    assert (config.experiment.controller, config.experiment.case,
+            config.experiment.coupling_delay_steps) == ("M2", "2", 1)
+    offline = simulate(config)
+    recorded = trace_from_bag(bag)
+    for name in TRACE_COLUMNS:
+        assert np.array_equal(recorded.data[name], offline.data[name]), name

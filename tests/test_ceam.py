@@ -12,11 +12,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from xy_contour_control import ceam
-from xy_contour_control.cli import main
-from xy_contour_control.config import load_config
-from xy_contour_control.simulator import simulate
-from xy_contour_control.tuning import ladrc_gains
+from xy_contour_control.core import ceam, routh
+from xy_contour_control.core.experiment import load_experiment as load_config
+from xy_contour_control.core.gains import ladrc_gains as configured_ladrc_gains
+from xy_contour_control.core.simulator import simulate
+from xy_contour_control.core.tuning import ladrc_gains
+from xy_contour_control.tools.cli import main
 from xy_interfaces_py.errors import ConfigError
 
 
@@ -33,19 +34,19 @@ def rhp(poly: np.ndarray) -> int:
     ([-1e3, -1e4, -500 + 1e3j, -500 - 1e3j, -2e5], "stable", 0),
 ])
 def test_routh_on_polynomials_with_known_roots(roots, verdict, changes) -> None:  # type: ignore
-    table = ceam.routh(np.real(np.poly(roots)))
+    table = routh.routh(np.real(np.poly(roots)))
     assert table.verdict == verdict and table.sign_changes == changes
 
 
 def test_routh_zero_in_the_first_column() -> None:
     poly = [1.0, 1.0, 2.0, 2.0, 3.0]  # the textbook case: a zero at s^2, two RHP roots
-    table = ceam.routh(poly)
+    table = routh.routh(poly)
     assert any("epsilon" in n for n in table.notes)
     assert table.verdict == "unstable" and table.sign_changes == rhp(np.array(poly)) == 2
 
 
 def test_routh_table_entries() -> None:
-    rows = ceam.routh([1.0, 6.0, 11.0, 6.0]).rows  # (s+1)(s+2)(s+3)
+    rows = routh.routh([1.0, 6.0, 11.0, 6.0]).rows  # (s+1)(s+2)(s+3)
     np.testing.assert_allclose([r[0] for r in rows], [1.0, 6.0, 10.0, 6.0])
 
 
@@ -58,7 +59,7 @@ def test_routh_agrees_with_numpy_roots(spec) -> None:  # type: ignore[no-untyped
         re = re if unstable else -re
         roots += [complex(re, im), complex(re, -im)] if pair and im > 0 else [complex(re, 0)]
     poly = np.real(np.poly(roots))
-    table = ceam.routh(poly)
+    table = routh.routh(poly)
     assert table.sign_changes == sum(r.real > 0 for r in roots)
     assert table.stable == all(r.real < 0 for r in roots)
 
@@ -85,7 +86,7 @@ def test_ideal_observer_polynomial_from_the_time_domain_equations() -> None:
     g = config.coupling_gains()
     a = np.zeros((4, 4))  # states y_x, v_x, y_y, v_y; eps = -(n_x y_x + n_y y_y) for r = 0
     for i, (axis, m_i, c_i) in enumerate((("x", g.mx, g.cx), ("y", g.my, g.cy))):
-        lg = config.ladrc_gains(axis)
+        lg = configured_ladrc_gains(config, axis)
         kp, kd = ladrc_gains(lg.omega_c, lg.xi)
         q = g.cc * (m_i * kp + c_i)
         a[2 * i, 2 * i + 1] = 1.0

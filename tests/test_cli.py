@@ -6,7 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from xy_contour_control.cli import format_table3, main
+from xy_contour_control.tools.cli import main
+from xy_contour_control.tools.report import format_table3
 
 
 def run(capsys, *argv: str) -> tuple[int, str, str]:  # type: ignore[no-untyped-def]

@@ -7,10 +7,12 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from xy_contour_control.cascade import CascadeAxisController, CascadeGains
-from xy_contour_control.config import load_config
-from xy_contour_control.ladrc import LadrcAxisController, LadrcGains
-from xy_contour_control.tuning import (
+from xy_contour_control.core.cascade import CascadeAxisController, CascadeGains
+from xy_contour_control.core.experiment import load_experiment as load_config
+from xy_contour_control.core.gains import cascade_gains
+from xy_contour_control.core.gains import ladrc_gains as configured_ladrc_gains
+from xy_contour_control.core.ladrc import LadrcAxisController, LadrcGains
+from xy_contour_control.core.tuning import (
     ladrc_gains,
     leso_gains_continuous,
     leso_gains_discrete,
@@ -46,7 +48,7 @@ def test_position_gain_kt_quarter_is_critically_damped() -> None:
 
 def test_default_cascade_gains() -> None:
     config = load_config()
-    gx, gy = config.cascade_gains("x"), config.cascade_gains("y")
+    gx, gy = cascade_gains(config, "x"), cascade_gains(config, "y")
     assert gx.kp == pytest.approx(gy.kp) == pytest.approx(0.25 / (2 * 5 * 5.5e-4 / 6))
     assert gx.kvp / gy.kvp == pytest.approx(21.0 / 4.0)
 
@@ -133,7 +135,7 @@ def test_non_finite_input_held_then_trips() -> None:
 
 def cascade(limit: float = 88.0) -> CascadeAxisController:
     config = load_config()
-    return CascadeAxisController("y", config.cascade_gains("y"), limit)
+    return CascadeAxisController("y", cascade_gains(config, "y"), limit)
 
 
 def test_cascade_settles_on_a_step_without_offset_under_load() -> None:
@@ -161,8 +163,8 @@ def test_cascade_anti_windup() -> None:
 @given(st.lists(st.tuples(*[st.floats(-1.0, 1.0)] * 5), min_size=1, max_size=30))
 def test_finite_inputs_give_finite_bounded_outputs(inputs) -> None:  # type: ignore
     config = load_config()
-    controllers = [CascadeAxisController("x", config.cascade_gains("x"), 216.0),
-                   LadrcAxisController("x", config.ladrc_gains("x"), 216.0, T)]
+    controllers = [CascadeAxisController("x", cascade_gains(config, "x"), 216.0),
+                   LadrcAxisController("x", configured_ladrc_gains(config, "x"), 216.0, T)]
     for ctrl in controllers:
         for ref, vel, acc, meas, comp in inputs:
             out = ctrl.step(ref, vel, acc, meas, comp, comp, comp, T)

@@ -13,8 +13,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import xy_contour_control.simulator as simulator
-from xy_contour_control.coupling import CouplingGains, CouplingLaw
+import xy_contour_control.core.experiment as experiment
+import xy_contour_control.core.simulator as simulator
+from xy_contour_control.core.coupling import CouplingGains, CouplingLaw
 
 from .conftest import short_config
 
@@ -44,7 +45,7 @@ def line_rms(controller: str, angle: float, coupled: str) -> float:
     config = short_config(0.3, **params)
     with pytest.MonkeyPatch.context() as patch:
         if coupled == "flipped":
-            patch.setattr(simulator, "CouplingLaw", FlippedCoupling)
+            patch.setattr(experiment, "CouplingLaw", FlippedCoupling)
         trace = simulator.simulate(config)
     eps = trace.data["eps_est"][trace.data["t"] >= 0.1]
     return float(np.sqrt(np.mean(eps * eps)))

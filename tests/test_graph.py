@@ -8,9 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from xy_contour_control.bag import read_bag, trace_from_bag
-from xy_contour_control.graph import run_single_process
-from xy_contour_control.simulator import TRACE_COLUMNS, simulate
+from xy_contour_control.core.simulator import simulate
+from xy_contour_control.core.trace import TRACE_COLUMNS
+from xy_contour_control.ros.graph import run_single_process
+from xy_contour_control.tools.bag_reader import read_bag
+from xy_contour_control.tools.rebuild import trace_from_bag
 from xy_interfaces_py import contract
 
 from .conftest import short_config
@@ -70,7 +72,7 @@ def test_bag_is_a_rosbag2_directory_an_independent_reader_decodes(recorded) -> N
                                                           "stamp", None)
             if stamp is not None:  # log time is the message's sim-time stamp
                 assert timestamp == stamp.sec * 1_000_000_000 + stamp.nanosec
-    steps = config.steps  # type: ignore[attr-defined]
+    steps = config.experiment.steps  # type: ignore[attr-defined]
     for topic in contract.PER_STEP_TOPICS:
         assert counts[topic] == steps, topic
     assert counts[contract.RUN_END] == 1 and counts[contract.CONFIG] == 1
@@ -80,7 +82,7 @@ def test_bag_is_a_rosbag2_directory_an_independent_reader_decodes(recorded) -> N
 def test_bag_schemas_are_ros2msg_and_messages_cdr(recorded) -> None:  # type: ignore
     from mcap.reader import make_reader
 
-    from xy_contour_control.bag import mcap_file
+    from xy_contour_control.tools.bag_reader import mcap_file
 
     bag, _ = recorded
     with open(mcap_file(bag), "rb") as stream:
@@ -103,7 +105,7 @@ def test_run_end_marker_says_complete(recorded) -> None:  # type: ignore[no-unty
     bag, config = recorded
     (marker,) = read_bag(bag).messages[contract.RUN_END]
     values = {kv.key: kv.value for kv in marker.status[0].values}
-    assert values == {"status": "complete", "steps": str(config.steps)}  # type: ignore
+    assert values == {"status": "complete", "steps": str(config.experiment.steps)}  # type: ignore
 
 
 def test_the_bag_names_its_configuration(recorded) -> None:  # type: ignore[no-untyped-def]

@@ -6,8 +6,9 @@ import math
 import numpy as np
 import pytest
 
-from xy_contour_control.metrics import max_rms_um, score
-from xy_contour_control.simulator import TRACE_COLUMNS, simulate
+from xy_contour_control.core.metrics import max_rms_um, score
+from xy_contour_control.core.simulator import simulate
+from xy_contour_control.core.trace import TRACE_COLUMNS
 from xy_interfaces_py.errors import InputError
 
 from .conftest import short_config

@@ -3,7 +3,9 @@ from pathlib import Path
 
 import pytest
 
-from xy_contour_control.config import DEFAULT_CONFIG, PARAMETERS, load_config
+from xy_contour_control.core.experiment import DEFAULT_CONFIG
+from xy_contour_control.core.experiment import load_experiment as load_config
+from xy_interfaces_py.config import PARAMETERS
 from xy_interfaces_py.errors import ConfigError, InputError
 from xy_interfaces_py.parameters import (
     ParamSpec,
@@ -52,8 +54,8 @@ def test_user_file_overlays_defaults(tmp_path: Path) -> None:
     path.write_text("/**:\n  ros__parameters:\n    experiment:\n      controller: M1\n"
                     "      case: 2\n")
     config = load_config(path)
-    assert config.controller == "M1" and config.case == "2"
-    assert config["plant.x.mass_kg"] == 21.0
+    assert config.experiment.controller == "M1" and config.experiment.case == "2"
+    assert config.plant.x.mass_kg == 21.0
 
 
 @pytest.mark.parametrize("text, error", [

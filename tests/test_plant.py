@@ -7,20 +7,21 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from xy_contour_control.config import load_config
-from xy_contour_control.simulator import simulate
+from xy_contour_control.core.experiment import load_experiment as load_config
+from xy_contour_control.core.simulator import simulate
+from xy_interfaces_py.config import PlantAxisParams, events_from_params
 from xy_interfaces_py.errors import ConfigError, InputError
-from xy_plant_sim.disturbance import DisturbanceEvent, DisturbanceSchedule, events_from_params
-from xy_plant_sim.plant import XyPlant
-from xy_plant_sim.pmlsm import PmlsmAxis, PmlsmParams, siemens_optimum_current_pi
+from xy_plant_sim.core.disturbance import DisturbanceEvent, DisturbanceSchedule
+from xy_plant_sim.core.plant import XyPlant
+from xy_plant_sim.core.pmlsm import PmlsmAxis, friction_n, siemens_optimum_current_pi
 
 from .conftest import short_config
 
 T = 1e-4
 
 
-def axis_params(**changes: float) -> PmlsmParams:
-    return replace(load_config().plant().x, **changes)  # type: ignore[arg-type]
+def axis_params(**changes: float) -> PlantAxisParams:
+    return replace(load_config().plant.x, **changes)  # type: ignore[arg-type]
 
 
 def run(axis: PmlsmAxis, force: float, seconds: float, load: float = 0.0) -> None:
@@ -66,13 +67,13 @@ def test_coulomb_friction_holds_a_small_force() -> None:
 
 def test_stribeck_peak_exceeds_coulomb_near_zero_velocity() -> None:
     p = axis_params(static_n=5.0)
-    assert p.friction_n(2e-4) > p.friction_n(0.05) - p.viscous_n_s_per_m * 0.05 > 2.9
+    assert friction_n(p, 2e-4) > friction_n(p, 0.05) - p.viscous_n_s_per_m * 0.05 > 2.9
     with pytest.raises(ConfigError, match="static_n"):
         axis_params(static_n=1.0)
 
 
 def test_encoder_rounds_to_nearest_count() -> None:
-    plant = XyPlant(load_config().plant())
+    plant = XyPlant.from_config(load_config())
     for position in (0.0, 1.2e-7, 2.6e-7, -7.6e-7, 1.0000003e-2):
         plant.axes[0].position_m = position
         measured, _ = plant.measured()
@@ -141,12 +142,12 @@ def test_halving_the_substep_changes_the_metrics_negligibly() -> None:
 
 
 def test_paper_cases_as_data() -> None:
-    assert load_config(None, {"experiment.case": "0"}).plant().events == ()
-    c1 = load_config(None, {"experiment.case": "1"}).plant().events
+    assert XyPlant.from_config(load_config(None, {"experiment.case": "0"})).events == ()
+    c1 = XyPlant.from_config(load_config(None, {"experiment.case": "1"})).events
     assert {(e.kind, e.axis) for e in c1} == {("force_step", "y"), ("added_mass", "y")}
     pull = next(e for e in c1 if e.kind == "force_step")
     assert pull.value == pytest.approx(-0.5 * 9.80665)
-    c2 = load_config(None, {"experiment.case": "2"}).plant().events
+    c2 = XyPlant.from_config(load_config(None, {"experiment.case": "2"})).events
     assert all(e.start_time_s == 1.0 for e in c2)
     assert sum(e.value for e in c2 if e.kind == "added_mass") == pytest.approx(1.0)
 
@@ -170,7 +171,7 @@ def test_user_events_from_params() -> None:
         "disturbance.events": ["kick"],
         "disturbance.event.kick.kind": "force_sine", "disturbance.event.kick.axis": "y",
         "disturbance.event.kick.value": 3.0, "disturbance.event.kick.frequency_hz": 22.0})
-    (event,) = config.plant().events
+    (event,) = XyPlant.from_config(config).events
     assert event.kind == "force_sine" and event.frequency_hz == 22.0
 
 
@@ -207,13 +208,13 @@ def test_inlined_friction_matches_friction_n_bit_for_bit() -> None:
         axis.step(force, -1.0, 0.2, T)
         inv_m, h = 1.0 / (prm.mass_kg + 0.2), T / 2
         for _ in range(2):
-            a1 = (force - 1.0 - prm.friction_n(v)) * inv_m
+            a1 = (force - 1.0 - friction_n(prm, v)) * inv_m
             v2 = v + 0.5 * h * a1
-            a2 = (force - 1.0 - prm.friction_n(v2)) * inv_m
+            a2 = (force - 1.0 - friction_n(prm, v2)) * inv_m
             v3 = v + 0.5 * h * a2
-            a3 = (force - 1.0 - prm.friction_n(v3)) * inv_m
+            a3 = (force - 1.0 - friction_n(prm, v3)) * inv_m
             v4 = v + h * a3
-            a4 = (force - 1.0 - prm.friction_n(v4)) * inv_m
+            a4 = (force - 1.0 - friction_n(prm, v4)) * inv_m
             p += h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
             v += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
         assert (axis.position_m, axis.velocity_mps) == (p, v)

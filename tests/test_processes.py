@@ -11,11 +11,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from xy_contour_control.bag import read_bag, trace_from_bag
-from xy_contour_control.graph import NODES, executable
-from xy_contour_control.scoring import score_bag
-from xy_contour_control.simulator import TRACE_COLUMNS, simulate
+from xy_contour_control.core.simulator import simulate
+from xy_contour_control.core.trace import TRACE_COLUMNS
+from xy_contour_control.ros.graph import command_line, executable
+from xy_contour_control.tools.bag_reader import read_bag
+from xy_contour_control.tools.rebuild import trace_from_bag
+from xy_contour_control.tools.scoring import score_bag
 from xy_interfaces_py import contract
+from xy_interfaces_py.topology import GRAPH
 
 ROOT = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
@@ -28,7 +31,7 @@ def env_for(domain_id: int) -> dict[str, str]:
     return env
 
 
-@pytest.mark.parametrize("package, name", sorted({(p, n) for p, n, _ in NODES}))
+@pytest.mark.parametrize("package, name", sorted({(n.package, n.executable) for n in GRAPH}))
 def test_executables_are_where_ros2_run_looks(package: str, name: str) -> None:
     from ament_index_python.packages import get_package_prefix
 
@@ -144,8 +147,9 @@ def test_colcon_build_installs_where_ros2_run_looks(tmp_path: Path, domain_id: i
         cwd=ROOT / "ros2_ws", env=env_for(domain_id), capture_output=True, text=True,
         timeout=300)
     assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
-    for package, name, _ in NODES:
-        assert os.access(install / package / "lib" / package / name, os.X_OK), name
+    for node in GRAPH:
+        lib = install / node.package / "lib" / node.package
+        assert os.access(lib / node.executable, os.X_OK), node.name
     env = env_for(domain_id)
     env["PYTHONPATH"] = os.pathsep.join(
         str(p) for p in sorted(install.glob("*/lib/python3*/site-packages")))
@@ -169,14 +173,10 @@ def test_a_dead_peer_trips_the_watchdog_and_the_bag_says_aborted(tmp_path: Path,
                    env=env, check=True, timeout=60)
     bag = tmp_path / "bag"
     procs: dict[str, subprocess.Popen[str]] = {}
-    for package, name, extra in NODES:
-        args = [str(executable(package, name)), "--ros-args", "--params-file", str(params),
-                "-p", "graph.timeout_s:=2.0", *extra]
-        if name == "recorder":
-            args += ["-p", f"bag.path:={bag}"]
-        label = extra[-1].split(":=")[-1] if extra else name
-        procs[label] = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL,
-                                        stderr=subprocess.PIPE, text=True)
+    for node in GRAPH:
+        args = [*command_line(node, params, bag), "-p", "graph.timeout_s:=2.0"]
+        procs[node.name] = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL,
+                                            stderr=subprocess.PIPE, text=True)
     try:
         recorder = procs["recorder"]
         assert recorder.stderr is not None

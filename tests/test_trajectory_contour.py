@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from xy_contour_control.contour import contour_error_estimate, normal, true_contour_error
-from xy_contour_control.trajectory import Circle, Clover, Line
+from xy_contour_control.core.contour import contour_error_estimate, normal, true_contour_error
+from xy_contour_control.core.trajectory import Circle, Clover, Line
 
 
 @pytest.mark.parametrize("traj", [Clover(), Circle(), Line(0.3, 0.04)])
@@ -24,7 +24,7 @@ def test_derivatives_match_finite_differences(traj) -> None:  # type: ignore[no-
 
 def test_clover_geometry() -> None:
     c = Clover()
-    assert c.period_s == pytest.approx(4.0)
+    assert c.repeats_after_s == pytest.approx(4.0)
     s = c.sample(np.array([0.0, 0.5, 1.0, 4.0]))
     assert s.x[0] == 0.0 and s.y[0] == 0.0
     speed = np.hypot(s.vx, s.vy)

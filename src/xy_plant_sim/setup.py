@@ -5,7 +5,7 @@ package_name = "xy_plant_sim"
 setup(
     name=package_name,
     version="0.1.0",
-    packages=[package_name],
+    packages=[package_name, f"{package_name}.core", f"{package_name}.ros"],
     package_data={package_name: ["py.typed"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
@@ -16,5 +16,5 @@ setup(
     maintainer="xy-contour developers",
     description="X-Y PMLSM plant simulation",
     license="Apache-2.0",
-    entry_points={"console_scripts": ["plant_node = xy_plant_sim.plant_node:main"]},
+    entry_points={"console_scripts": ["plant_node = xy_plant_sim.ros.plant_node:main"]},
 )

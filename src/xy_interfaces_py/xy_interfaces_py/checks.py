@@ -25,13 +25,6 @@ def nonnegative(name: str, value: float) -> float:
     return float(value)
 
 
-def finite(name: str, value: float) -> float:
-    """Return ``value`` if it is a finite number, else raise ConfigError."""
-    if not (isinstance(value, (int, float)) and math.isfinite(value)):
-        raise ConfigError(name, "a finite number", value)
-    return float(value)
-
-
 def time_step(dt: float) -> float:
     """Check a step size given to a core ``step``: finite and > 0 seconds."""
     if not (dt > 0 and math.isfinite(dt)):

@@ -1,9 +1,10 @@
 """The topic contract of the node graph (pure: no rclpy).
 
-Topic names, message types, the meaning of every field, and the conversions between stamps and
-step indices. The ROS shells (``xy_interfaces_py.ros``) build messages from this; the bag reader
-parses recorded messages with the same functions (they read attributes only, so a message
-decoded without rclpy works too).
+Topic names, message types, and for each topic the one pair of functions that writes a message
+(``write_*``: fills a message object it is given) and reads it (``read_*``). Every publisher,
+every subscriber and the bag reader use these pairs; they touch attributes only, so a message
+decoded without rclpy (``mcap-ros2-support``) reads the same, and the ROS shell
+(``xy_interfaces_py.ros.messages``) only supplies the message objects.
 
 All stamps are simulated time: step ``k`` is stamped ``k * period`` exactly, in integer
 nanoseconds. Standard messages only, chosen so that a ROS user reading a topic understands it:
@@ -36,12 +37,13 @@ nanoseconds. Standard messages only, chosen so that a ROS user reading a topic u
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import struct
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from .config import AXES as AXES  # the axes' names, re-exported for the shells
 from .errors import InputError
-from .experiment import AXES as AXES  # the axes' names, re-exported for the shells
 
 CLOCK = "/clock"
 STATE = "/xy/state"
@@ -55,26 +57,36 @@ READY = "/xy/ready"
 RECORDER_ACK = "/xy/recorder/ack"
 RECORDER_DONE = "/xy/recorder/done"
 
-CONTOUR_JOINT = "contour_error"
+CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
+JOINT_STATE = "sensor_msgs/msg/JointState"
+JOINT_TRAJECTORY = "trajectory_msgs/msg/JointTrajectory"
+DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
+STRING = "std_msgs/msg/String"
 
 #: Every topic the recorder writes, with its message type.
 RECORDED_TOPICS: dict[str, str] = {
-    CLOCK: "rosgraph_msgs/msg/Clock",
-    STATE: "sensor_msgs/msg/JointState",
-    TRUTH: "sensor_msgs/msg/JointState",
-    REFERENCE: "trajectory_msgs/msg/JointTrajectory",
-    COMPENSATION: "trajectory_msgs/msg/JointTrajectory",
-    COMMAND["x"]: "sensor_msgs/msg/JointState",
-    COMMAND["y"]: "sensor_msgs/msg/JointState",
-    RUN_END: "diagnostic_msgs/msg/DiagnosticArray",
-    CONFIG: "std_msgs/msg/String",
+    CLOCK: CLOCK_TYPE,
+    STATE: JOINT_STATE,
+    TRUTH: JOINT_STATE,
+    REFERENCE: JOINT_TRAJECTORY,
+    COMPENSATION: JOINT_TRAJECTORY,
+    COMMAND["x"]: JOINT_STATE,
+    COMMAND["y"]: JOINT_STATE,
+    RUN_END: DIAGNOSTIC_ARRAY,
+    CONFIG: STRING,
 }
+#: The topics of the graph that are not recorded (handshake and flow control).
+CONTROL_TOPICS: dict[str, str] = {READY: STRING, RECORDER_ACK: CLOCK_TYPE,
+                                  RECORDER_DONE: STRING}
+#: Topics whose few messages must reach a reader that matches late.
+LATCHED_TOPICS = (CONFIG, READY, RUN_END, RECORDER_DONE)
 
 #: Topics carrying one message per step (stamped k for k = 0 .. steps - 1).
 PER_STEP_TOPICS = (CLOCK, STATE, TRUTH, COMPENSATION, COMMAND["x"], COMMAND["y"])
 #: Steps per reference message.
 REFERENCE_POINTS = 16
 TRUTH_NAMES = ("x", "y", "x_load", "y_load")
+COMPENSATION_NAMES = ("x", "y", "contour_error")
 
 #: The controller-state names carried in a command message, per controller.
 STATE_NAMES = {
@@ -85,32 +97,9 @@ STATE_NAMES = {
 
 RUN_COMPLETE = "complete"
 RUN_ABORTED = "aborted"
+RUN_END_NAME = "xy_contour/run"
 
-
-def ensure_ros_environment(environ: dict[str, str] | None = None) -> dict[str, str]:
-    """Fill what the ROS 2 wheels need and the project's loopback rule, where unset:
-    ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, ``AMENT_PREFIX_PATH`` = this environment's
-    prefix, and a log directory (``ROS_LOG_DIR``) when there is no ``HOME``. Changes
-    ``os.environ`` unless a mapping is given; returns it."""
-    import os
-    import sys
-    import tempfile
-
-    env = os.environ if environ is None else environ
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    if not env.get("AMENT_PREFIX_PATH"):
-        env["AMENT_PREFIX_PATH"] = sys.prefix
-    if not env.get("HOME") and not env.get("ROS_LOG_DIR"):
-        env["ROS_LOG_DIR"] = os.path.join(tempfile.gettempdir(), "xyc_ros_log")
-    return env  # type: ignore[return-value]
-
-
-def period_ns(period_s: float) -> int:
-    """The control period in integer nanoseconds; refuses periods that are not whole ns."""
-    ns = round(period_s * 1e9)
-    if not (ns > 0 and abs(ns - period_s * 1e9) < 1e-3):
-        raise InputError(f"period {period_s!r} s is not a whole number of nanoseconds")
-    return int(ns)
+# --- stamps --------------------------------------------------------------------------------------
 
 
 def stamp_of(step: int, period: int) -> tuple[int, int]:
@@ -134,9 +123,84 @@ def header_step(msg: Any, period: int) -> int:
     return step_of(stamp.sec, stamp.nanosec, period)
 
 
+def _stamp(msg: Any, step: int, period: int) -> None:
+    stamp = msg.header.stamp
+    stamp.sec, stamp.nanosec = stamp_of(step, period)
+
+
+def stamp_ns(data: bytes | memoryview) -> int:
+    """The header stamp (or a Clock's time) of a CDR-serialized message, in nanoseconds.
+
+    Every stamped message of the contract starts with it: the 4-byte encapsulation header,
+    then ``int32 sec``, ``uint32 nanosec``.
+    """
+    if len(data) < 12:
+        raise InputError("message too short to carry a stamp")
+    kind = bytes(data[0:2])
+    fmt = "<iI" if kind in (b"\x00\x01", b"\x00\x03") else ">iI"
+    sec, nanosec = struct.unpack_from(fmt, data, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+# --- /clock, /xy/recorder/ack --------------------------------------------------------------------
+
+def write_clock(msg: Any, step: int, period: int) -> Any:
+    stamp = msg.clock
+    stamp.sec, stamp.nanosec = stamp_of(step, period)
+    return msg
+
+
+def read_clock(msg: Any, period: int) -> int:
+    return step_of(msg.clock.sec, msg.clock.nanosec, period)
+
+
+# --- /xy/state -----------------------------------------------------------------------------------
+
+def write_state(msg: Any, step: int, period: int, position: tuple[float, float]) -> Any:
+    """``msg.name`` must be :data:`AXES` (see ``init_names``)."""
+    _stamp(msg, step, period)
+    msg.position = position
+    return msg
+
+
+def read_state(msg: Any, period: int) -> tuple[int, tuple[float, float]]:
+    """``(step, (x, y))``: the encoder readings [m]."""
+    p = msg.position
+    return header_step(msg, period), (p[0], p[1])
+
+
+# --- /xy/plant/truth -----------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class AxisTruth:
+    """What the plant applied and where one axis was over a step (SI)."""
+
+    position_m: float
+    velocity_mps: float
+    force_n: float
+    load_n: float
+    added_mass_kg: float
+
+
+def write_truth(msg: Any, step: int, period: int, x: AxisTruth, y: AxisTruth) -> Any:
+    _stamp(msg, step, period)
+    msg.position = (x.position_m, y.position_m, x.added_mass_kg, y.added_mass_kg)
+    msg.velocity = (x.velocity_mps, y.velocity_mps, 0.0, 0.0)
+    msg.effort = (x.force_n, y.force_n, x.load_n, y.load_n)
+    return msg
+
+
+def read_truth(msg: Any, period: int) -> tuple[int, AxisTruth, AxisTruth]:
+    p, v, f = msg.position, msg.velocity, msg.effort
+    return (header_step(msg, period), AxisTruth(p[0], v[0], f[0], f[2], p[2]),
+            AxisTruth(p[1], v[1], f[1], f[3], p[3]))
+
+
+# --- /xy/reference -------------------------------------------------------------------------------
+
 @dataclass(frozen=True)
 class Reference:
-    """One reference sample (both axes)."""
+    """One reference sample (both axes): position [m], velocity [m/s], acceleration [m/s^2]."""
 
     x: float
     y: float
@@ -145,15 +209,35 @@ class Reference:
     ax: float
     ay: float
 
+    def axis(self, index: int) -> tuple[float, float, float]:
+        """``(p*, v*, a*)`` of axis ``index`` (0: x, 1: y)."""
+        if index == 0:
+            return self.x, self.vx, self.ax
+        return self.y, self.vy, self.ay
 
-def parse_references(msg: Any, period: int) -> tuple[int, list[Reference]]:
+
+def write_reference(msg: Any, step: int, period: int, references: Sequence[Reference],
+                    new_point: Callable[[int], Any]) -> Any:
+    """Fill ``msg`` with the references of steps ``step ..``; ``new_point(i)`` makes the
+    point object of index ``i`` (with its ``time_from_start``) when the message has too few."""
+    _stamp(msg, step, period)
+    points = msg.points
+    while len(points) < len(references):
+        points.append(new_point(len(points)))
+    for point, r in zip(points, references):
+        point.positions = (r.x, r.y)
+        point.velocities = (r.vx, r.vy)
+        point.accelerations = (r.ax, r.ay)
+    if len(points) > len(references):
+        del points[len(references):]
+    return msg
+
+
+def read_reference(msg: Any, period: int) -> tuple[int, list[Reference]]:
     """``(first step, references)`` of a reference message."""
-    first = header_step(msg, period)
-    refs = []
-    for p in msg.points:
-        refs.append(Reference(p.positions[0], p.positions[1], p.velocities[0], p.velocities[1],
-                              p.accelerations[0], p.accelerations[1]))
-    return first, refs
+    refs = [Reference(p.positions[0], p.positions[1], p.velocities[0], p.velocities[1],
+                      p.accelerations[0], p.accelerations[1]) for p in msg.points]
+    return header_step(msg, period), refs
 
 
 def last_reference_stamp(steps: int) -> int:
@@ -161,20 +245,66 @@ def last_reference_stamp(steps: int) -> int:
     return (steps - 1) - (steps - 1) % REFERENCE_POINTS
 
 
-def parse_state(msg: Any) -> tuple[float, float]:
-    """Encoder readings ``(x, y)`` [m] of a ``/xy/state`` message."""
-    return msg.position[0], msg.position[1]
+# --- /xy/compensation ----------------------------------------------------------------------------
+
+#: One axis' compensation ``(dp [m], dv [m/s], da [m/s^2])``.
+Compensation = tuple[float, float, float]
+ZERO: Compensation = (0.0, 0.0, 0.0)
 
 
-def parse_compensation(msg: Any) -> tuple[float, tuple[float, float, float],
-                                          tuple[float, float, float]]:
-    """``(eps, (dp_x, dv_x, da_x), (dp_y, dv_y, da_y))`` of a compensation message."""
+def write_compensation(msg: Any, step: int, period: int, eps: float, x: Compensation,
+                       y: Compensation) -> Any:
+    """``msg.points`` must hold one point (see ``xy_interfaces_py.ros.messages``)."""
+    _stamp(msg, step, period)
+    point = msg.points[0]
+    point.positions = (x[0], y[0], eps)
+    point.velocities = (x[1], y[1], 0.0)
+    point.accelerations = (x[2], y[2], 0.0)
+    return msg
+
+
+def read_compensation(msg: Any, period: int) -> tuple[int, float, Compensation, Compensation]:
+    """``(step, eps [m], compensation of x, compensation of y)``."""
     p = msg.points[0]
-    return (p.positions[2], (p.positions[0], p.velocities[0], p.accelerations[0]),
-            (p.positions[1], p.velocities[1], p.accelerations[1]))
+    pos, vel, acc = p.positions, p.velocities, p.accelerations
+    return (header_step(msg, period), pos[2], (pos[0], vel[0], acc[0]),
+            (pos[1], vel[1], acc[1]))
 
 
-def parse_command(msg: Any) -> tuple[float, Sequence[float]]:
-    """``(force [N], controller state)`` of an axis command."""
-    effort = msg.effort
-    return effort[0], tuple(effort[1:4])
+# --- /xy/<axis>/command --------------------------------------------------------------------------
+
+def command_names(axis: str, controller: str) -> tuple[str, ...]:
+    """The joint names of an axis' command: the axis, then ``<axis>/<state name>``."""
+    return (axis, *(f"{axis}/{n}" for n in STATE_NAMES[controller]))
+
+
+def write_command(msg: Any, step: int, period: int, force: float,
+                  state: tuple[float, float, float]) -> Any:
+    _stamp(msg, step, period)
+    msg.effort = (force, *state)
+    return msg
+
+
+def read_command(msg: Any, period: int) -> tuple[int, float, tuple[float, float, float]]:
+    """``(step, force command [N], controller state)``."""
+    e = msg.effort
+    return header_step(msg, period), e[0], (e[1], e[2], e[3])
+
+
+# --- /xy/run_end ---------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class RunEnd:
+    """The run-end marker: ``status`` (complete or aborted), the reason and the run's steps."""
+
+    status: str
+    reason: str
+    steps: int
+
+
+def read_run_end(msg: Any) -> RunEnd:
+    status = msg.status[0]
+    values = {kv.key: kv.value for kv in status.values}
+    steps = values.get("steps", "0")
+    return RunEnd(values.get("status", RUN_ABORTED), status.message,
+                  int(steps) if steps.isdigit() else 0)

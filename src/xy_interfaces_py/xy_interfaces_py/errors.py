@@ -6,6 +6,9 @@ stderr and a non-zero exit code (see ``EXIT_CODES``), never a traceback.
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping
+from contextlib import contextmanager
+
 
 class XycError(Exception):
     """Base class of every error the project raises on purpose."""
@@ -27,6 +30,25 @@ class ConfigError(XycError):
         self.expected = expected
         self.received = received
         super().__init__(f"parameter '{parameter}': expected {expected}, got {received!r}")
+
+    def renamed(self, prefix: str = "", names: Mapping[str, str] | None = None) -> ConfigError:
+        """The same error under the parameter's real name: ``names[parameter]`` if given,
+        else ``prefix + parameter``. A core object names its own fields (``mass_kg``); the
+        configuration layer, which knows where the value came from, reports it under the
+        dotted ROS name (``plant.x.mass_kg``)."""
+        if names and self.parameter in names:
+            return ConfigError(names[self.parameter], self.expected, self.received)
+        return ConfigError(prefix + self.parameter, self.expected, self.received)
+
+
+@contextmanager
+def reported_as(prefix: str = "", names: Mapping[str, str] | None = None) -> Iterator[None]:
+    """Re-raise a :class:`ConfigError` raised inside the block under its dotted name (see
+    :meth:`ConfigError.renamed`)."""
+    try:
+        yield
+    except ConfigError as exc:
+        raise exc.renamed(prefix, names) from None
 
 
 class InputError(XycError):

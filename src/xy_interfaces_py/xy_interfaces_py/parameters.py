@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import difflib
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Union
@@ -30,7 +30,7 @@ import yaml
 
 from .errors import ConfigError, InputError
 
-ParamValue = Union[bool, int, float, str, list]
+ParamValue = Union[bool, int, float, str, list[str]]
 
 WILDCARD_NODE = "/**"
 
@@ -40,7 +40,8 @@ class ParamSpec:
     """One declared parameter.
 
     ``minimum``/``maximum`` bound numbers (inclusive unless ``exclusive_minimum``); ``choices``
-    restricts strings. ``read_only`` marks structural parameters a running node must not change.
+    restricts strings. Every parameter is read-only in a running node: the nodes build their
+    core objects once, at start.
     """
 
     name: str
@@ -51,7 +52,6 @@ class ParamSpec:
     maximum: float | None = None
     exclusive_minimum: bool = False
     choices: tuple[str, ...] | None = None
-    read_only: bool = False
 
     @property
     def kind(self) -> type:
@@ -97,7 +97,7 @@ class ParamSpec:
                 raise bad
             return value
         if kind is list:
-            if not isinstance(value, list) or not all(isinstance(v, str) for v in value):
+            if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
                 raise bad
             return list(value)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
@@ -131,7 +131,7 @@ class ParameterTable:
             spec.check(spec.default)
             self._specs[spec.name] = spec
 
-    def __iter__(self):  # type: ignore[no-untyped-def]
+    def __iter__(self) -> Iterator[ParamSpec]:
         return iter(self._specs.values())
 
     def __contains__(self, name: object) -> bool:
@@ -150,18 +150,18 @@ class ParameterTable:
         self,
         values: Mapping[str, object],
         dynamic_prefixes: Sequence[str] = (),
-    ) -> dict[str, ParamValue]:
+    ) -> dict[str, object]:
         """Defaults overlaid by ``values``, every value checked.
 
         Names that start with one of ``dynamic_prefixes`` are passed through unchecked; their
         owner validates them (user-defined disturbance events, for example).
         """
-        out = self.defaults()
+        out: dict[str, object] = dict(self.defaults())
         for name, value in values.items():
             if name in self._specs:
                 out[name] = self._specs[name].check(value)
             elif any(name.startswith(p) for p in dynamic_prefixes):
-                out[name] = value  # type: ignore[assignment]
+                out[name] = value
             else:
                 close = difflib.get_close_matches(name, self._specs.keys(), n=1)
                 hint = f" (did you mean '{close[0]}'?)" if close else ""
@@ -192,7 +192,10 @@ def unflatten(flat: Mapping[str, object]) -> dict[str, object]:
         node = tree
         *parents, leaf = name.split(".")
         for part in parents:
-            node = node.setdefault(part, {})  # type: ignore[assignment]
+            child = node.setdefault(part, {})
+            if not isinstance(child, dict):
+                raise ValueError(f"parameter {name} lies below the value of {part}")
+            node = child
         node[leaf] = value
     return tree
 

@@ -1,1 +1,6 @@
-"""PMLSM X-Y plant simulation: the pure core (``pmlsm``, ``disturbance``, ``plant``)."""
+"""Simulation of the X-Y PMLSM stage.
+
+``core/`` is pure (no rclpy): one axis (``pmlsm``), the disturbance scenarios (``disturbance``)
+and the two axes with their encoders (``plant``). ``ros/`` holds ``plant_node``, the node that
+integrates the plant in the graph and owns simulated time.
+"""

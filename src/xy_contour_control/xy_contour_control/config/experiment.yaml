@@ -85,10 +85,10 @@
           omega_o_rad_s: 2750.0  # Y: LESO bandwidth omega_o [rad/s]
       m3:
         cc: 1.0  # M3 contour compensation gain C_c
-        mx: 0.5  # M3 APC gain m_x (position pre-compensation)
-        my: 0.5  # M3 APC gain m_y
         cx: 151250.0  # M3 CCC gain C_x (acceleration per contour error) [1/s^2]
         cy: 151250.0  # M3 CCC gain C_y [1/s^2]
+        mx: 0.5  # M3 APC gain m_x (position pre-compensation)
+        my: 0.5  # M3 APC gain m_y
       x:
         nominal_mass_kg: 21.0  # X: moving mass the controllers assume (M in the tuning rules, 1/b0 of the LESO) [kg]
       y:

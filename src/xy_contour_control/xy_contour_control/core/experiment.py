@@ -1,0 +1,90 @@
+"""An experiment's core objects, built from its typed configuration, and the one loader that
+``xyc sim`` and every control node use.
+
+:func:`load_experiment` reads the params file (defaults overlaid by a file and by overrides),
+builds the typed :class:`~xy_interfaces_py.config.ExperimentConfig` (every parameter checked,
+the whole-nanosecond period, the observer bandwidth against the period), then builds every
+core object once (plant, trajectory, both axis controllers, coupling law) so that their own
+checks run, and applies the CEAM stability gate. Core objects name their own fields in an error
+(``omega_o``); the factories here report it under the parameter's dotted name
+(``control.ladrc.x.omega_o_rad_s``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+
+from xy_interfaces_py.config import AXES, ExperimentConfig, load_config
+from xy_interfaces_py.errors import reported_as
+from xy_plant_sim.core.plant import XyPlant
+
+from .cascade import CascadeAxisController
+from .coupling import CouplingLaw
+from .gains import cascade_gains, ladrc_gains
+from .ladrc import LadrcAxisController
+from .stability import check_stable
+from .trajectory import Trajectory, make_trajectory
+
+DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "config" / "experiment.yaml"
+
+AxisController = CascadeAxisController | LadrcAxisController
+
+
+def trajectory(config: ExperimentConfig) -> Trajectory:
+    with reported_as("experiment."):
+        return make_trajectory(config.experiment.trajectory, config.trajectory)
+
+
+def axis_controller(config: ExperimentConfig, axis: str) -> AxisController:
+    """The configured controller of one axis (M1/M2: cascade, M3: LADRC)."""
+    common = {"force_limit_n": f"plant.{axis}.peak_force_n",
+              "period_s": "experiment.period_s",
+              "max_bad_steps": "control.max_bad_input_steps"}
+    force_limit = config.plant.axis(axis).peak_force_n
+    max_bad = config.control.max_bad_input_steps
+    if config.experiment.controller == "M3":
+        where = f"control.ladrc.{axis}."
+        names = {**common, "omega_c": where + "omega_c_rad_s", "xi": where + "xi",
+                 "omega_o": where + "omega_o_rad_s", "form": "control.ladrc.form",
+                 "mass_kg": f"control.{axis}.nominal_mass_kg"}
+        with reported_as(where, names):
+            return LadrcAxisController(axis, ladrc_gains(config, axis), force_limit,
+                                       config.experiment.period_s, max_bad)
+    gains = cascade_gains(config, axis)
+    with reported_as(f"control.cascade.{axis}.", common):
+        return CascadeAxisController(axis, gains, force_limit, max_bad)
+
+
+def coupling_law(config: ExperimentConfig) -> CouplingLaw:
+    with reported_as(config.coupling_prefix(), {"controller": "experiment.controller"}):
+        return CouplingLaw(config.experiment.controller, config.coupling_gains())
+
+
+def plant(config: ExperimentConfig) -> XyPlant:
+    with reported_as("plant."):
+        return XyPlant.from_config(config)
+
+
+def check_experiment(config: ExperimentConfig) -> ExperimentConfig:
+    """Build every core object once (their own checks run) and apply the CEAM gate; returns
+    ``config``. What ``xyc sim`` and every control node run before the first step."""
+    plant(config)
+    trajectory(config)
+    for axis in AXES:
+        axis_controller(config, axis)
+    coupling_law(config)
+    check_stable(config)
+    return config
+
+
+def load_experiment(path: str | Path | None = None,
+                    overrides: Mapping[str, object] | None = None) -> ExperimentConfig:
+    """Defaults, overlaid by the params file ``path`` (if any), overlaid by ``overrides``
+    (flat dotted names), checked as a whole (see the module docstring)."""
+    return check_experiment(load_config(path, overrides))
+
+
+def load_experiment_values(raw: Mapping[str, object]) -> ExperimentConfig:
+    """:func:`load_experiment` of flat values (what a node declared): the nodes' loader."""
+    return load_experiment(None, raw)

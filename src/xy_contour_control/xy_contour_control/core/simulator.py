@@ -1,0 +1,78 @@
+"""The offline simulator: the core objects in one loop, no ROS.
+
+Step ``k`` (time ``t_k = k T``), in the order the node graph runs it:
+
+1. the plant's encoders give ``p_k`` (measured state stamped ``k``);
+2. the coupling law computes ``eps_k`` and the compensation from ``p*_k`` and ``p_k``;
+3. each axis controller steps on ``(p*_k, p_k, compensation_{k-d})`` and returns its force
+   command stamped ``k`` (``d`` = ``experiment.coupling_delay_steps``; before step ``d`` the
+   delayed compensation is zero);
+4. the plant integrates from ``t_k`` to ``t_{k+1}`` with both commands held.
+
+The run records one row per step (see :data:`.trace.TRACE_COLUMNS`).
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from collections.abc import Callable
+
+import numpy as np
+from numpy.typing import NDArray
+
+from xy_interfaces_py.config import ExperimentConfig
+from xy_interfaces_py.contract import ZERO, Compensation
+
+from . import experiment
+from .trace import RAW_COLUMNS, Trace, derive_trace
+from .trajectory import reference_table
+
+
+def simulate(config: ExperimentConfig,
+             progress: Callable[[int, int], None] | None = None) -> Trace:
+    """Run the experiment offline and return its trace."""
+    started = time.perf_counter()
+    n = config.experiment.steps
+    dt = config.experiment.period_s
+    t = np.arange(n, dtype=np.float64) * dt
+    ref = reference_table(experiment.trajectory(config), n, dt)
+    rx, ry = ref.x.tolist(), ref.y.tolist()
+    rvx, rvy, rax, ray = ref.vx.tolist(), ref.vy.tolist(), ref.ax.tolist(), ref.ay.tolist()
+    times = t.tolist()
+    plant = experiment.plant(config)
+    ax_x, ax_y = plant.axes
+    ctrl_x = experiment.axis_controller(config, "x")
+    ctrl_y = experiment.axis_controller(config, "y")
+    coupling = experiment.coupling_law(config)
+    delay = config.experiment.coupling_delay_steps
+    pending: deque[tuple[Compensation, Compensation]] = deque([(ZERO, ZERO)] * delay)
+    rows: list[tuple[float, ...]] = []
+    append = rows.append
+    report_every = max(1, n // 20)
+    for k in range(n):
+        mx, my = plant.measured()
+        eps, comp_x, comp_y = coupling.step(rx[k], ry[k], rvx[k], rvy[k], mx, my)
+        if delay:
+            pending.append((comp_x, comp_y))
+            use_x, use_y = pending.popleft()
+        else:
+            use_x, use_y = comp_x, comp_y
+        fx = ctrl_x.step(rx[k], rvx[k], rax[k], mx, use_x[0], use_x[1], use_x[2], dt)
+        fy = ctrl_y.step(ry[k], rvy[k], ray[k], my, use_y[0], use_y[1], use_y[2], dt)
+        px, vx, py, vy = ax_x.position_m, ax_x.velocity_mps, ax_y.position_m, ax_y.velocity_mps
+        plant.step(fx, fy, times[k], dt)
+        (load_x, load_y), (mass_x, mass_y) = plant.load_force_n, plant.added_mass_kg
+        append((mx, my, px, py, vx, vy, fx, fy, eps, *use_x, *use_y,
+                *ctrl_x.state(), *ctrl_y.state(), ax_x.force_n, ax_y.force_n, load_x, load_y,
+                mass_x, mass_y))
+        if progress is not None and (k + 1) % report_every == 0:
+            progress(k + 1, n)
+    table: NDArray[np.float64] = np.asarray(rows, dtype=np.float64)
+    raw: dict[str, NDArray[np.float64]] = {
+        "ref_x": ref.x, "ref_y": ref.y, "ref_vx": ref.vx, "ref_vy": ref.vy,
+        "ref_ax": ref.ax, "ref_ay": ref.ay}
+    for index, name in enumerate(RAW_COLUMNS):
+        raw[name] = table[:, index]
+    data = derive_trace(config, raw)
+    return Trace(config=config, data=data, wall_s=time.perf_counter() - started)

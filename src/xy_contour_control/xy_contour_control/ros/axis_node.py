@@ -1,0 +1,93 @@
+"""``axis_node``: one axis' controller (run it twice, ``-p axis:=x`` and ``-p axis:=y``).
+
+M3: LADRC + LESO with the unified law (31); M1/M2: the P-PI-PI cascade. Step k runs when the
+node holds the measured state and the reference stamped k and the compensation stamped k - d
+(zero before step d); it publishes its force command stamped k, with its controller state.
+
+Run: ``ros2 run xy_contour_control axis_node --ros-args --params-file experiment.yaml
+-p axis:=x -r __node:=axis_x``
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rclpy.parameter import Parameter
+
+from xy_interfaces_py import contract
+from xy_interfaces_py.contract import ZERO
+from xy_interfaces_py.errors import SafetyTrip
+from xy_interfaces_py.parameters import ParamSpec
+from xy_interfaces_py.ros import messages
+from xy_interfaces_py.ros.runtime import LockstepNode, console_main
+from xy_interfaces_py.stepping import StepJoin
+
+from ..core.experiment import axis_controller, load_experiment_values
+
+AXIS_PARAMETER = ParamSpec("axis", "x", "the axis this node controls (quote it: YAML reads a "
+                           "bare y as true; -p axis:=\"'y'\")", choices=contract.AXES)
+
+
+class AxisNode(LockstepNode):
+    def __init__(self, axis: str | None = None, **kwargs: Any) -> None:
+        """``axis`` given (in-process use) names the node ``axis_<axis>``; without it the
+        ``axis`` parameter decides (the scripts also remap the name to ``axis_<axis>``)."""
+        if axis is not None:
+            kwargs["parameter_overrides"] = [*kwargs.get("parameter_overrides", []),
+                                             Parameter("axis", value=axis)]
+        name = kwargs.pop("node_name", f"axis_{axis}" if axis else "axis_node")
+        super().__init__(name, extra=[AXIS_PARAMETER], loader=load_experiment_values,
+                         **kwargs)
+        self.axis = str(self.local["axis"])
+        self.index = contract.AXES.index(self.axis)
+        self.controller = axis_controller(self.config, self.axis)
+        self.pub = self.publisher(contract.COMMAND[self.axis])
+        self.msg = messages.joint_state(contract.command_names(
+            self.axis, self.experiment.controller))
+        self.delay = self.experiment.coupling_delay_steps
+        self.inputs = StepJoin(("state", "reference", "compensation"))
+        for k in range(self.delay):  # the compensation used before step d is zero
+            self.inputs.put("compensation", k, ZERO)
+        self.subscribe(contract.STATE, self.on_state)
+        self.subscribe(contract.REFERENCE, self.on_ref)
+        self.subscribe(contract.COMPENSATION, self.on_comp)
+
+    @property
+    def ready_name(self) -> str:
+        return f"axis_{self.axis}"
+
+    def on_state(self, msg: Any) -> None:
+        k, position = contract.read_state(msg, self.experiment.period_ns)
+        if self.inputs.put("state", k, position[self.index]):
+            self.compute()
+
+    def on_ref(self, msg: Any) -> None:
+        first, refs = contract.read_reference(msg, self.experiment.period_ns)
+        for j, ref in enumerate(refs):
+            self.inputs.put("reference", first + j, ref.axis(self.index))
+        self.compute()
+
+    def on_comp(self, msg: Any) -> None:
+        k, _, cx, cy = contract.read_compensation(msg, self.experiment.period_ns)
+        if self.inputs.put("compensation", k + self.delay, cy if self.index else cx):
+            self.compute()
+
+    def compute(self) -> None:
+        inputs, period_s = self.inputs, self.experiment.period_s
+        while self.run_status is None and inputs.ready():
+            k, (meas, (ref_p, ref_v, ref_a), comp) = inputs.pop()
+            try:
+                force = self.controller.step(ref_p, ref_v, ref_a, meas, comp[0], comp[1],
+                                             comp[2], period_s)
+            except SafetyTrip as trip:
+                self.abort(str(trip))
+                return
+            self.pub.publish(contract.write_command(self.msg, k, self.experiment.period_ns,
+                                                    force, self.controller.state()))
+            self.progress = k + 1
+
+
+main = console_main(AxisNode)
+
+if __name__ == "__main__":
+    raise SystemExit(main())

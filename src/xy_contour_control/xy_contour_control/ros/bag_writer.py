@@ -1,0 +1,145 @@
+"""The recorder's bag writer: rosbag2-style MCAP from serialized messages (no rclpy import).
+
+A bag is a rosbag2 directory: ``metadata.yaml`` + ``<name>.mcap``. ``rosbags`` writes the
+directory and its ``metadata.yaml`` and supplies the message definitions and type hashes; the
+``.mcap`` itself is written by the ``mcap`` library (:class:`McapStorage`): profile ``ros2``,
+schema encoding ``ros2msg`` with the full definition text, message encoding ``cdr``, channel
+metadata ``offered_qos_profiles`` and ``topic_type_hash`` as rosbag2 writes them, the
+``rosbag2`` metadata record, log time = the message's sim-time stamp, LZ4-compressed chunks of
+128 KiB with CRCs, so that damage is detected and a file cut short loses little. Reading is
+``xy_contour_control.tools.bag_reader``'s.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+from xy_interfaces_py import contract
+from xy_interfaces_py.errors import BagError
+
+#: The key of the run's params file in the bag's ``metadata.yaml`` custom data.
+CONFIG_KEY = "xy_contour.config"
+_INFINITE = (9223372036, 854775807)
+
+
+def _qos(reliable: bool, transient: bool, depth: int) -> Any:
+    from rosbags.interfaces import (
+        Qos,
+        QosDurability,
+        QosHistory,
+        QosLiveliness,
+        QosReliability,
+        QosTime,
+    )
+
+    forever = QosTime(*_INFINITE)
+    return Qos(QosHistory.KEEP_LAST, depth,
+               QosReliability.RELIABLE if reliable else QosReliability.BEST_EFFORT,
+               QosDurability.TRANSIENT_LOCAL if transient else QosDurability.VOLATILE,
+               forever, forever, QosLiveliness.AUTOMATIC, forever, False)
+
+
+CHUNK_BYTES = 128 * 1024
+
+
+class McapStorage:
+    """rosbags' storage-writer interface over the ``mcap`` library's writer."""
+
+    def __init__(self, path: Path, compression: Any) -> None:
+        from importlib.metadata import version
+
+        from mcap.writer import CompressionType, Writer
+
+        self.path = path / f"{path.name}.mcap"
+        self._stream = self.path.open("xb")
+        self._writer = Writer(self._stream, chunk_size=CHUNK_BYTES,
+                              compression=CompressionType.LZ4)
+        self._writer.start(profile="ros2", library=f"xy_contour recorder, mcap "
+                                                   f"{version('mcap')}")
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[int, int] = {}
+        self._sequence = 0
+
+    def add_msgtype(self, connection: Any) -> None:
+        encoding = "ros2msg" if connection.msgdef.format.name == "MSG" else "ros2idl"
+        self._schemas[connection.msgtype] = self._writer.register_schema(
+            connection.msgtype, encoding, connection.msgdef.data.encode())
+
+    def add_connection(self, connection: Any, offered_qos_profiles: str) -> None:
+        self._channels[connection.id] = self._writer.register_channel(
+            connection.topic, connection.ext.serialization_format,
+            self._schemas[connection.msgtype],
+            {"offered_qos_profiles": offered_qos_profiles,
+             "topic_type_hash": connection.digest})
+
+    def write(self, connection: Any, timestamp: int, data: bytes | memoryview) -> None:
+        self._sequence += 1
+        self._writer.add_message(self._channels[connection.id], timestamp, bytes(data),
+                                 timestamp, self._sequence)
+
+    def close(self, version: int, metadata: str) -> None:
+        self._writer.add_metadata("rosbag2", {"serialized_metadata": metadata})
+        self._writer.finish()
+        self._stream.close()
+
+    def abort(self) -> None:
+        self._stream.close()
+
+
+class BagWriter:
+    """Write recorded messages to a new rosbag2 bag directory ``path`` (must not exist)."""
+
+    def __init__(self, path: str | Path, qos_depth: Mapping[str, int],
+                 config_yaml: str = "") -> None:
+        from rosbags.rosbag2 import StoragePlugin, Writer
+        from rosbags.typesys import Stores, get_typestore
+
+        class RecorderWriter(Writer):
+            STORAGE_PLUGINS = {StoragePlugin.MCAP: McapStorage}
+
+            def write(self, connection: Any, timestamp: int, data: Any) -> None:
+                """rosbags' write without its per-message list search (the connections
+                are ours); the counts and times it keeps for metadata.yaml stay right."""
+                assert self.storage is not None
+                self.storage.write(connection, timestamp, data)
+                self.counts[connection.id] += 1
+                if timestamp < self.min_timestamp:
+                    self.min_timestamp = timestamp
+                if timestamp > self.max_timestamp:
+                    self.max_timestamp = timestamp
+
+        self.path = Path(path)
+        if self.path.exists():
+            raise BagError(f"bag {self.path} exists already; choose a new path")
+        if not self.path.parent.is_dir():
+            raise BagError(f"cannot create bag {self.path}: {self.path.parent} is not a "
+                           "directory")
+        self._writer = RecorderWriter(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        if config_yaml:
+            self._writer.set_custom_data(CONFIG_KEY, config_yaml)
+        try:
+            self._writer.open()
+        except OSError as exc:
+            raise BagError(f"cannot create bag {self.path}: {exc.strerror or exc}") from None
+        store = get_typestore(Stores.ROS2_JAZZY)
+        self._connections = {
+            topic: self._writer.add_connection(
+                topic, msgtype, typestore=store,
+                offered_qos_profiles=[_qos(True, True, qos_depth.get(topic, 1))])
+            for topic, msgtype in contract.RECORDED_TOPICS.items()}
+        self.count = 0
+        self.closed = False
+
+    def write(self, topic: str, log_time_ns: int, data: bytes | memoryview) -> None:
+        self._writer.write(self._connections[topic], log_time_ns, bytes(data))
+        self.count += 1
+
+    def set_config(self, config_yaml: str) -> None:
+        self._writer.set_custom_data(CONFIG_KEY, config_yaml)
+
+    def close(self) -> None:
+        if not self.closed:
+            self.closed = True
+            self._writer.close()

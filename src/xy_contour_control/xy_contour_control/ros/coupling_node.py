@@ -1,0 +1,56 @@
+"""``coupling_node``: the contour error estimate (4)-(5) and each axis' compensation.
+
+For every step k it takes the reference and the measured state stamped k, runs the same
+:class:`~..core.coupling.CouplingLaw` as the offline simulator and publishes
+``/xy/compensation`` stamped k. The axes use it at step k + d
+(``experiment.coupling_delay_steps``).
+
+Run: ``ros2 run xy_contour_control coupling_node --ros-args --params-file experiment.yaml``
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from xy_interfaces_py import contract
+from xy_interfaces_py.ros import messages
+from xy_interfaces_py.ros.runtime import LockstepNode, console_main
+from xy_interfaces_py.stepping import StepJoin
+
+from ..core.experiment import coupling_law, load_experiment_values
+
+
+class CouplingNode(LockstepNode):
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("coupling_node", loader=load_experiment_values, **kwargs)
+        self.law = coupling_law(self.config)
+        self.pub = self.publisher(contract.COMPENSATION)
+        self.msg = messages.trajectory(contract.COMPENSATION_NAMES, points=1)
+        self.inputs = StepJoin(("reference", "state"))
+        self.subscribe(contract.REFERENCE, self.on_ref)
+        self.subscribe(contract.STATE, self.on_state)
+
+    def on_ref(self, msg: Any) -> None:
+        first, refs = contract.read_reference(msg, self.experiment.period_ns)
+        for i, ref in enumerate(refs):
+            self.inputs.put("reference", first + i, ref)
+        self.compute()
+
+    def on_state(self, msg: Any) -> None:
+        k, position = contract.read_state(msg, self.experiment.period_ns)
+        if self.inputs.put("state", k, position):
+            self.compute()
+
+    def compute(self) -> None:
+        inputs, period = self.inputs, self.experiment.period_ns
+        while inputs.ready():
+            k, (r, (mx, my)) = inputs.pop()
+            eps, cx, cy = self.law.step(r.x, r.y, r.vx, r.vy, mx, my)
+            self.pub.publish(contract.write_compensation(self.msg, k, period, eps, cx, cy))
+            self.progress = k + 1
+
+
+main = console_main(CouplingNode)
+
+if __name__ == "__main__":
+    raise SystemExit(main())

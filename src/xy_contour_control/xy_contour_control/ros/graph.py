@@ -1,0 +1,191 @@
+"""Start the node graph: every node in this process on one executor, or one process per node.
+
+Both take the nodes from :data:`xy_interfaces_py.topology.GRAPH`, run in lockstep over topics
+with sim time, record a bag and return its path. Every ROS process runs with
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and the domain id given (a fresh one per run by
+default), so that DDS stays on loopback and parallel runs never meet.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+from xy_interfaces_py.config import ExperimentConfig
+from xy_interfaces_py.errors import InputError, Interrupted, SafetyTrip
+from xy_interfaces_py.parameters import dump_params_file
+from xy_interfaces_py.ros.environment import ros_environment
+from xy_interfaces_py.topology import GRAPH, RECORDER, GraphNode
+
+
+def pick_domain_id() -> int:
+    """A domain id for one run (1-100; LOCALHOST discovery keeps it on this machine)."""
+    return random.SystemRandom().randint(1, 100)
+
+
+def executable(package: str, name: str) -> Path:
+    """Where ``ros2 run <package> <name>`` finds the node: ``<prefix>/lib/<package>/<name>``."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix
+
+    try:
+        prefix = Path(get_package_prefix(package))
+    except PackageNotFoundError:
+        raise InputError(f"package {package} is not in the ament index (AMENT_PREFIX_PATH="
+                         f"{os.environ.get('AMENT_PREFIX_PATH', '')}); run scripts/setup.sh"
+                         ) from None
+    path = prefix / "lib" / package / name
+    if not os.access(path, os.X_OK):
+        raise InputError(f"{path} is missing or not executable; run scripts/setup.sh")
+    return path
+
+
+def parameter_overrides(values: Mapping[str, object]) -> list[Any]:
+    """rclpy parameters for in-process nodes from flat experiment values."""
+    from rclpy.parameter import Parameter
+
+    out = []
+    for name, value in values.items():
+        if value == []:
+            continue  # an empty list has no ROS type; the declared default is empty anyway
+        if isinstance(value, list):
+            out.append(Parameter(name, Parameter.Type.STRING_ARRAY, list(value)))
+        else:
+            out.append(Parameter(name, value=value))
+    return out
+
+
+def _node_classes() -> dict[str, Callable[..., Any]]:
+    """The node class of every executable of :data:`GRAPH` (imports rclpy)."""
+    from xy_plant_sim.ros.plant_node import PlantNode
+
+    from .axis_node import AxisNode
+    from .coupling_node import CouplingNode
+    from .recorder_node import RecorderNode
+    from .trajectory_node import TrajectoryNode
+
+    return {"plant_node": PlantNode, "axis_node": AxisNode, "coupling_node": CouplingNode,
+            "recorder": RecorderNode, "trajectory_node": TrajectoryNode}
+
+
+def run_single_process(config: ExperimentConfig, bag: str | Path,
+                       domain_id: int | None = None, recorder_progress: bool = True) -> Path:
+    """Every node in this process, on one EventsExecutor, in a context of its own."""
+    import rclpy
+    from rclpy.parameter import Parameter
+    from rclpy.signals import SignalHandlerOptions
+
+    from xy_interfaces_py.ros.runtime import StopFlag, spin_nodes
+
+    env = ros_environment(domain_id if domain_id is not None else pick_domain_id())
+    os.environ.update(env)
+    classes = _node_classes()
+    context = rclpy.Context()
+    rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)
+    overrides = parameter_overrides(config.values)
+    nodes: list[Any] = []
+    stop: Callable[[], bool] = StopFlag() if _main_thread() else (lambda: False)
+    try:
+        for spec in GRAPH:
+            kwargs: dict[str, Any] = {
+                "context": context, "node_name": spec.name,
+                "parameter_overrides": [*overrides, *(Parameter(k, value=v)
+                                                      for k, v in spec.parameters)]}
+            if spec.name == RECORDER:
+                kwargs.update(bag_path=str(bag), progress=recorder_progress)
+            nodes.append(classes[spec.executable](**kwargs))
+        spin_nodes(nodes, stop)
+        if stop():
+            raise Interrupted(f"stopped by a signal; bag {bag} closed with an aborted "
+                              "run-end marker")
+        failures = [n.failure for n in nodes if n.failure]
+        if failures:
+            raise SafetyTrip("graph", "; ".join(failures))
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
+        if isinstance(stop, StopFlag):
+            stop.restore()
+    return Path(bag)
+
+
+def _main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
+def command_line(spec: GraphNode, params: Path, bag: str | Path) -> list[str]:
+    """How ``ros2 run`` would start one node of the graph with the run's params file."""
+    args = [str(executable(spec.package, spec.executable)), "--ros-args", "--params-file",
+            str(params), *spec.ros_arguments()]
+    if spec.name == RECORDER:
+        args += ["-p", f"bag.path:={bag}"]
+    return args
+
+
+def run_multi_process(config: ExperimentConfig, bag: str | Path, domain_id: int | None = None,
+                      timeout_s: float = 3600.0) -> Path:
+    """One process per node, each started the way ``ros2 run`` would start it."""
+    env = ros_environment(domain_id if domain_id is not None else pick_domain_id())
+    workdir = Path(tempfile.mkdtemp(prefix="xyc_graph_"))
+    params = workdir / "experiment.yaml"
+    params.write_text(dump_params_file(config.values))
+    procs: list[tuple[str, subprocess.Popen[bytes]]] = []
+
+    def terminate(signum: int, frame: Any) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, terminate) if _main_thread() else None
+    try:
+        for spec in GRAPH:
+            procs.append((spec.name, subprocess.Popen(command_line(spec, params, bag),
+                                                      env=env)))
+        deadline = time.monotonic() + timeout_s
+        try:
+            while [p.poll() for _, p in procs].count(None):
+                if time.monotonic() > deadline:
+                    raise SafetyTrip("graph", f"the run did not end within {timeout_s:g} s")
+                if any(p.returncode not in (None, 0) for _, p in procs):
+                    time.sleep(1.0)  # let the others record the run end
+                    break
+                time.sleep(0.05)
+        except KeyboardInterrupt:
+            _stop(procs, signal.SIGINT)
+            raise Interrupted(f"stopped by a signal; bag {bag} closed with an aborted "
+                              "run-end marker") from None
+        _stop(procs, signal.SIGINT)
+        exits = [f"{name} exited {p.returncode}" for name, p in procs if p.returncode != 0]
+        if exits:
+            raise SafetyTrip("graph", ", ".join(exits))
+    finally:
+        _stop(procs, signal.SIGKILL)
+        shutil.rmtree(workdir, ignore_errors=True)
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+    return Path(bag)
+
+
+def _stop(procs: Sequence[tuple[str, subprocess.Popen[bytes]]], sig: int) -> None:
+    """Send ``sig`` to the processes still running and wait for them (SIGKILL: clean the
+    shared-memory files a killed Fast DDS process leaves)."""
+    alive = [p for _, p in procs if p.poll() is None]
+    for p in alive:
+        p.send_signal(sig)
+    for p in alive:
+        try:
+            p.wait(timeout=10.0)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+    if sig == signal.SIGKILL and alive:
+        fastdds = shutil.which("fastdds") or str(Path(sys.prefix) / "bin" / "fastdds")
+        subprocess.run([fastdds, "shm", "clean"], capture_output=True, check=False)

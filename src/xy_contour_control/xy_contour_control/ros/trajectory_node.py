@@ -1,0 +1,64 @@
+"""``trajectory_node``: streams the reference ``/xy/reference`` in windows of
+``REFERENCE_POINTS`` steps, up to ``graph.lookahead_steps`` ahead of the plant (it follows
+``/clock``), so that it stays off the critical path. The reference is sampled block by block
+exactly as the offline simulator does.
+
+Run: ``ros2 run xy_contour_control trajectory_node --ros-args --params-file experiment.yaml``
+"""
+
+from __future__ import annotations
+
+from functools import partial
+from typing import Any
+
+from xy_interfaces_py import contract
+from xy_interfaces_py.contract import Reference
+from xy_interfaces_py.ros import messages
+from xy_interfaces_py.ros.runtime import LockstepNode, console_main
+
+from ..core.experiment import load_experiment_values, trajectory
+from ..core.trajectory import REFERENCE_CHUNK, reference_chunk
+
+
+class TrajectoryNode(LockstepNode):
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__("trajectory_node", loader=load_experiment_values, **kwargs)
+        self.trajectory = trajectory(self.config)
+        self.pub = self.publisher(contract.REFERENCE)
+        self.msg = messages.trajectory(contract.AXES)
+        self.new_point = partial(messages.trajectory_point, period=self.experiment.period_ns)
+        self.subscribe(contract.CLOCK, self.on_clock)
+        self.next_k = 0
+        self._chunk_start = -1
+        self._chunk: list[Reference] = []
+        self.publish_until(self.graph.lookahead_steps - 1)
+
+    def on_clock(self, msg: Any) -> None:
+        k = contract.read_clock(msg, self.experiment.period_ns)
+        self.progress = k + 1
+        self.publish_until(k + self.graph.lookahead_steps)
+
+    def publish_until(self, last: int) -> None:
+        """Publish every window whose first step is at most ``last``."""
+        steps, period_ns = self.experiment.steps, self.experiment.period_ns
+        while self.next_k <= min(last, steps - 1):
+            k = self.next_k
+            start = k - k % REFERENCE_CHUNK
+            if start != self._chunk_start:
+                s = reference_chunk(self.trajectory, start, min(REFERENCE_CHUNK, steps - start),
+                                    self.experiment.period_s)
+                self._chunk = [Reference(*v) for v in zip(s.x.tolist(), s.y.tolist(),
+                                                          s.vx.tolist(), s.vy.tolist(),
+                                                          s.ax.tolist(), s.ay.tolist())]
+                self._chunk_start = start
+            count = min(contract.REFERENCE_POINTS, steps - k)
+            window = self._chunk[k - start:k - start + count]
+            self.pub.publish(contract.write_reference(self.msg, k, period_ns, window,
+                                                      self.new_point))
+            self.next_k = k + count
+
+
+main = console_main(TrajectoryNode)
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,111 @@
+"""Reading a rosbag2 MCAP bag record by record, without rclpy (``mcap`` and
+``mcap-ros2-support``), so that a file cut short or damaged still yields what precedes the
+damage. Generic: it knows rosbag2's layout, not the project's topics."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from xy_interfaces_py.errors import BagError
+
+
+def mcap_file(path: str | Path) -> Path:
+    """The ``.mcap`` of a bag directory (from its ``metadata.yaml``), or ``path`` itself."""
+    path = Path(path)
+    if not path.exists():
+        raise BagError(f"no bag at {path}")
+    if path.is_file():
+        return path
+    meta = path / "metadata.yaml"
+    if meta.is_file():
+        import yaml
+
+        try:
+            info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+            files = info.get("relative_file_paths") or []
+        except (yaml.YAMLError, KeyError, TypeError):
+            raise BagError(f"{meta} is not a rosbag2 metadata file") from None
+        if files:
+            return path / files[0]
+    found = sorted(path.glob("*.mcap"))
+    if not found:
+        raise BagError(f"{path} holds no .mcap file: not a bag")
+    return found[0]
+
+
+@dataclass
+class Recorded:
+    """Decoded messages of one bag, per topic, in file order, and how reading ended.
+
+    ``ending`` is ``"complete"`` (the file ends with its footer), ``"truncated"`` (it ends
+    early: what was read before is kept) or ``"corrupt"`` (a CRC or a record failed; what was
+    read before is kept); ``problem`` says what happened, and where.
+    """
+
+    path: Path
+    messages: dict[str, list[Any]]
+    log_times: dict[str, list[int]]
+    types: dict[str, str]
+    ending: str = "complete"
+    problem: str = ""
+    size_bytes: int = 0
+
+
+MCAP_MAGIC = b"\x89MCAP0\r\n"
+
+
+def read_bag(path: str | Path) -> Recorded:
+    """Read every message of a bag (directory or ``.mcap``) record by record, so that a file
+    cut short or damaged still yields what precedes the damage. Raises BagError when nothing
+    can be read: no such path, not a bag, an empty file, not MCAP."""
+    from mcap.exceptions import EndOfFile, McapError
+    from mcap.records import Channel, Footer, Message, Schema
+    from mcap.stream_reader import CRCValidationError, StreamReader
+    from mcap_ros2.decoder import DecoderFactory
+
+    file = mcap_file(path)
+    size = file.stat().st_size
+    if size == 0:
+        raise BagError(f"{file} is empty (0 bytes): not a bag")
+    out = Recorded(Path(path), {}, {}, {}, size_bytes=size)
+    with open(file, "rb") as stream:
+        if stream.read(len(MCAP_MAGIC)) != MCAP_MAGIC:
+            raise BagError(f"{file} is not an MCAP file (no MCAP magic at its start)")
+        stream.seek(0)
+        reader = StreamReader(stream, validate_crcs=True)
+        factory = DecoderFactory()
+        schemas: dict[int, Any] = {}
+        channels: dict[int, Any] = {}
+        decoders: dict[int, Any] = {}
+        footer = False
+        try:
+            for record in reader.records:
+                if isinstance(record, Schema):
+                    schemas[record.id] = record
+                elif isinstance(record, Channel):
+                    channels[record.id] = record
+                    out.types[record.topic] = schemas[record.schema_id].name \
+                        if record.schema_id in schemas else ""
+                elif isinstance(record, Message):
+                    channel = channels[record.channel_id]
+                    if record.channel_id not in decoders:
+                        decoders[record.channel_id] = factory.decoder_for(
+                            channel.message_encoding, schemas.get(channel.schema_id))
+                    decoder = decoders[record.channel_id]
+                    if decoder is None:
+                        raise BagError(f"{file}: no decoder for {channel.topic}")
+                    out.messages.setdefault(channel.topic, []).append(decoder(record.data))
+                    out.log_times.setdefault(channel.topic, []).append(record.log_time)
+                elif isinstance(record, Footer):
+                    footer = True
+        except EndOfFile:
+            out.ending, out.problem = "truncated", f"the file ends early ({size} bytes)"
+        except CRCValidationError as exc:
+            out.ending, out.problem = "corrupt", f"CRC check failed: {exc}"
+        except (McapError, KeyError, ValueError, IndexError, UnicodeDecodeError) as exc:
+            out.ending, out.problem = "corrupt", f"unreadable record: {exc!r}"
+        if out.ending == "complete" and not footer:
+            out.ending, out.problem = "truncated", "the file has no footer"
+    return out

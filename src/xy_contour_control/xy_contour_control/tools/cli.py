@@ -1,0 +1,397 @@
+"""``xyc``: the project's command line.
+
+Every error a user can cause ends in one line on stderr (``xyc: error: ...``) and the exit code
+of its kind (:data:`xy_interfaces_py.errors.EXIT_CODES`), never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from xy_interfaces_py.config import (
+    CASES,
+    CONTROLLERS,
+    PARAMETERS,
+    TRAJECTORIES,
+    ExperimentConfig,
+    load_config,
+)
+from xy_interfaces_py.errors import InputError, XycError
+from xy_interfaces_py.parameters import dump_params_file
+from xy_interfaces_py.ros.environment import ensure_ros_environment
+
+from ..core.experiment import load_experiment
+from .report import Metrics, format_compare, format_config, format_metrics, format_table3
+
+
+def _check_writable(path: str | None) -> None:
+    """Refuse an output path before a long run rather than after it."""
+    if path is None:
+        return
+    target = Path(path)
+    if target.is_dir():
+        raise InputError(f"cannot write {path}: it is a directory")
+    parent = target.parent if str(target.parent) else Path(".")
+    if not parent.is_dir():
+        raise InputError(f"cannot write {path}: directory {parent} does not exist")
+    if not os.access(parent, os.W_OK) or (target.exists() and not os.access(target, os.W_OK)):
+        raise InputError(f"cannot write {path}: permission denied")
+
+
+def _write_json(path: str, payload: object) -> None:
+    try:
+        Path(path).write_text(json.dumps(payload, indent=2) + "\n", encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
+
+
+def _parse_set(items: Sequence[str]) -> dict[str, object]:
+    out: dict[str, object] = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        if not sep or not name:
+            raise InputError(f"--set expects NAME=VALUE, got {item!r}")
+        out[name.strip()] = yaml.safe_load(text) if text.strip() else ""
+    return out
+
+
+def _add_experiment_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--config", metavar="FILE", help="ROS 2 params file (YAML)")
+    parser.add_argument("--controller", choices=CONTROLLERS)
+    parser.add_argument("--case", choices=CASES)
+    parser.add_argument("--trajectory", choices=TRAJECTORIES)
+    parser.add_argument("--duration", type=float, metavar="S", help="run length [s]")
+    parser.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                        help="override one parameter (dotted name), may repeat")
+
+
+def _config_from(args: argparse.Namespace, gate: bool = True,
+                 **fixed: object) -> ExperimentConfig:
+    overrides = _parse_set(args.set)
+    for option, name in (("controller", "experiment.controller"), ("case", "experiment.case"),
+                         ("trajectory", "experiment.trajectory"),
+                         ("duration", "experiment.duration_s")):
+        value = fixed.get(option, getattr(args, option, None))
+        if value is not None:
+            overrides[name] = value
+    if not gate:  # analyse a configuration even if it is unstable
+        return load_config(args.config, overrides)
+    return load_experiment(args.config, overrides)
+
+
+def _progress(label: str) -> Callable[[int, int], None]:
+    started = time.perf_counter()
+    interactive = sys.stderr.isatty()
+
+    def report(done: int, total: int) -> None:
+        if not interactive and done != total:
+            return
+        rate = done / max(time.perf_counter() - started, 1e-9)
+        end = "\n" if done == total else "\r"
+        print(f"{label}: {done}/{total} steps, {rate:,.0f} steps/s", end=end, file=sys.stderr,
+              flush=True)
+
+    return report
+
+
+def _label(config: ExperimentConfig) -> str:
+    return f"{config.experiment.controller} case {config.experiment.case}"
+
+
+def cmd_sim(args: argparse.Namespace) -> int:
+    from ..core.simulator import simulate
+
+    _check_writable(args.json)
+    _check_writable(args.trace)
+    config = _config_from(args)
+    trace = simulate(config, _progress(f"sim {_label(config)}"))
+    result = trace.metrics()
+    print(format_metrics(result))
+    if args.json:
+        _write_json(args.json, result)
+    if args.trace:
+        trace.write(args.trace)
+    return 0
+
+
+def table3_rows(args: argparse.Namespace) -> list[Metrics]:
+    from ..core.simulator import simulate
+
+    results: list[Metrics] = []
+    for case in CASES:
+        for controller in CONTROLLERS:
+            config = _config_from(args, controller=controller, case=case,
+                                  trajectory="clover")
+            trace = simulate(config, _progress(f"table3 {controller} case {case}"))
+            results.append(trace.metrics())
+    return results
+
+
+def cmd_table3(args: argparse.Namespace) -> int:
+    _check_writable(args.json)
+    results = table3_rows(args)
+    print(format_table3(results))
+    if args.json:
+        _write_json(args.json, results)
+    return 0
+
+
+def _default_bag(config: ExperimentConfig) -> str:
+    stamp = time.strftime("%Y%m%d_%H%M%S")
+    exp = config.experiment
+    return str(Path("runs") / f"{stamp}_{exp.controller}_case{exp.case}")
+
+
+def _first_difference(a: Mapping[str, Any], b: Mapping[str, Any]) -> str | None:
+    import numpy as np
+
+    from ..core.trace import TRACE_COLUMNS
+
+    for name in TRACE_COLUMNS:
+        if not np.array_equal(a[name], b[name]):
+            k = int(np.flatnonzero(a[name] != b[name])[0])
+            return f"{name} at step {k}: {a[name][k]!r} != {b[name][k]!r}"
+    return None
+
+
+def cmd_graph(args: argparse.Namespace) -> int:
+    from ..ros.graph import run_multi_process, run_single_process
+    from .rebuild import trace_from_bag
+
+    _check_writable(args.json)
+    config = _config_from(args)
+    bag = Path(args.bag or _default_bag(config))
+    if bag.exists():
+        raise InputError(f"bag {bag} exists already; choose another --bag")
+    bag.parent.mkdir(parents=True, exist_ok=True)
+    mode = "single process" if args.single_process else "one process per node"
+    steps = config.experiment.steps
+    print(f"graph: {_label(config)} {config.experiment.trajectory}, {steps} steps, {mode}, "
+          f"bag {bag}", file=sys.stderr)
+    started = time.perf_counter()
+    if args.single_process:
+        run_single_process(config, bag, args.domain_id)
+    else:
+        run_multi_process(config, bag, args.domain_id)
+    wall = time.perf_counter() - started
+    print(f"graph: {steps} steps in {wall:.1f} s ({steps / wall:,.0f} steps/s with start-up)",
+          file=sys.stderr)
+    trace = trace_from_bag(bag)
+    result = trace.metrics()
+    print(format_metrics(result))
+    if args.compare_offline:
+        from ..core.simulator import simulate
+
+        difference = _first_difference(trace.data, simulate(config).data)
+        if difference:
+            print(f"offline comparison: DIFFERENT, first at {difference}")
+            return 1
+        print("offline comparison: the bag's trace equals xyc sim's, every sample of every "
+              "signal")
+    if args.json:
+        _write_json(args.json, result)
+    return 0
+
+
+def cmd_score(args: argparse.Namespace) -> int:
+    from .scoring import INCOMPLETE_EXIT, score_bag
+
+    _check_writable(args.json)
+    _check_writable(args.trace)
+    scored = score_bag(args.bag, tuple(args.window) if args.window else None)
+    result = scored.result
+    print(format_config(result["config"]))
+    reason = f": {result['reason']}" if result["reason"] else ""
+    print(f"status: {result['status']}{reason}")
+    print(format_metrics(result))
+    if args.json:
+        _write_json(args.json, result)
+    if args.trace:
+        scored.trace.write(args.trace)
+    return 0 if result["status"] == "complete" else INCOMPLETE_EXIT
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from .scoring import INCOMPLETE_EXIT, score_bag
+
+    _check_writable(args.json)
+    results = [score_bag(bag).result for bag in args.bags]
+    print(format_compare(args.bags, results))
+    if args.json:
+        _write_json(args.json, results)
+    return 0 if all(r["status"] == "complete" for r in results) else INCOMPLETE_EXIT
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from .plots import plot_runs
+    from .scoring import score_bag
+
+    traces = [score_bag(bag).trace for bag in args.bags]
+    try:
+        Path(args.out).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create {args.out}: {exc.strerror or exc}") from None
+    for path in plot_runs(traces, args.out):
+        print(path)
+    return 0
+
+
+def cmd_bag(args: argparse.Namespace) -> int:
+    from .inspection import bag_echo, bag_info
+
+    if args.bag_command == "info":
+        bag_info(args.bag)
+    else:
+        if args.limit is not None and not (args.limit >= 1):
+            raise InputError(f"--limit must be >= 1, got {args.limit}")
+        bag_echo(args.bag, args.topic, args.limit, args.csv)
+    return 0
+
+
+def cmd_topic(args: argparse.Namespace) -> int:
+    from .inspection import topic_echo, topic_list
+
+    if args.topic_command == "list":
+        topic_list(args.wait)
+        return 0
+    return topic_echo(args.topic, args.once, args.wait)
+
+
+def cmd_ceam(args: argparse.Namespace) -> int:
+    from . import ceam_report
+    from .report import format_ceam
+
+    _check_writable(args.json)
+    names = list(CONTROLLERS) if args.controller == "all" else [args.controller]
+    configs = {}
+    for name in names:
+        configs[name] = _config_from(args, controller=name, gate=False)
+    reports = {name: ceam_report.report(cfg) for name, cfg in configs.items()}
+    for name, r in reports.items():
+        print(format_ceam(name, r))
+    if args.plot:
+        for path in ceam_report.plot(configs, args.plot):
+            print(path)
+    if args.json:
+        _write_json(args.json, {"schema": "xyc.ceam/1", "controllers": reports})
+    return 0
+
+
+def cmd_config(args: argparse.Namespace) -> int:
+    custom = args.config or args.set or any(getattr(args, o) is not None for o in
+                                            ("controller", "case", "trajectory", "duration"))
+    values = dict(_config_from(args).values) if custom else PARAMETERS.defaults()
+    text = dump_params_file(values, PARAMETERS)
+    if args.output:
+        _check_writable(args.output)
+        Path(args.output).write_text(text, encoding="utf-8")
+    else:
+        sys.stdout.write(text)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="xyc", description="xy-contour: contour control of "
+                                     "an X-Y PMLSM stage (Wang et al., IEEE Access 2022)")
+    sub = parser.add_subparsers(dest="command", required=True)
+    sim = sub.add_parser("sim", help="run one experiment offline and print its metrics")
+    _add_experiment_options(sim)
+    sim.add_argument("--json", metavar="OUT", help="write the metrics (xyc.metrics/1)")
+    sim.add_argument("--trace", metavar="OUT", help="write the per-step trace (CSV)")
+    sim.set_defaults(func=cmd_sim)
+    table3 = sub.add_parser("table3", help="M1, M2, M3 x Cases 0, 1, 2 beside Table 3")
+    table3.add_argument("--config", metavar="FILE", help="ROS 2 params file (YAML)")
+    table3.add_argument("--duration", type=float, metavar="S")
+    table3.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    table3.add_argument("--json", metavar="OUT", help="write the list of metrics objects")
+    table3.set_defaults(func=cmd_table3)
+    graph = sub.add_parser("graph", help="run the experiment as the ROS 2 node graph, record "
+                           "a bag and score it")
+    _add_experiment_options(graph)
+    graph.add_argument("--bag", metavar="DIR", help="bag directory to create (default: "
+                       "runs/<date>_<time>_<controller>_case<case>)")
+    graph.add_argument("--json", metavar="OUT", help="write the metrics (xyc.metrics/1)")
+    graph.add_argument("--single-process", action="store_true",
+                       help="every node in this process on one executor")
+    graph.add_argument("--domain-id", type=int, metavar="N",
+                       help="ROS_DOMAIN_ID (default: a fresh one per run)")
+    graph.add_argument("--compare-offline", action="store_true",
+                       help="also run xyc sim and check the bag's trace equals it exactly")
+    graph.set_defaults(func=cmd_graph)
+    score = sub.add_parser("score", help="score a recorded bag (directory or .mcap); exit 0 "
+                           "complete, 6 scored but not complete, 5 unscorable")
+    score.add_argument("bag", metavar="BAG")
+    score.add_argument("--json", metavar="OUT")
+    score.add_argument("--trace", metavar="OUT")
+    score.add_argument("--window", nargs=2, type=float, metavar=("T0", "T1"))
+    score.set_defaults(func=cmd_score)
+    compare = sub.add_parser("compare", help="several runs side by side")
+    compare.add_argument("bags", nargs="+", metavar="BAG")
+    compare.add_argument("--json", metavar="OUT")
+    compare.set_defaults(func=cmd_compare)
+    plot = sub.add_parser("plot", help="figures of one or several runs (PNG)")
+    plot.add_argument("bags", nargs="+", metavar="BAG")
+    plot.add_argument("--out", required=True, metavar="DIR")
+    plot.set_defaults(func=cmd_plot)
+    bag = sub.add_parser("bag", help="inspect a bag (like ros2 bag)")
+    bag_sub = bag.add_subparsers(dest="bag_command", required=True)
+    info = bag_sub.add_parser("info", help="duration, messages per topic, types, status")
+    info.add_argument("bag", metavar="BAG")
+    echo = bag_sub.add_parser("echo", help="decoded messages of one topic")
+    echo.add_argument("bag", metavar="BAG")
+    echo.add_argument("topic", metavar="TOPIC")
+    echo.add_argument("--limit", type=int, metavar="N")
+    echo.add_argument("--csv", action="store_true", help="CSV, one row per message")
+    bag.set_defaults(func=cmd_bag)
+    topic = sub.add_parser("topic", help="inspect a live graph (this ROS_DOMAIN_ID)")
+    topic_sub = topic.add_subparsers(dest="topic_command", required=True)
+    tlist = topic_sub.add_parser("list")
+    tlist.add_argument("--wait", type=float, default=1.0, metavar="S",
+                       help="discovery time [s]")
+    techo = topic_sub.add_parser("echo")
+    techo.add_argument("topic", metavar="TOPIC")
+    techo.add_argument("--once", action="store_true")
+    techo.add_argument("--wait", type=float, default=5.0, metavar="S",
+                       help="how long to look for a publisher [s]")
+    topic.set_defaults(func=cmd_topic)
+    ceam_p = sub.add_parser("ceam", help="the contour error analysis model: Routh table, "
+                            "disturbance gains, predictions, Bode plots")
+    ceam_p.add_argument("--config", metavar="FILE")
+    ceam_p.add_argument("--controller", choices=(*CONTROLLERS, "all"), default="all")
+    ceam_p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    ceam_p.add_argument("--json", metavar="OUT")
+    ceam_p.add_argument("--plot", metavar="DIR", help="write ceam_bode.png and ceam_fig3.png")
+    ceam_p.set_defaults(func=cmd_ceam)
+    config = sub.add_parser("config", help="print the parameters (defaults, or a file's and "
+                            "the options') as a commented params file")
+    _add_experiment_options(config)
+    config.add_argument("-o", "--output", metavar="OUT")
+    config.set_defaults(func=cmd_config)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    ensure_ros_environment()
+    try:
+        return int(args.func(args))
+    except XycError as exc:
+        print(f"xyc: error: {exc}", file=sys.stderr)
+        return exc.exit_code
+    except KeyboardInterrupt:
+        print("xyc: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,180 @@
+"""Figures like the paper's, from scored runs (PNG, matplotlib, micrometres on error axes).
+
+* ``path.png``: reference and actual paths over the whole clover, with zoomed insets at the
+  four leaf tips (Fig. 9(a)-(b));
+* ``contour_error.png``: contour error over time, the estimate (4) and the true distance
+  (Fig. 9(c));
+* ``error_contour.png``: the uniaxial error contour, e_x against e_y (Fig. 9(d));
+* ``axis_errors.png``: rms and max axis error per axis and run (Fig. 10);
+* ``commands.png``: force commands per axis and, for M3, the observer's disturbance estimate
+  z3 against the disturbance actually applied.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..core.trace import Trace
+
+UM = 1e6
+MM = 1e3
+
+
+def _labels(runs: Sequence[Trace]) -> list[str]:
+    labels = [f"{r.config.experiment.controller} case {r.config.experiment.case}"
+              for r in runs]
+    if len(set(labels)) < len(labels):
+        labels = [f"{lbl} ({i + 1})" for i, lbl in enumerate(labels)]
+    return labels
+
+
+def _window(trace: Trace) -> Any:
+    t0 = trace.config.experiment.window_start_s
+    return trace.data["t"] >= min(t0, trace.data["t"][-1])
+
+
+def plot_runs(traces: Sequence[Trace], out: str | Path) -> list[Path]:
+    """Write the figures for ``traces`` (one or several runs overlaid) into ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    labels = _labels(traces)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    written: list[Path] = []
+
+    def save(fig: Any, name: str) -> None:
+        path = out / name
+        fig.savefig(path, dpi=150, bbox_inches="tight")
+        plt.close(fig)
+        written.append(path)
+
+    # --- path with zooms at the leaf tips ---------------------------------------------
+    first = traces[0].data
+    fig = plt.figure(figsize=(13, 6.5))
+    grid = fig.add_gridspec(2, 4)
+    ax = fig.add_subplot(grid[:, :2])
+    ax.plot(first["ref_x"] * MM, first["ref_y"] * MM, color="black", lw=1.0, label="reference")
+    for i, tr in enumerate(traces):
+        d = tr.data
+        ax.plot(d["meas_x"] * MM, d["meas_y"] * MM, color=colors[i % len(colors)], lw=0.8,
+                label=labels[i])
+    ax.set(xlabel="x [mm]", ylabel="y [mm]", title="Path: reference and actual",
+           aspect="equal")
+    ax.legend(loc="upper center", fontsize=8)
+    half = 40e-6
+    for n, (tx, ty) in enumerate(_leaf_tips(first)[:4]):
+        zoom = fig.add_subplot(grid[n // 2, 2 + n % 2])
+        overlaid: list[Trace | None] = [None, *traces]
+        for i, run in enumerate(overlaid):
+            d = first if run is None else run.data
+            xs, ys = (d["ref_x"], d["ref_y"]) if run is None else (d["meas_x"], d["meas_y"])
+            near = np.hypot(xs - tx, ys - ty) < 4 * half
+            zoom.plot((xs[near] - tx) * UM, (ys[near] - ty) * UM, lw=1.2,
+                      color="black" if run is None else colors[(i - 1) % len(colors)])
+        zoom.set_xlim(-half * UM, half * UM)
+        zoom.set_ylim(-half * UM, half * UM)
+        zoom.set_aspect("equal")
+        zoom.set_title(f"leaf tip ({tx * MM:.1f}, {ty * MM:.1f}) mm", fontsize=8)
+        zoom.set_xlabel("x - tip [um]", fontsize=7)
+        zoom.set_ylabel("y - tip [um]", fontsize=7)
+        zoom.tick_params(labelsize=6)
+        ax.plot(tx * MM, ty * MM, "s", mfc="none", color="grey", ms=8)
+    fig.tight_layout()
+    save(fig, "path.png")
+
+    # --- contour error over time: the estimate (4) above, the true distance below ------
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(10, 6.5), sharex=True)
+    for i, tr in enumerate(traces):
+        d = tr.data
+        c = colors[i % len(colors)]
+        top.plot(d["t"], d["eps_est"] * UM, color=c, lw=0.4, label=labels[i])
+        bottom.plot(d["t"], tr.true_contour_error() * UM, color=c, lw=0.4, label=labels[i])
+    top.set(ylabel="estimate (4) [um]",
+            title="Contour error (positive: the stage is right of the path)")
+    bottom.set(xlabel="time [s]", ylabel="true distance [um]")
+    for ax in (top, bottom):
+        ax.axhline(0.0, color="grey", lw=0.5)
+        ax.legend(fontsize=7, loc="upper right")
+    fig.tight_layout()
+    save(fig, "contour_error.png")
+
+    # --- uniaxial error contour --------------------------------------------------------
+    fig, ax = plt.subplots(figsize=(6.5, 6.5))
+    for i, tr in enumerate(traces):
+        d = tr.data
+        m = _window(tr)
+        ax.plot((d["ref_x"] - d["meas_x"])[m] * UM, (d["ref_y"] - d["meas_y"])[m] * UM,
+                color=colors[i % len(colors)], lw=0.7, label=labels[i])
+    ax.set(xlabel="e_x [um]", ylabel="e_y [um]", title="Uniaxial error contour",
+           aspect="equal")
+    ax.legend(fontsize=8)
+    save(fig, "error_contour.png")
+
+    # --- axis error bars ---------------------------------------------------------------
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    width = 0.8 / max(len(traces), 1)
+    groups = ["e_rms x", "e_rms y", "e_max x", "e_max y"]
+    for i, tr in enumerate(traces):
+        d = tr.data
+        m = _window(tr)
+        ex, ey = (d["ref_x"] - d["meas_x"])[m] * UM, (d["ref_y"] - d["meas_y"])[m] * UM
+        values = [np.sqrt(np.mean(ex ** 2)), np.sqrt(np.mean(ey ** 2)), np.max(np.abs(ex)),
+                  np.max(np.abs(ey))]
+        pos = np.arange(len(groups)) + (i - (len(traces) - 1) / 2) * width
+        ax.bar(pos, values, width, color=colors[i % len(colors)], label=labels[i])
+    ax.set_xticks(np.arange(len(groups)), groups)
+    ax.set(ylabel="axis error [um]", title="Uniaxial errors (metrics window)")
+    ax.legend(fontsize=8)
+    save(fig, "axis_errors.png")
+
+    # --- commands and disturbance estimate ---------------------------------------------
+    has_m3 = any(tr.config.experiment.controller == "M3" for tr in traces)
+    rows = 2 if has_m3 else 1
+    fig, axes = plt.subplots(rows, 2, figsize=(11, 3.8 * rows), squeeze=False, sharex=True)
+    for j, axis in enumerate(("x", "y")):
+        ax = axes[0][j]
+        for i, tr in enumerate(traces):
+            ax.plot(tr.data["t"], tr.data[f"cmd_{axis}"], color=colors[i % len(colors)],
+                    lw=0.6, label=labels[i])
+        ax.set(ylabel=f"{axis} force command [N]", title=f"{axis.upper()} axis command")
+        ax.legend(fontsize=7)
+        if has_m3:
+            ax = axes[1][j]
+            for i, tr in enumerate(traces):
+                if tr.config.experiment.controller != "M3":
+                    continue
+                c = colors[i % len(colors)]
+                ax.plot(tr.data["t"], tr.data[f"{axis}_state2"], color=c, lw=0.6,
+                        label=f"{labels[i]} z3 (LESO)")
+                ax.plot(tr.data["t"], tr.data[f"{axis}_disturbance_mps2"], color="black",
+                        lw=0.6, ls="--", label=f"{labels[i]} applied a_L")
+            ax.set(xlabel="time [s]", ylabel="disturbance [m/s^2]",
+                   title=f"{axis.upper()}: observer estimate vs applied")
+            ax.legend(fontsize=7)
+        else:
+            axes[0][j].set_xlabel("time [s]")
+    save(fig, "commands.png")
+    return written
+
+
+def _leaf_tips(d: dict[str, Any]) -> list[tuple[float, float]]:
+    """Points of the reference farthest from the origin, one per quadrant."""
+    r = np.hypot(d["ref_x"], d["ref_y"])
+    angle = np.arctan2(d["ref_y"], d["ref_x"])
+    tips = []
+    for quadrant in (0, 1, 2, 3):
+        lo = -np.pi + quadrant * np.pi / 2
+        mask = (angle >= lo) & (angle < lo + np.pi / 2)
+        if mask.any():
+            k = np.flatnonzero(mask)[np.argmax(r[mask])]
+            tips.append((float(d["ref_x"][k]), float(d["ref_y"][k])))
+    order = sorted(tips, key=lambda p: (-(p[1] > 0), -(p[0] > 0)))
+    return order

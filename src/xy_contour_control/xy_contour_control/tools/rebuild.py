@@ -1,0 +1,178 @@
+"""The offline simulator's trace, rebuilt from a bag with the contract's readers.
+
+The configuration comes from the bag's ``/xy/config`` message; every column is read with the
+``read_*`` function of its topic (:mod:`xy_interfaces_py.contract`), so the wire layout is
+written in one place only.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from xy_interfaces_py import contract
+from xy_interfaces_py.config import ExperimentConfig
+from xy_interfaces_py.errors import BagError
+from xy_interfaces_py.parameters import flatten
+
+from ..core.experiment import load_experiment
+from ..core.trace import Trace, derive_trace
+from .bag_reader import Recorded, read_bag
+
+
+def config_from_bag(recorded: Recorded) -> ExperimentConfig:
+    """The run's configuration, from its ``/xy/config`` message (the resolved params file)."""
+    import yaml
+
+    messages = recorded.messages.get(contract.CONFIG)
+    if not messages:
+        raise BagError(f"{recorded.path}: no {contract.CONFIG} message: the run's "
+                       "configuration is unknown")
+    try:
+        doc = yaml.safe_load(messages[0].data)
+        params = doc["/**"]["ros__parameters"]
+    except (yaml.YAMLError, KeyError, TypeError):
+        raise BagError(f"{recorded.path}: {contract.CONFIG} is not a params file") from None
+    return load_experiment(None, flatten(params))
+
+
+#: How each per-step topic is read: ``message -> (step, value)`` (the contract's readers).
+def _readers(period: int) -> dict[str, Callable[[Any], tuple[int, Any]]]:
+    readers: dict[str, Callable[[Any], tuple[int, Any]]] = {
+        contract.CLOCK: lambda m: (contract.read_clock(m, period), None),
+        contract.STATE: lambda m: contract.read_state(m, period),
+        contract.TRUTH: lambda m: _split(contract.read_truth(m, period)),
+        contract.COMPENSATION: lambda m: _split(contract.read_compensation(m, period)),
+    }
+    for axis in contract.AXES:
+        readers[contract.COMMAND[axis]] = lambda m: _split(contract.read_command(m, period))
+    return readers
+
+
+def _split(decoded: tuple[Any, ...]) -> tuple[int, tuple[Any, ...]]:
+    return decoded[0], decoded[1:]
+
+
+def per_step(recorded: Recorded, topic: str, steps: int, period: int) -> list[Any]:
+    """The decoded values of ``topic`` by step (the first per step wins; None where
+    missing)."""
+    read = _readers(period)[topic]
+    out: list[Any] = [None] * steps
+    for msg in recorded.messages.get(topic, []):
+        k, value = read(msg)
+        if 0 <= k < steps and out[k] is None:
+            out[k] = value
+    return out
+
+
+def reference_steps(recorded: Recorded, steps: int, period: int
+                    ) -> list[contract.Reference | None]:
+    """The reference of every step, from the windowed reference messages."""
+    out: list[contract.Reference | None] = [None] * steps
+    for msg in recorded.messages.get(contract.REFERENCE, []):
+        first, refs = contract.read_reference(msg, period)
+        for i, ref in enumerate(refs):
+            if 0 <= first + i < steps and out[first + i] is None:
+                out[first + i] = ref
+    return out
+
+
+def contiguous(items: list[Any]) -> int:
+    """How many leading items are present."""
+    for k, item in enumerate(items):
+        if item is None:
+            return k
+    return len(items)
+
+
+@dataclass
+class BagTrace:
+    """A trace rebuilt from a bag, with what was missing."""
+
+    trace: Trace
+    steps_expected: int
+    missing_topics: list[str]
+
+
+#: The topics a trace cannot be scored without.
+REQUIRED = (contract.REFERENCE, contract.STATE)
+
+
+def rebuild(recorded: Recorded) -> BagTrace:
+    """The offline simulator's trace from a bag, over the steps every required topic holds
+    from step 0 on; columns of topics that are missing are NaN (and named)."""
+    config = config_from_bag(recorded)
+    n_all, period = config.experiment.steps, config.experiment.period_ns
+    ref = reference_steps(recorded, n_all, period)
+    topics = {t: per_step(recorded, t, n_all, period) for t in contract.PER_STEP_TOPICS}
+    n = min(contiguous(ref), contiguous(topics[contract.STATE]))
+    missing = [t for t in (*contract.PER_STEP_TOPICS, contract.RUN_END, contract.CONFIG)
+               if not recorded.messages.get(t)]
+    if n == 0:
+        absent = [t for t in REQUIRED if not recorded.messages.get(t)]
+        raise BagError(f"{recorded.path}: nothing to score: "
+                       + (f"no {', '.join(absent)} messages" if absent else
+                          "step 0 of the reference or the state is missing"))
+    nan = float("nan")
+
+    def col(items: list[Any], pick: Callable[[Any], float]) -> NDArray[np.float64]:
+        return np.asarray([pick(v) if v is not None else nan for v in items[:n]],
+                          dtype=np.float64)
+
+    state, truth, comp = (topics[t] for t in (contract.STATE, contract.TRUTH,
+                                              contract.COMPENSATION))
+    raw: dict[str, NDArray[np.float64]] = {}
+    d = config.experiment.coupling_delay_steps
+    for i, axis in enumerate(contract.AXES):
+        cmd = topics[contract.COMMAND[axis]]
+        for j, name in enumerate((f"ref_{axis}", f"ref_v{axis}", f"ref_a{axis}")):
+            raw[name] = col(ref, _reference_part(i, j))
+        raw[f"meas_{axis}"] = col(state, _item(i))
+        for attr, name in (("position_m", f"true_{axis}"), ("velocity_mps", f"vel_{axis}"),
+                           ("force_n", f"{axis}_force_n"), ("load_n", f"{axis}_load_n"),
+                           ("added_mass_kg", f"{axis}_added_mass_kg")):
+            raw[name] = col(truth, _attribute(i, attr))
+        raw[f"cmd_{axis}"] = col(cmd, _item(0))
+        for j in range(3):
+            raw[f"{axis}_state{j}"] = col(cmd, _item(1, j))
+        used = [None] * d + comp[:max(0, n - d)]  # the compensation used at step k is k - d's
+        for j, part in enumerate("pva"):
+            values = col(used, _item(1 + i, j))
+            values[:min(d, n)] = 0.0
+            raw[f"comp_{axis}_{part}"] = values
+    raw["eps_est"] = col(comp, _item(0))
+    return BagTrace(Trace(config=config, data=derive_trace(config, raw)), n_all, missing)
+
+
+def _item(*index: int) -> Callable[[Any], float]:
+    """``value[index[0]][index[1]]...`` of a decoded value."""
+    def pick(value: Any) -> float:
+        for i in index:
+            value = value[i]
+        return float(value)
+    return pick
+
+
+def _attribute(index: int, name: str) -> Callable[[Any], float]:
+    return lambda value: float(getattr(value[index], name))
+
+
+def _reference_part(axis: int, part: int) -> Callable[[contract.Reference], float]:
+    return lambda ref: ref.axis(axis)[part]
+
+
+def trace_from_bag(path: str | Path) -> Trace:
+    """Rebuild the offline simulator's trace from a complete bag (BagError otherwise)."""
+    recorded = read_bag(path)
+    rebuilt = rebuild(recorded)
+    n = len(rebuilt.trace.data["t"])
+    if recorded.ending != "complete" or n < rebuilt.steps_expected or rebuilt.missing_topics:
+        raise BagError(f"{path}: incomplete bag ({recorded.problem or 'steps missing'}; "
+                       f"{n} of {rebuilt.steps_expected} steps; missing topics: "
+                       f"{', '.join(rebuilt.missing_topics) or 'none'}): use xyc score")
+    return rebuilt.trace

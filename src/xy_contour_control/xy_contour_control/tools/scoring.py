@@ -1,0 +1,116 @@
+"""Scoring a run from its bag alone: the paper's metrics, the configuration and the status.
+
+Status of a run (``status`` in the ``xyc.metrics/1`` JSON):
+
+* ``complete``: the run-end marker says complete and every step of every topic is there;
+* ``aborted``: a fault ended the run; ``reason`` says which (the run-end marker's message);
+* ``truncated``: the file or the run ends early (no footer, no run-end marker, steps missing);
+  the steps that survived are scored and ``steps_scored`` of ``steps_expected`` says how many;
+* ``corrupt``: a CRC or a record failed, a topic is missing, or a value is not finite; what
+  precedes the damage is scored.
+
+``xyc score`` exits 0 for a complete run, :data:`INCOMPLETE_EXIT` for a scored run that is not
+complete, and 5 (BagError) when nothing can be scored.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from xy_interfaces_py import contract
+from xy_interfaces_py.config import CouplingGains
+from xy_interfaces_py.errors import BagError
+
+from ..core.coupling import CouplingLaw
+from ..core.trace import Trace
+from .bag_reader import Recorded, read_bag
+from .rebuild import BagTrace, rebuild
+
+INCOMPLETE_EXIT = 6
+#: Signals that must be finite for a step to be scored.
+SCORED = ("ref_x", "ref_y", "meas_x", "meas_y", "eps_est")
+
+
+@dataclass
+class Scored:
+    """A scored bag: the metrics JSON (``result``), the rebuilt trace and what was read."""
+
+    result: dict[str, Any]
+    trace: Trace
+    recorded: Recorded
+    rebuilt: BagTrace
+
+
+def run_end_of(recorded: Recorded) -> contract.RunEnd | None:
+    """The run-end marker, if the bag holds one."""
+    markers = recorded.messages.get(contract.RUN_END)
+    return contract.read_run_end(markers[0]) if markers else None
+
+
+def score_bag(path: str | Path, window: tuple[float, float] | None = None) -> Scored:
+    """Score a bag (directory or ``.mcap``); BagError when nothing can be scored."""
+    recorded = read_bag(path)
+    rebuilt = rebuild(recorded)
+    trace = rebuilt.trace
+    data = trace.data
+    n = len(data["t"])
+    expected = rebuilt.steps_expected
+    reasons: list[str] = []
+    status = contract.RUN_COMPLETE
+    if np.isnan(data["eps_est"]).all() and contract.COMPENSATION in rebuilt.missing_topics:
+        # without the coupling node's output, recompute the estimate (4) from the bag
+        law = CouplingLaw("M1", CouplingGains(0.0, 0.0, 0.0))
+        data["eps_est"] = np.asarray([law.step(*v)[0] for v in zip(
+            data["ref_x"], data["ref_y"], data["ref_vx"], data["ref_vy"], data["meas_x"],
+            data["meas_y"])], dtype=np.float64)
+    bad = [(int(np.flatnonzero(~np.isfinite(data[c]))[0]), c) for c in SCORED
+           if not np.isfinite(data[c]).all()]
+    if bad:
+        k, column = min(bad)
+        status = "corrupt"
+        reasons.append(f"non-finite {column} at step {k}: scored the steps before it")
+        n = k
+        if n == 0:
+            raise BagError(f"{path}: nothing to score: non-finite {column} at step 0")
+        for name in list(data):
+            data[name] = data[name][:n]
+        trace.eps_true = None
+    marker = run_end_of(recorded)
+    lacking = [t for t in rebuilt.missing_topics if t != contract.RUN_END]
+    if recorded.ending == "corrupt":
+        status = "corrupt"
+        reasons.insert(0, recorded.problem)
+    elif recorded.ending == "truncated":
+        status = "truncated"
+        reasons.insert(0, recorded.problem)
+    elif lacking and status == contract.RUN_COMPLETE:
+        status = "corrupt"
+        reasons.append("topics missing: " + ", ".join(lacking))
+    if status == contract.RUN_COMPLETE:
+        if marker is not None and marker.status != contract.RUN_COMPLETE:
+            status = contract.RUN_ABORTED
+            reasons.append(marker.reason)
+        elif marker is None:
+            status = "truncated"
+            reasons.append("no run-end marker")
+        elif n < expected:
+            status = "truncated"
+    if n < expected:
+        reasons.append(f"{n} of {expected} steps scored")
+    t_last = float(data["t"][-1])
+    if window is None:
+        experiment = trace.config.experiment
+        start, end = experiment.window() if n == expected else (
+            min(experiment.window_start_s, t_last), t_last)
+        if not (start < end):
+            start = 0.0
+        window = (start, end)
+    result = trace.metrics(window)
+    result.update(status=status, reason="; ".join(r for r in reasons if r),
+                  steps_scored=n, steps_expected=expected, bag=str(path),
+                  config=dict(trace.config.values))
+    return Scored(result, trace, recorded, rebuilt)

@@ -1,0 +1,96 @@
+"""Message classes, QoS profiles and reused message objects for the contract (imports rclpy).
+
+The field layout of every message is :mod:`xy_interfaces_py.contract`'s (``write_*`` and
+``read_*``); this module only creates the rclpy objects those functions fill. Publishing
+copies a message, so one object per topic is filled again every step, which is cheaper than
+building nested messages each time.
+
+Every topic is reliable with enough depth that nothing is dropped in lockstep: the plant never
+runs more than ``graph.recorder_window_steps`` ahead of the recorder and the trajectory never
+more than its look-ahead ahead of the plant, both far below the depth. Transient-local
+durability lets a reader that matches a writer late still get what it missed (DDS discovery is
+asynchronous).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+from builtin_interfaces.msg import Duration
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from .. import contract
+
+#: Depth of every per-step topic, in messages.
+STREAM_DEPTH = 4000
+
+STREAM_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=STREAM_DEPTH,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+MESSAGE_TYPES: dict[str, Any] = {
+    contract.CLOCK_TYPE: Clock,
+    contract.JOINT_STATE: JointState,
+    contract.JOINT_TRAJECTORY: JointTrajectory,
+    contract.DIAGNOSTIC_ARRAY: DiagnosticArray,
+    contract.STRING: String,
+}
+_TOPIC_TYPES = {**contract.RECORDED_TOPICS, **contract.CONTROL_TOPICS}
+
+
+def message_type(topic: str) -> Any:
+    """The rclpy message class of a topic of the contract."""
+    return MESSAGE_TYPES[_TOPIC_TYPES[topic]]
+
+
+def qos_for(topic: str) -> QoSProfile:
+    return LATCHED_QOS if topic in contract.LATCHED_TOPICS else STREAM_QOS
+
+
+def clock() -> Clock:
+    return Clock()
+
+
+def joint_state(names: Sequence[str]) -> JointState:
+    """A JointState with fixed names (state, truth and command messages)."""
+    msg = JointState()
+    msg.name = list(names)
+    return msg
+
+
+def trajectory(names: Sequence[str], points: int = 0) -> JointTrajectory:
+    """A JointTrajectory with fixed joint names and ``points`` points."""
+    msg = JointTrajectory()
+    msg.joint_names = list(names)
+    for i in range(points):
+        msg.points.append(trajectory_point(i, 0))
+    return msg
+
+
+def trajectory_point(index: int, period: int) -> JointTrajectoryPoint:
+    """Point ``index`` of a windowed reference: ``time_from_start = index * period``."""
+    offset = index * period
+    return JointTrajectoryPoint(time_from_start=Duration(sec=offset // 1_000_000_000,
+                                                         nanosec=offset % 1_000_000_000))
+
+
+def run_end(step: int, period: int, status: str, reason: str, steps: int) -> DiagnosticArray:
+    """The run-end marker (see :class:`xy_interfaces_py.contract.RunEnd`)."""
+    msg = DiagnosticArray()
+    sec, nanosec = contract.stamp_of(max(step, 0), period)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    level = DiagnosticStatus.OK if status == contract.RUN_COMPLETE else DiagnosticStatus.ERROR
+    msg.status = [DiagnosticStatus(level=level, name=contract.RUN_END_NAME, message=reason,
+                                   hardware_id="xy_plant_sim",
+                                   values=[KeyValue(key="status", value=status),
+                                           KeyValue(key="steps", value=str(steps))])]
+    return msg

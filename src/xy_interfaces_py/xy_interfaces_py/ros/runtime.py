@@ -1,0 +1,283 @@
+"""The lockstep node runtime: what every node of the graph shares (imports rclpy).
+
+* the configuration: every experiment parameter declared (:mod:`.parameters`) and loaded into
+  the typed :class:`~xy_interfaces_py.config.ExperimentConfig` by the loader the node is given
+  (the control nodes pass the one ``xyc sim`` uses, with the CEAM gate), plus the node-level
+  ``graph.*`` parameters (:class:`~xy_interfaces_py.config.GraphParams`);
+* the start-up handshake: a node announces itself on ``/xy/ready`` once each of its
+  subscriptions has a publisher; the plant starts stepping when every expected node did. It
+  polls on the steady clock: with ``use_sim_time`` a timer would not fire before ``/clock``;
+* the watchdog: once stepping, a node whose progress stalls for ``graph.timeout_s`` of steady
+  time trips (peers died, sim time stopped) and ends the run as aborted;
+* the end: a node is finished when the run ended and the recorder closed the bag (or, without a
+  recorder, a short grace time after the run end), so that its last messages reach the bag.
+
+A node overrides the public hooks (:meth:`LockstepNode.on_tick`, :meth:`~LockstepNode.started`,
+:meth:`~LockstepNode.handshake_done`, :meth:`~LockstepNode.on_stop`), never the internals.
+"""
+
+from __future__ import annotations
+
+import signal
+import sys
+import time
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.signals import SignalHandlerOptions
+from std_msgs.msg import String
+
+from .. import contract
+from ..config import GRAPH_PARAMETERS, ExperimentConfig, GraphParams, build, load_config
+from ..errors import SafetyTrip, XycError
+from ..parameters import ParamSpec
+from . import messages
+from .environment import ensure_ros_environment
+from .parameters import declare_experiment, declare_local, refuse_undeclared
+from .rclpy_adapter import share_time_source
+
+GRACE_S = 0.5
+TICK_S = 0.02
+
+#: Builds the typed configuration from the declared raw values (checks everything).
+Loader = Callable[[Mapping[str, object]], ExperimentConfig]
+
+
+def load_interfaces_config(raw: Mapping[str, object]) -> ExperimentConfig:
+    """The checks of :func:`xy_interfaces_py.config.load_config` (no control-core gate)."""
+    return load_config(None, raw)
+
+
+class LockstepNode(Node):
+    """Base class of the graph's nodes; see the module docstring.
+
+    ``self.config`` is the run's typed configuration (``self.experiment`` its experiment
+    section: period, steps, delay), ``self.graph`` the node's ``graph.*`` parameters,
+    ``self.local`` the values of the node's ``extra`` parameters by name. ``node_name``
+    (keyword) renames the node, as ``-r __node:=...`` does on the command line."""
+
+    def __init__(self, name: str, extra: Sequence[ParamSpec] = (),
+                 loader: Loader = load_interfaces_config, **kwargs: Any) -> None:
+        name = kwargs.pop("node_name", name)
+        overrides = kwargs.pop("parameter_overrides", [])
+        if not any(p.name == "use_sim_time" for p in overrides):
+            overrides = [*overrides, Parameter("use_sim_time", Parameter.Type.BOOL, True)]
+        super().__init__(name, parameter_overrides=overrides, **kwargs)
+        raw = declare_experiment(self)
+        local = declare_local(self, (*GRAPH_PARAMETERS, *extra))
+        refuse_undeclared(self)
+        self.config = loader(raw)
+        self.experiment = self.config.experiment
+        self.graph = build(GraphParams, local, "graph.")
+        self.local = {spec.name: local[spec.name] for spec in extra}
+        self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.progress = 0
+        self.finished = False
+        self.failure: str | None = None
+        self.run_status: str | None = None
+        self._ready_sent = False
+        self._run_end_at: float | None = None
+        self._last_progress = (0, time.monotonic())
+        self._inputs: list[Any] = []
+        self.ready_pub = self.create_publisher(String, contract.READY, messages.LATCHED_QOS)
+        run_end_type = messages.message_type(contract.RUN_END)
+        self.run_end_pub = self.create_publisher(run_end_type, contract.RUN_END,
+                                                 messages.LATCHED_QOS)
+        self.create_subscription(run_end_type, contract.RUN_END, self._on_run_end,
+                                 messages.LATCHED_QOS)
+        self.create_subscription(String, contract.RECORDER_DONE, self._on_recorder_done,
+                                 messages.LATCHED_QOS)
+        self.create_timer(TICK_S, self._tick, clock=self.steady)
+
+    # --- hooks ---------------------------------------------------------------------------
+    def watch(self, subscription: Any) -> Any:
+        """Register a subscription the handshake waits for (returns it)."""
+        self._inputs.append(subscription)
+        return subscription
+
+    def subscribe(self, topic: str, callback: Callable[[Any], None], raw: bool = False,
+                  watched: bool = True) -> Any:
+        """Subscribe to a topic of the contract with its type and QoS; ``watched``: the
+        handshake waits for a publisher of it."""
+        sub = self.create_subscription(messages.message_type(topic), topic, callback,
+                                       messages.qos_for(topic), raw=raw)
+        return self.watch(sub) if watched else sub
+
+    def publisher(self, topic: str) -> Any:
+        """A publisher of a topic of the contract with its type and QoS."""
+        return self.create_publisher(messages.message_type(topic), topic,
+                                     messages.qos_for(topic))
+
+    def handshake_done(self) -> bool:
+        """Whether this node may announce itself: every watched input has a publisher."""
+        return all(sub.get_publisher_count() > 0 for sub in self._inputs)
+
+    @property
+    def ready_name(self) -> str:
+        """The name this node announces on ``/xy/ready`` (what ``graph.expect`` lists)."""
+        return self.get_name()
+
+    def started(self) -> bool:
+        """Whether the run is under way (the watchdog runs only then)."""
+        return self.progress > 0
+
+    def on_tick(self) -> None:
+        """Called every 20 ms of steady time, after the handshake and watchdog checks."""
+
+    def on_stop(self) -> None:
+        """A signal asked the process to stop: end the run as aborted."""
+        self.abort(f"{self.get_name()}: stopped by a signal at step {self.progress}")
+        self.finished = True
+
+    def end_run(self, status: str, reason: str, step: int) -> None:
+        """Publish the run-end marker (once)."""
+        if self.run_status is not None:
+            return
+        self.run_end_pub.publish(messages.run_end(step, self.experiment.period_ns, status,
+                                                  reason, self.experiment.steps))
+        self.run_status = status
+        self._run_end_at = time.monotonic()
+
+    def abort(self, reason: str) -> None:
+        """End the run as aborted: the safe action of every trip in the simulation is to stop
+        stepping (the plant holds no force: it is not advanced any more)."""
+        self.failure = reason
+        self.get_logger().error(reason)
+        self.end_run(contract.RUN_ABORTED, reason, self.progress)
+
+    def run_end_age_s(self) -> float | None:
+        """Steady seconds since the run ended (None while it runs)."""
+        return None if self._run_end_at is None else time.monotonic() - self._run_end_at
+
+    # --- internals ------------------------------------------------------------------------
+    def _tick(self) -> None:
+        now = time.monotonic()
+        if not self._ready_sent and self.handshake_done():
+            self._ready_sent = True
+            self.ready_pub.publish(String(data=self.ready_name))
+        if self.run_status is None and self.started():
+            progress, since = self._last_progress
+            if self.progress != progress:
+                self._last_progress = (self.progress, now)
+            elif now - since > self.graph.timeout_s:
+                self.abort(f"{self.get_name()}: no progress for {self.graph.timeout_s:g} s "
+                           f"(steady clock) after step {self.progress}")
+        if self._run_end_at is not None and not self.finished:
+            if not self.graph.recorder and now - self._run_end_at > GRACE_S:
+                self.finished = True
+            elif now - self._run_end_at > self.graph.timeout_s:
+                self.get_logger().error("the recorder did not close the bag in time")
+                self.finished = True
+        self.on_tick()
+
+    def _on_run_end(self, msg: Any) -> None:
+        if self.run_status is None:
+            self.run_status = contract.read_run_end(msg).status
+            self._run_end_at = time.monotonic()
+
+    def _on_recorder_done(self, msg: String) -> None:
+        self.finished = True  # the bag is closed: nothing this node sends can be recorded
+
+
+def spin_nodes(nodes: Sequence[LockstepNode], stop: Callable[[], bool] = lambda: False) -> None:
+    """Spin ``nodes`` on one EventsExecutor until all are finished. When ``stop()`` turns
+    true (a signal), every node's :meth:`LockstepNode.on_stop` runs and the spin ends after
+    a short grace time that lets the run-end marker go out.
+
+    The executor dispatches in C++ until a future completes; a steady 20 ms timer checks
+    whether it should (the EventsExecutor does not see signals itself)."""
+    from rclpy.experimental import EventsExecutor
+    from rclpy.task import Future
+
+    share_time_source(nodes)
+    executor = EventsExecutor(context=nodes[0].context)
+    for node in nodes:
+        executor.add_node(node)
+    done = Future()
+    deadline: list[float] = []
+
+    def check() -> None:
+        if done.done():
+            return
+        if all(node.finished for node in nodes):
+            done.set_result(True)
+        elif not deadline and stop():
+            for node in nodes:
+                node.on_stop()
+            deadline.append(time.monotonic() + GRACE_S)
+        elif deadline and time.monotonic() > deadline[0]:
+            done.set_result(False)
+
+    timer = nodes[0].create_timer(TICK_S, check, clock=nodes[0].steady)
+    try:
+        while not done.done():  # with a timeout: the untimed call can block in rclpy 7.1
+            executor.spin_until_future_complete(done, timeout_sec=0.5)
+    finally:
+        nodes[0].destroy_timer(timer)
+        for node in nodes:
+            executor.remove_node(node)
+        executor.shutdown()
+
+
+class StopFlag:
+    """SIGINT/SIGTERM set a flag instead of raising inside a callback."""
+
+    def __init__(self) -> None:
+        self.signal: int | None = None
+        self._previous = {sig: signal.signal(sig, self._handle)
+                          for sig in (signal.SIGINT, signal.SIGTERM)}
+
+    def restore(self) -> None:
+        """Put the previous handlers back."""
+        for sig, handler in self._previous.items():
+            signal.signal(sig, handler)
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        self.signal = signum
+
+    def __call__(self) -> bool:
+        return self.signal is not None
+
+
+def main_for(make_nodes: Callable[[], Sequence[LockstepNode]],
+             args: Sequence[str] | None = None) -> int:
+    """Console-script body: init rclpy, build the node(s), spin, map errors to one line."""
+    argv = list(sys.argv if args is None else args)
+    ensure_ros_environment()
+    rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopFlag()
+    nodes: Sequence[LockstepNode] = ()
+    code = 0
+    try:
+        nodes = make_nodes()
+        spin_nodes(nodes, stop)
+        failures = [n.failure for n in nodes if n.failure]
+        if failures and not stop():
+            code = SafetyTrip.exit_code
+    except XycError as exc:
+        print(f"{argv[0].rsplit('/', 1)[-1]}: error: {exc}", file=sys.stderr)
+        code = exc.exit_code
+    except (KeyboardInterrupt, ExternalShutdownException):
+        code = 130
+    finally:
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    if stop() and code == 0:
+        code = 128 + (stop.signal or 0)
+    return code
+
+
+def console_main(node_class: Callable[..., LockstepNode]) -> Callable[..., int]:
+    """The console-script ``main`` of a one-node executable."""
+
+    def main(args: Sequence[str] | None = None) -> int:
+        return main_for(lambda: [node_class()], args)
+
+    main.__doc__ = f"Run {node_class.__name__} until the run ends (console script)."
+    return main

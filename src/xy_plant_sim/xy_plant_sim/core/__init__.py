@@ -1,0 +1,1 @@
+"""The plant's pure core: no rclpy, time and step size are arguments."""

@@ -1,0 +1,55 @@
+"""The X-Y plant: two PMLSM axes, the disturbance schedule and the encoders.
+
+``XyPlant.step(force_x, force_y, t, dt)`` advances both axes from ``t`` to ``t + dt`` with the
+commands held; ``measured()`` returns the encoder readings, quantised to the grating pitch
+(0.5 um in the paper) by rounding to the nearest count.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from xy_interfaces_py.checks import positive
+from xy_interfaces_py.config import DisturbanceEvent, ExperimentConfig, PlantParams
+
+from .disturbance import DisturbanceSchedule, scenario
+from .pmlsm import PmlsmAxis
+
+
+class XyPlant:
+    """Both axes, their loads and their encoders, from the configuration's ``plant`` section
+    and the run's disturbance events."""
+
+    def __init__(self, params: PlantParams, events: Sequence[DisturbanceEvent] = ()) -> None:
+        self.params = params
+        self.axes = tuple(
+            PmlsmAxis(p, params.electrical, params.bus_voltage_v, params.current_loop_sigma_s,
+                      params.substeps) for p in (params.x, params.y))
+        self.events = tuple(events)
+        self.schedule = DisturbanceSchedule(self.events)
+        self.resolution_m = positive("encoder_resolution_m", params.encoder_resolution_m)
+        self.load_force_n = (0.0, 0.0)  # load forces applied during the last step
+        self.added_mass_kg = (0.0, 0.0)
+
+    @classmethod
+    def from_config(cls, config: ExperimentConfig) -> XyPlant:
+        """The plant of an experiment: its ``plant`` section and every disturbance event
+        (the paper's case, then the user's)."""
+        return cls(config.plant, scenario(config.experiment.case, config.disturbance))
+
+    def measured(self) -> tuple[float, float]:
+        """Encoder readings [m]: the true positions rounded to the nearest count."""
+        res = self.resolution_m
+        x, y = self.axes
+        return (math.floor(x.position_m / res + 0.5) * res,
+                math.floor(y.position_m / res + 0.5) * res)
+
+    def step(self, force_x_n: float, force_y_n: float, t: float, dt: float) -> None:
+        """Advance from ``t`` to ``t + dt`` [s] with the force commands [N] held."""
+        x, y = self.axes
+        fx, fy, mx, my = self.schedule.sample(t, x.position_m, y.position_m)
+        self.load_force_n = (fx, fy)
+        self.added_mass_kg = (mx, my)
+        x.step(force_x_n, fx, mx, dt)
+        y.step(force_y_n, fy, my, dt)

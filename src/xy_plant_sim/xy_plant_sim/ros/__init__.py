@@ -1,0 +1,1 @@
+"""The plant's ROS shell: ``plant_node``."""

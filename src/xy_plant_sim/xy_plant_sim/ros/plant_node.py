@@ -1,0 +1,121 @@
+"""``plant_node``: integrates both PMLSM axes and owns simulated time.
+
+Step k: publish ``/clock`` = t_k and the encoder readings ``/xy/state`` stamped k; wait for
+both axis commands stamped k; integrate to t_{k+1}; publish ``/xy/plant/truth`` stamped k.
+After the last step it publishes the run-end marker. It starts once every node named in
+``graph.expect`` announced itself, and never runs more than ``graph.recorder_window_steps``
+ahead of the recorder's acknowledgements.
+
+Run: ``ros2 run xy_plant_sim plant_node --ros-args --params-file experiment.yaml``
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+from std_msgs.msg import String
+
+from xy_interfaces_py import contract
+from xy_interfaces_py.contract import AxisTruth
+from xy_interfaces_py.parameters import dump_params_file
+from xy_interfaces_py.ros import messages
+from xy_interfaces_py.ros.runtime import LockstepNode, console_main
+from xy_interfaces_py.stepping import StepJoin
+from xy_interfaces_py.topology import PLANT, RECORDER
+
+from ..core.plant import XyPlant
+
+
+class PlantNode(LockstepNode):
+    def __init__(self, **kwargs: Any) -> None:
+        super().__init__(PLANT, **kwargs)
+        self.plant = XyPlant.from_config(self.config)
+        self.expected = set(self.graph.expect)
+        if not self.graph.recorder:
+            self.expected.discard(RECORDER)
+        self.ready: set[str] = set()
+        self.running = False
+        self.recorder_step = -1
+        self.commands = StepJoin(contract.AXES)
+        self.clock_pub = self.publisher(contract.CLOCK)
+        self.state_pub = self.publisher(contract.STATE)
+        self.truth_pub = self.publisher(contract.TRUTH)
+        self.clock_msg = messages.clock()
+        self.state_msg = messages.joint_state(contract.AXES)
+        self.truth_msg = messages.joint_state(contract.TRUTH_NAMES)
+        self.publisher(contract.CONFIG).publish(String(data=dump_params_file(
+            self.config.values)))
+        for axis in contract.AXES:
+            self.subscribe(contract.COMMAND[axis], self._command_callback(axis))
+        self.subscribe(contract.READY, self.on_ready, watched=False)
+        self.subscribe(contract.RECORDER_ACK, self.on_ack, watched=False)
+
+    def started(self) -> bool:
+        return self.running
+
+    def on_ready(self, msg: String) -> None:
+        self.ready.add(msg.data)
+        self.maybe_start()
+
+    def on_tick(self) -> None:
+        self.maybe_start()
+
+    def maybe_start(self) -> None:
+        """Start stepping once every expected node is ready and both commands have writers."""
+        if self.running or not (self.expected <= self.ready and self.handshake_done()):
+            return
+        self.running = True
+        self.get_logger().info(f"{', '.join(sorted(self.expected))} ready: stepping "
+                               f"{self.experiment.steps} steps")
+        self.publish_step()
+
+    def on_ack(self, msg: Any) -> None:
+        self.recorder_step = contract.read_clock(msg, self.experiment.period_ns)
+        self.advance()
+
+    def _command_callback(self, axis: str) -> Callable[[Any], None]:
+        return lambda msg: self.on_command(axis, msg)
+
+    def on_command(self, axis: str, msg: Any) -> None:
+        step, force, _ = contract.read_command(msg, self.experiment.period_ns)
+        self.commands.put(axis, step, force)
+        self.advance()
+
+    def advance(self) -> None:
+        """Step while both commands of the current step are in (and the recorder keeps up)."""
+        commands, experiment = self.commands, self.experiment
+        period_s, period_ns = experiment.period_s, experiment.period_ns
+        while (self.running and self.run_status is None and commands.ready()
+               and (not self.graph.recorder
+                    or commands.next_step - self.recorder_step
+                    <= self.graph.recorder_window_steps)):
+            k, (fx, fy) = commands.pop()
+            if not (math.isfinite(fx) and math.isfinite(fy)):
+                self.abort(f"plant: non-finite command at step {k}: x {fx!r}, y {fy!r}")
+                return
+            ax, ay = self.plant.axes
+            px, py, vx, vy = ax.position_m, ay.position_m, ax.velocity_mps, ay.velocity_mps
+            self.plant.step(fx, fy, k * period_s, period_s)
+            (lx, ly), (mx, my) = self.plant.load_force_n, self.plant.added_mass_kg
+            self.truth_pub.publish(contract.write_truth(
+                self.truth_msg, k, period_ns, AxisTruth(px, vx, ax.force_n, lx, mx),
+                AxisTruth(py, vy, ay.force_n, ly, my)))
+            self.progress = k + 1
+            if self.progress == experiment.steps:
+                self.end_run(contract.RUN_COMPLETE, f"all {experiment.steps} steps done", k)
+                return
+            self.publish_step()
+
+    def publish_step(self) -> None:
+        k, period = self.commands.next_step, self.experiment.period_ns
+        self.clock_pub.publish(contract.write_clock(self.clock_msg, k, period))
+        self.state_pub.publish(contract.write_state(self.state_msg, k, period,
+                                                    self.plant.measured()))
+
+
+main = console_main(PlantNode)
+
+if __name__ == "__main__":
+    raise SystemExit(main())

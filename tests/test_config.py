@@ -1,0 +1,117 @@
+"""The typed configuration: one declaration per parameter, names that are field paths, every
+rule checked at load (identically for xyc sim and the nodes), errors under the real names."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import fields, replace
+
+import pytest
+
+from xy_contour_control.core.experiment import axis_controller, load_experiment
+from xy_contour_control.core.ladrc import LadrcAxisController, LadrcGains
+from xy_contour_control.tools.cli import main
+from xy_interfaces_py.config import (
+    GRAPH_PARAMETERS,
+    PARAMETERS,
+    ExperimentConfig,
+    GraphParams,
+    Section,
+    build,
+    load_config,
+)
+from xy_interfaces_py.errors import ConfigError, reported_as
+from xy_interfaces_py.topology import EXPECTED_BY_PLANT
+
+
+def leaf_paths(obj: object, prefix: str = "") -> dict[str, object]:
+    """Every parameter field of a configuration by its dotted path."""
+    out: dict[str, object] = {}
+    for f in fields(obj):  # type: ignore[arg-type]
+        value = getattr(obj, f.name)
+        if isinstance(value, Section):
+            out.update(leaf_paths(value, f"{prefix}{f.name}."))
+        elif "xyc.spec" in f.metadata:
+            out[prefix + f.name] = value
+    return out
+
+
+def test_every_parameter_name_is_the_path_of_its_field() -> None:
+    config = load_config()
+    paths = leaf_paths(config)
+    assert sorted(paths) == sorted(PARAMETERS.names())
+    for name, value in paths.items():
+        default = PARAMETERS[name].default
+        assert value == (tuple(default) if isinstance(default, list) else default), name
+
+
+def test_a_value_lands_in_its_field() -> None:
+    config = load_config(None, {"plant.y.coulomb_n": 0.5, "control.ladrc.x.xi": 0.8,
+                                "experiment.case": 2, "disturbance.events": []})
+    assert config.plant.y.coulomb_n == 0.5 and config.control.ladrc.x.xi == 0.8
+    assert config.experiment.case == "2" and config.disturbance.events == ()
+    assert config.values["plant.y.coulomb_n"] == 0.5
+
+
+def test_default_construction_is_the_default_experiment() -> None:
+    assert ExperimentConfig() == load_config()
+    assert ExperimentConfig().plant.y.mass_kg == 4.0 != ExperimentConfig().plant.x.mass_kg
+
+
+def test_graph_parameters_are_typed_and_the_plant_expects_the_whole_graph() -> None:
+    graph = build(GraphParams, GRAPH_PARAMETERS.defaults(), "graph.")
+    assert graph.expect == EXPECTED_BY_PLANT and graph.timeout_s == 10.0
+
+
+@pytest.mark.parametrize("overrides, name", [
+    ({"experiment.period_s": 1.0000005e-4}, "experiment.period_s"),
+    ({"plant.x.static_n": 1.0}, "plant.x.static_n"),
+    ({"plant.y.peak_force_n": 10.0}, "plant.y.peak_force_n"),
+    ({"experiment.duration_s": 0.1}, "experiment.window_start_s"),
+    ({"control.ladrc.y.omega_o_rad_s": 20000.0}, "control.ladrc.y.omega_o_rad_s"),
+    ({"disturbance.events": ["kick"], "disturbance.event.kick.kind": "force_sine",
+      "disturbance.event.kick.axis": "y", "disturbance.event.kick.value": 1.0},
+     "disturbance.event.kick.frequency_hz"),
+])
+def test_rules_are_checked_at_load_under_the_dotted_name(overrides: dict[str, object],
+                                                         name: str) -> None:
+    with pytest.raises(ConfigError) as err:
+        load_config(None, overrides)
+    assert err.value.parameter == name
+
+
+def test_the_nanosecond_period_rule_holds_for_xyc_sim(capsys: pytest.CaptureFixture[str]
+                                                       ) -> None:
+    """Refused where the graph would refuse it, with the same words: at load, exit 2."""
+    code = main(["sim", "--duration", "0.1", "--set", "experiment.window_start_s=0.01",
+                 "--set", "experiment.period_s=1.0000005e-4"])
+    err = capsys.readouterr().err
+    assert code == 2 and "experiment.period_s" in err and "nanoseconds" in err
+
+
+def test_a_section_made_in_code_is_checked_too() -> None:
+    plant = load_config().plant
+    with pytest.raises(ConfigError) as err:
+        replace(plant.x, mass_kg=math.nan)
+    assert err.value.parameter == "mass_kg"  # its own field; the loader adds the prefix
+    assert replace(plant.x, mass_kg=3).mass_kg == 3.0
+
+
+def test_core_errors_name_their_fields_and_the_factory_the_parameter() -> None:
+    with pytest.raises(ConfigError) as err:
+        LadrcAxisController("x", LadrcGains(300.0, 1.0, 20000.0, 4.0), 88.0, 1e-4)
+    assert err.value.parameter == "omega_o"
+    config = load_experiment()
+    with pytest.raises(ConfigError) as err:
+        with reported_as("control.ladrc.x.", {"omega_o": "control.ladrc.x.omega_o_rad_s"}):
+            raise ConfigError("omega_o", "small", 1)
+    assert err.value.parameter == "control.ladrc.x.omega_o_rad_s"
+    assert isinstance(axis_controller(config, "y"), LadrcAxisController)
+
+
+def test_unknown_and_mistyped_values_name_the_parameter() -> None:
+    with pytest.raises(ConfigError, match="did you mean 'plant.x.mass_kg'"):
+        load_config(None, {"plant.x.mas_kg": 3.0})
+    with pytest.raises(ConfigError) as err:
+        load_config(None, {"plant.x.mass_kg": "abc"})
+    assert err.value.parameter == "plant.x.mass_kg"

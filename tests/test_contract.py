@@ -1,0 +1,99 @@
+"""The contract owns each message both ways: what a publisher writes, every reader reads back
+(rclpy messages and plain attribute objects alike); the by-stamp join; the graph table."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace as NS
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from xy_interfaces_py import contract
+from xy_interfaces_py.contract import AxisTruth, Reference
+from xy_interfaces_py.errors import InputError
+from xy_interfaces_py.stepping import StepJoin
+from xy_interfaces_py.topology import GRAPH, PLANT, RECORDER
+
+PERIOD = 100_000
+finite = st.floats(-1e3, 1e3, allow_nan=False)
+
+
+@given(st.integers(0, 10**7), finite, finite)
+def test_state_round_trip(step: int, x: float, y: float) -> None:
+    from xy_interfaces_py.ros import messages
+
+    msg = contract.write_state(messages.joint_state(contract.AXES), step, PERIOD, (x, y))
+    assert contract.read_state(msg, PERIOD) == (step, (x, y))
+    assert list(msg.name) == ["x", "y"]
+
+
+@given(st.integers(0, 10**6), st.lists(finite, min_size=10, max_size=10))
+def test_truth_command_compensation_round_trip(step: int, v: list[float]) -> None:
+    from xy_interfaces_py.ros import messages
+
+    x, y = AxisTruth(*v[:5]), AxisTruth(*v[5:])
+    truth = contract.write_truth(messages.joint_state(contract.TRUTH_NAMES), step, PERIOD, x, y)
+    assert contract.read_truth(truth, PERIOD) == (step, x, y)
+    command = contract.write_command(messages.joint_state(contract.command_names("y", "M3")),
+                                     step, PERIOD, v[0], (v[1], v[2], v[3]))
+    assert contract.read_command(command, PERIOD) == (step, v[0], (v[1], v[2], v[3]))
+    comp = contract.write_compensation(messages.trajectory(contract.COMPENSATION_NAMES, 1),
+                                       step, PERIOD, v[0], (v[1], v[2], v[3]),
+                                       (v[4], v[5], v[6]))
+    assert contract.read_compensation(comp, PERIOD) == (step, v[0], (v[1], v[2], v[3]),
+                                                        (v[4], v[5], v[6]))
+
+
+def test_reference_windows_shrink_and_grow() -> None:
+    from xy_interfaces_py.ros import messages
+
+    msg = messages.trajectory(contract.AXES)
+    new_point = lambda i: messages.trajectory_point(i, PERIOD)  # noqa: E731
+    refs = [Reference(*(float(i * 6 + j) for j in range(6))) for i in range(16)]
+    contract.write_reference(msg, 32, PERIOD, refs, new_point)
+    assert contract.read_reference(msg, PERIOD) == (32, refs)
+    assert msg.points[3].time_from_start.nanosec == 3 * PERIOD
+    contract.write_reference(msg, 48, PERIOD, refs[:5], new_point)
+    assert contract.read_reference(msg, PERIOD) == (48, refs[:5])
+    assert refs[2].axis(1) == (refs[2].y, refs[2].vy, refs[2].ay)
+
+
+def test_readers_work_on_plain_decoded_objects() -> None:
+    """What mcap-ros2-support decodes has attributes, not rclpy types: the same readers."""
+    stamp = NS(sec=1, nanosec=200_000)
+    state = NS(header=NS(stamp=stamp), position=[1e-3, 2e-3])
+    assert contract.read_state(state, PERIOD) == (10_002, (1e-3, 2e-3))
+    marker = NS(status=[NS(message="done", values=[NS(key="status", value="complete"),
+                                                  NS(key="steps", value="40")])])
+    assert contract.read_run_end(marker) == contract.RunEnd("complete", "done", 40)
+    with pytest.raises(InputError, match="not on the"):
+        contract.read_state(NS(header=NS(stamp=NS(sec=0, nanosec=5)), position=[0, 0]), PERIOD)
+
+
+def test_stamp_of_serialized_bytes() -> None:
+    from rclpy.serialization import serialize_message
+
+    from xy_interfaces_py.ros import messages
+
+    msg = contract.write_clock(messages.clock(), 123_456, PERIOD)
+    assert contract.stamp_ns(serialize_message(msg)) == 123_456 * PERIOD
+    assert contract.read_clock(msg, PERIOD) == 123_456
+
+
+def test_step_join_hands_out_steps_in_order_whatever_the_arrival() -> None:
+    join = StepJoin(("state", "reference"))
+    assert join.put("reference", 1, "r1") and join.put("state", 1, "s1")
+    assert not join.ready()  # step 0 first
+    join.put("state", 0, "s0")
+    join.put("reference", 0, "r0")
+    assert join.pop() == (0, ("s0", "r0")) and join.pop() == (1, ("s1", "r1"))
+    assert not join.put("state", 0, "late repeat") and join.held() == 0
+    assert not join.ready()
+
+
+def test_one_table_of_the_graph() -> None:
+    names = [n.name for n in GRAPH]
+    assert names[0] == RECORDER and names[-1] == PLANT and len(set(names)) == len(names)
+    axis_y = next(n for n in GRAPH if n.name == "axis_y")
+    assert axis_y.ros_arguments() == ("-p", "axis:='y'", "-r", "__node:=axis_y")
