@@ -115,3 +115,20 @@ def test_unknown_and_mistyped_values_name_the_parameter() -> None:
     with pytest.raises(ConfigError) as err:
         load_config(None, {"plant.x.mass_kg": "abc"})
     assert err.value.parameter == "plant.x.mass_kg"
+
+
+def test_the_plant_reports_an_axis_field_under_its_axis() -> None:
+    """A value the section let through but the core refuses (forced in here past the frozen
+    section's own check) is reported under plant.<axis>.<field>, shared ones under plant."""
+    from xy_contour_control.core.experiment import plant
+
+    config = load_config()
+    object.__setattr__(config.plant.y, "resistance_ohm", -1.0)
+    with pytest.raises(ConfigError) as err:
+        plant(config)
+    assert err.value.parameter == "plant.y.resistance_ohm"
+    config = load_config()
+    object.__setattr__(config.plant, "bus_voltage_v", 0.0)
+    with pytest.raises(ConfigError) as err:
+        plant(config)
+    assert err.value.parameter == "plant.bus_voltage_v"

@@ -65,16 +65,26 @@ def test_xyc_graph_multi_process_compares_with_offline(tmp_path: Path, domain_id
     assert "equals xyc sim's, every sample of every signal" in done.stdout
 
 
-@pytest.mark.parametrize("args, message", [
+BAD_PARAMETERS = [
     (["-p", "plant.x.mass_kg:=-1.0"], "plant.x.mass_kg"),
     (["-p", "plant.x.mas_kg:=1.0"], "plant.x.mas_kg"),
     (["-p", "control.ladrc.x.omega_o_rad_s:=50000.0"], "omega_o"),
-    (["-p", "experiment.controller:=M2", "-p", "control.m2.cx:=20000.0", "-p",
-      "control.m2.cy:=20000.0"], "Routh table unstable"),
-])
-def test_a_node_refuses_bad_parameters_in_one_line(domain_id: int, args: list[str],
-                                                   message: str) -> None:
-    exe = executable("xy_contour_control", "axis_node")
+    (["-p", "experiment.period_s:=1.0000005e-4"], "'experiment.period_s': expected a whole "
+                                                  "number of nanoseconds"),
+    (["-p", "plant.y.static_n:=0.5"], "'plant.y.static_n': expected >= coulomb_n"),
+]
+#: The CEAM gate needs the control package: the control nodes run it, the plant cannot.
+UNSTABLE = (["-p", "experiment.controller:=M2", "-p", "control.m2.cx:=20000.0", "-p",
+             "control.m2.cy:=20000.0"], "Routh table unstable")
+
+
+@pytest.mark.parametrize("package, name, args, message", [
+    *(("xy_contour_control", "axis_node", *case) for case in (*BAD_PARAMETERS, UNSTABLE)),
+    *(("xy_plant_sim", "plant_node", *case) for case in BAD_PARAMETERS)])
+def test_a_node_refuses_bad_parameters_in_one_line(domain_id: int, package: str, name: str,
+                                                   args: list[str], message: str) -> None:
+    """Every node loads its parameters with the rules xyc sim applies, in one line."""
+    exe = executable(package, name)
     done = subprocess.run([str(exe), "--ros-args", *args], env=env_for(domain_id),
                           capture_output=True, text=True, timeout=60)
     assert done.returncode == 2

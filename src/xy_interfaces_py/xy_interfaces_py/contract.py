@@ -39,8 +39,7 @@ from __future__ import annotations
 
 import struct
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 from .config import AXES as AXES  # the axes' names, re-exported for the shells
 from .errors import InputError
@@ -171,8 +170,7 @@ def read_state(msg: Any, period: int) -> tuple[int, tuple[float, float]]:
 
 # --- /xy/plant/truth -----------------------------------------------------------------------------
 
-@dataclass(frozen=True)
-class AxisTruth:
+class AxisTruth(NamedTuple):
     """What the plant applied and where one axis was over a step (SI)."""
 
     position_m: float
@@ -198,9 +196,9 @@ def read_truth(msg: Any, period: int) -> tuple[int, AxisTruth, AxisTruth]:
 
 # --- /xy/reference -------------------------------------------------------------------------------
 
-@dataclass(frozen=True)
-class Reference:
-    """One reference sample (both axes): position [m], velocity [m/s], acceleration [m/s^2]."""
+class Reference(NamedTuple):
+    """One reference sample (both axes): position [m], velocity [m/s], acceleration [m/s^2].
+    (Small values of the wire are named tuples: immutable, typed and cheap to make at 10 kHz.)"""
 
     x: float
     y: float
@@ -293,8 +291,7 @@ def read_command(msg: Any, period: int) -> tuple[int, float, tuple[float, float,
 
 # --- /xy/run_end ---------------------------------------------------------------------------------
 
-@dataclass(frozen=True)
-class RunEnd:
+class RunEnd(NamedTuple):
     """The run-end marker: ``status`` (complete or aborted), the reason and the run's steps."""
 
     status: str

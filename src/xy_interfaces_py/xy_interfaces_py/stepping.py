@@ -42,7 +42,7 @@ class StepJoin:
         when :meth:`ready`."""
         k = self.next_step
         self.next_step = k + 1
-        return k, tuple(slot.pop(k) for slot in self._slots)
+        return k, tuple([slot.pop(k) for slot in self._slots])
 
     def held(self) -> int:
         """How many input values are held (for a bound on the buffers)."""

@@ -12,9 +12,13 @@ from collections.abc import Sequence
 
 from xy_interfaces_py.checks import positive
 from xy_interfaces_py.config import DisturbanceEvent, ExperimentConfig, PlantParams
+from xy_interfaces_py.errors import reported_as
 
 from .disturbance import DisturbanceSchedule, scenario
 from .pmlsm import PmlsmAxis
+
+#: Parameters of the plant that both axes share (the rest of an axis' are its own).
+_SHARED = ("substeps", "bus_voltage_v", "current_loop_sigma_s")
 
 
 class XyPlant:
@@ -23,9 +27,14 @@ class XyPlant:
 
     def __init__(self, params: PlantParams, events: Sequence[DisturbanceEvent] = ()) -> None:
         self.params = params
-        self.axes = tuple(
-            PmlsmAxis(p, params.electrical, params.bus_voltage_v, params.current_loop_sigma_s,
-                      params.substeps) for p in (params.x, params.y))
+        axes = []
+        for name in ("x", "y"):
+            # an axis' own parameters are reported as x.<field>; the shared ones as they are
+            with reported_as(f"{name}.", {n: n for n in _SHARED}):
+                axes.append(PmlsmAxis(params.axis(name), params.electrical,
+                                      params.bus_voltage_v, params.current_loop_sigma_s,
+                                      params.substeps))
+        self.axes = (axes[0], axes[1])
         self.events = tuple(events)
         self.schedule = DisturbanceSchedule(self.events)
         self.resolution_m = positive("encoder_resolution_m", params.encoder_resolution_m)
