@@ -518,10 +518,6 @@ class ExperimentConfig(Section):
         return {"M2": "control.m2.", "M3": "control.m3."}.get(self.experiment.controller,
                                                                "control.")
 
-    def with_values(self, overrides: Mapping[str, object]) -> ExperimentConfig:
-        """This configuration with some parameters changed (checked like any other)."""
-        return load_config(None, {**self.values, **overrides})
-
 
 PARAMETERS = ParameterTable(parameter_specs(ExperimentConfig))
 

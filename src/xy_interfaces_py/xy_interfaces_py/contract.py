@@ -101,30 +101,30 @@ RUN_END_NAME = "xy_contour/run"
 # --- stamps --------------------------------------------------------------------------------------
 
 
-def stamp_of(step: int, period: int) -> tuple[int, int]:
+def stamp_of(step: int, period_ns: int) -> tuple[int, int]:
     """``(sec, nanosec)`` of step ``step`` for a period in nanoseconds."""
-    total = step * period
+    total = step * period_ns
     return total // 1_000_000_000, total % 1_000_000_000
 
 
-def step_of(sec: int, nanosec: int, period: int) -> int:
+def step_of(sec: int, nanosec: int, period_ns: int) -> int:
     """Step index of a stamp; raises InputError if it is not on the step grid."""
     total = sec * 1_000_000_000 + nanosec
-    step, rest = divmod(total, period)
+    step, rest = divmod(total, period_ns)
     if rest:
-        raise InputError(f"stamp {sec}.{nanosec:09d} is not on the {period} ns step grid")
+        raise InputError(f"stamp {sec}.{nanosec:09d} is not on the {period_ns} ns step grid")
     return step
 
 
-def header_step(msg: Any, period: int) -> int:
+def header_step(msg: Any, period_ns: int) -> int:
     """Step index of a message with ``header.stamp`` (or a Clock's ``clock``)."""
     stamp = msg.clock if hasattr(msg, "clock") else msg.header.stamp
-    return step_of(stamp.sec, stamp.nanosec, period)
+    return step_of(stamp.sec, stamp.nanosec, period_ns)
 
 
-def _stamp(msg: Any, step: int, period: int) -> None:
+def _stamp(msg: Any, step: int, period_ns: int) -> None:
     stamp = msg.header.stamp
-    stamp.sec, stamp.nanosec = stamp_of(step, period)
+    stamp.sec, stamp.nanosec = stamp_of(step, period_ns)
 
 
 def stamp_ns(data: bytes | memoryview) -> int:
@@ -143,29 +143,29 @@ def stamp_ns(data: bytes | memoryview) -> int:
 
 # --- /clock, /xy/recorder/ack --------------------------------------------------------------------
 
-def write_clock(msg: Any, step: int, period: int) -> Any:
+def write_clock(msg: Any, step: int, period_ns: int) -> Any:
     stamp = msg.clock
-    stamp.sec, stamp.nanosec = stamp_of(step, period)
+    stamp.sec, stamp.nanosec = stamp_of(step, period_ns)
     return msg
 
 
-def read_clock(msg: Any, period: int) -> int:
-    return step_of(msg.clock.sec, msg.clock.nanosec, period)
+def read_clock(msg: Any, period_ns: int) -> int:
+    return step_of(msg.clock.sec, msg.clock.nanosec, period_ns)
 
 
 # --- /xy/state -----------------------------------------------------------------------------------
 
-def write_state(msg: Any, step: int, period: int, position: tuple[float, float]) -> Any:
+def write_state(msg: Any, step: int, period_ns: int, position: tuple[float, float]) -> Any:
     """``msg.name`` must be :data:`AXES` (see ``init_names``)."""
-    _stamp(msg, step, period)
+    _stamp(msg, step, period_ns)
     msg.position = position
     return msg
 
 
-def read_state(msg: Any, period: int) -> tuple[int, tuple[float, float]]:
+def read_state(msg: Any, period_ns: int) -> tuple[int, tuple[float, float]]:
     """``(step, (x, y))``: the encoder readings [m]."""
     p = msg.position
-    return header_step(msg, period), (p[0], p[1])
+    return header_step(msg, period_ns), (p[0], p[1])
 
 
 # --- /xy/plant/truth -----------------------------------------------------------------------------
@@ -180,17 +180,17 @@ class AxisTruth(NamedTuple):
     added_mass_kg: float
 
 
-def write_truth(msg: Any, step: int, period: int, x: AxisTruth, y: AxisTruth) -> Any:
-    _stamp(msg, step, period)
+def write_truth(msg: Any, step: int, period_ns: int, x: AxisTruth, y: AxisTruth) -> Any:
+    _stamp(msg, step, period_ns)
     msg.position = (x.position_m, y.position_m, x.added_mass_kg, y.added_mass_kg)
     msg.velocity = (x.velocity_mps, y.velocity_mps, 0.0, 0.0)
     msg.effort = (x.force_n, y.force_n, x.load_n, y.load_n)
     return msg
 
 
-def read_truth(msg: Any, period: int) -> tuple[int, AxisTruth, AxisTruth]:
+def read_truth(msg: Any, period_ns: int) -> tuple[int, AxisTruth, AxisTruth]:
     p, v, f = msg.position, msg.velocity, msg.effort
-    return (header_step(msg, period), AxisTruth(p[0], v[0], f[0], f[2], p[2]),
+    return (header_step(msg, period_ns), AxisTruth(p[0], v[0], f[0], f[2], p[2]),
             AxisTruth(p[1], v[1], f[1], f[3], p[3]))
 
 
@@ -214,11 +214,11 @@ class Reference(NamedTuple):
         return self.y, self.vy, self.ay
 
 
-def write_reference(msg: Any, step: int, period: int, references: Sequence[Reference],
+def write_reference(msg: Any, step: int, period_ns: int, references: Sequence[Reference],
                     new_point: Callable[[int], Any]) -> Any:
     """Fill ``msg`` with the references of steps ``step ..``; ``new_point(i)`` makes the
     point object of index ``i`` (with its ``time_from_start``) when the message has too few."""
-    _stamp(msg, step, period)
+    _stamp(msg, step, period_ns)
     points = msg.points
     while len(points) < len(references):
         points.append(new_point(len(points)))
@@ -231,11 +231,11 @@ def write_reference(msg: Any, step: int, period: int, references: Sequence[Refer
     return msg
 
 
-def read_reference(msg: Any, period: int) -> tuple[int, list[Reference]]:
+def read_reference(msg: Any, period_ns: int) -> tuple[int, list[Reference]]:
     """``(first step, references)`` of a reference message."""
     refs = [Reference(p.positions[0], p.positions[1], p.velocities[0], p.velocities[1],
                       p.accelerations[0], p.accelerations[1]) for p in msg.points]
-    return header_step(msg, period), refs
+    return header_step(msg, period_ns), refs
 
 
 def last_reference_stamp(steps: int) -> int:
@@ -250,10 +250,10 @@ Compensation = tuple[float, float, float]
 ZERO: Compensation = (0.0, 0.0, 0.0)
 
 
-def write_compensation(msg: Any, step: int, period: int, eps: float, x: Compensation,
+def write_compensation(msg: Any, step: int, period_ns: int, eps: float, x: Compensation,
                        y: Compensation) -> Any:
     """``msg.points`` must hold one point (see ``xy_interfaces_py.ros.messages``)."""
-    _stamp(msg, step, period)
+    _stamp(msg, step, period_ns)
     point = msg.points[0]
     point.positions = (x[0], y[0], eps)
     point.velocities = (x[1], y[1], 0.0)
@@ -261,11 +261,11 @@ def write_compensation(msg: Any, step: int, period: int, eps: float, x: Compensa
     return msg
 
 
-def read_compensation(msg: Any, period: int) -> tuple[int, float, Compensation, Compensation]:
+def read_compensation(msg: Any, period_ns: int) -> tuple[int, float, Compensation, Compensation]:
     """``(step, eps [m], compensation of x, compensation of y)``."""
     p = msg.points[0]
     pos, vel, acc = p.positions, p.velocities, p.accelerations
-    return (header_step(msg, period), pos[2], (pos[0], vel[0], acc[0]),
+    return (header_step(msg, period_ns), pos[2], (pos[0], vel[0], acc[0]),
             (pos[1], vel[1], acc[1]))
 
 
@@ -276,17 +276,17 @@ def command_names(axis: str, controller: str) -> tuple[str, ...]:
     return (axis, *(f"{axis}/{n}" for n in STATE_NAMES[controller]))
 
 
-def write_command(msg: Any, step: int, period: int, force: float,
+def write_command(msg: Any, step: int, period_ns: int, force: float,
                   state: tuple[float, float, float]) -> Any:
-    _stamp(msg, step, period)
+    _stamp(msg, step, period_ns)
     msg.effort = (force, *state)
     return msg
 
 
-def read_command(msg: Any, period: int) -> tuple[int, float, tuple[float, float, float]]:
+def read_command(msg: Any, period_ns: int) -> tuple[int, float, tuple[float, float, float]]:
     """``(step, force command [N], controller state)``."""
     e = msg.effort
-    return header_step(msg, period), e[0], (e[1], e[2], e[3])
+    return header_step(msg, period_ns), e[0], (e[1], e[2], e[3])
 
 
 # --- /xy/run_end ---------------------------------------------------------------------------------

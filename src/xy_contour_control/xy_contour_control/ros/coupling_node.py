@@ -42,11 +42,11 @@ class CouplingNode(LockstepNode):
             self.compute()
 
     def compute(self) -> None:
-        inputs, period = self.inputs, self.experiment.period_ns
+        inputs, period_ns = self.inputs, self.experiment.period_ns
         while inputs.ready():
             k, (r, (mx, my)) = inputs.pop()
             eps, cx, cy = self.law.step(r.x, r.y, r.vx, r.vy, mx, my)
-            self.pub.publish(contract.write_compensation(self.msg, k, period, eps, cx, cy))
+            self.pub.publish(contract.write_compensation(self.msg, k, period_ns, eps, cx, cy))
             self.progress = k + 1
 
 

@@ -26,7 +26,7 @@ class TrajectoryNode(LockstepNode):
         self.trajectory = trajectory(self.config)
         self.pub = self.publisher(contract.REFERENCE)
         self.msg = messages.trajectory(contract.AXES)
-        self.new_point = partial(messages.trajectory_point, period=self.experiment.period_ns)
+        self.new_point = partial(messages.trajectory_point, period_ns=self.experiment.period_ns)
         self.subscribe(contract.CLOCK, self.on_clock)
         self.next_k = 0
         self._chunk_start = -1

@@ -42,15 +42,15 @@ def config_from_bag(recorded: Recorded) -> ExperimentConfig:
 
 
 #: How each per-step topic is read: ``message -> (step, value)`` (the contract's readers).
-def _readers(period: int) -> dict[str, Callable[[Any], tuple[int, Any]]]:
+def _readers(period_ns: int) -> dict[str, Callable[[Any], tuple[int, Any]]]:
     readers: dict[str, Callable[[Any], tuple[int, Any]]] = {
-        contract.CLOCK: lambda m: (contract.read_clock(m, period), None),
-        contract.STATE: lambda m: contract.read_state(m, period),
-        contract.TRUTH: lambda m: _split(contract.read_truth(m, period)),
-        contract.COMPENSATION: lambda m: _split(contract.read_compensation(m, period)),
+        contract.CLOCK: lambda m: (contract.read_clock(m, period_ns), None),
+        contract.STATE: lambda m: contract.read_state(m, period_ns),
+        contract.TRUTH: lambda m: _split(contract.read_truth(m, period_ns)),
+        contract.COMPENSATION: lambda m: _split(contract.read_compensation(m, period_ns)),
     }
     for axis in contract.AXES:
-        readers[contract.COMMAND[axis]] = lambda m: _split(contract.read_command(m, period))
+        readers[contract.COMMAND[axis]] = lambda m: _split(contract.read_command(m, period_ns))
     return readers
 
 
@@ -58,10 +58,10 @@ def _split(decoded: tuple[Any, ...]) -> tuple[int, tuple[Any, ...]]:
     return decoded[0], decoded[1:]
 
 
-def per_step(recorded: Recorded, topic: str, steps: int, period: int) -> list[Any]:
+def per_step(recorded: Recorded, topic: str, steps: int, period_ns: int) -> list[Any]:
     """The decoded values of ``topic`` by step (the first per step wins; None where
     missing)."""
-    read = _readers(period)[topic]
+    read = _readers(period_ns)[topic]
     out: list[Any] = [None] * steps
     for msg in recorded.messages.get(topic, []):
         k, value = read(msg)
@@ -70,12 +70,12 @@ def per_step(recorded: Recorded, topic: str, steps: int, period: int) -> list[An
     return out
 
 
-def reference_steps(recorded: Recorded, steps: int, period: int
+def reference_steps(recorded: Recorded, steps: int, period_ns: int
                     ) -> list[contract.Reference | None]:
     """The reference of every step, from the windowed reference messages."""
     out: list[contract.Reference | None] = [None] * steps
     for msg in recorded.messages.get(contract.REFERENCE, []):
-        first, refs = contract.read_reference(msg, period)
+        first, refs = contract.read_reference(msg, period_ns)
         for i, ref in enumerate(refs):
             if 0 <= first + i < steps and out[first + i] is None:
                 out[first + i] = ref
@@ -107,9 +107,9 @@ def rebuild(recorded: Recorded) -> BagTrace:
     """The offline simulator's trace from a bag, over the steps every required topic holds
     from step 0 on; columns of topics that are missing are NaN (and named)."""
     config = config_from_bag(recorded)
-    n_all, period = config.experiment.steps, config.experiment.period_ns
-    ref = reference_steps(recorded, n_all, period)
-    topics = {t: per_step(recorded, t, n_all, period) for t in contract.PER_STEP_TOPICS}
+    n_all, period_ns = config.experiment.steps, config.experiment.period_ns
+    ref = reference_steps(recorded, n_all, period_ns)
+    topics = {t: per_step(recorded, t, n_all, period_ns) for t in contract.PER_STEP_TOPICS}
     n = min(contiguous(ref), contiguous(topics[contract.STATE]))
     missing = [t for t in (*contract.PER_STEP_TOPICS, contract.RUN_END, contract.CONFIG)
                if not recorded.messages.get(t)]

@@ -76,17 +76,17 @@ def trajectory(names: Sequence[str], points: int = 0) -> JointTrajectory:
     return msg
 
 
-def trajectory_point(index: int, period: int) -> JointTrajectoryPoint:
-    """Point ``index`` of a windowed reference: ``time_from_start = index * period``."""
-    offset = index * period
+def trajectory_point(index: int, period_ns: int) -> JointTrajectoryPoint:
+    """Point ``index`` of a windowed reference: ``time_from_start = index * period_ns``."""
+    offset = index * period_ns
     return JointTrajectoryPoint(time_from_start=Duration(sec=offset // 1_000_000_000,
                                                          nanosec=offset % 1_000_000_000))
 
 
-def run_end(step: int, period: int, status: str, reason: str, steps: int) -> DiagnosticArray:
+def run_end(step: int, period_ns: int, status: str, reason: str, steps: int) -> DiagnosticArray:
     """The run-end marker (see :class:`xy_interfaces_py.contract.RunEnd`)."""
     msg = DiagnosticArray()
-    sec, nanosec = contract.stamp_of(max(step, 0), period)
+    sec, nanosec = contract.stamp_of(max(step, 0), period_ns)
     msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
     level = DiagnosticStatus.OK if status == contract.RUN_COMPLETE else DiagnosticStatus.ERROR
     msg.status = [DiagnosticStatus(level=level, name=contract.RUN_END_NAME, message=reason,

@@ -109,9 +109,9 @@ class PlantNode(LockstepNode):
             self.publish_step()
 
     def publish_step(self) -> None:
-        k, period = self.commands.next_step, self.experiment.period_ns
-        self.clock_pub.publish(contract.write_clock(self.clock_msg, k, period))
-        self.state_pub.publish(contract.write_state(self.state_msg, k, period,
+        k, period_ns = self.commands.next_step, self.experiment.period_ns
+        self.clock_pub.publish(contract.write_clock(self.clock_msg, k, period_ns))
+        self.state_pub.publish(contract.write_state(self.state_msg, k, period_ns,
                                                     self.plant.measured()))
 
 
