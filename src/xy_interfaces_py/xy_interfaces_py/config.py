@@ -38,6 +38,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
+from functools import cached_property
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -173,12 +174,13 @@ class ExperimentParams(Section):
             raise ConfigError("window_start_s", f"a start before the last sample at {end:g} s "
                               "(a short run needs --set experiment.window_start_s=...)", start)
 
-    @property
+    # computed once (cached_property): the nodes read them in every callback
+    @cached_property
     def period_ns(self) -> int:
         """The control period in integer nanoseconds (whole by :meth:`check`)."""
         return int(round(self.period_s * 1e9))
 
-    @property
+    @cached_property
     def steps(self) -> int:
         """Steps of the run: ``duration / period`` rounded, at least 1."""
         return max(1, int(round(self.duration_s / self.period_s)))
