@@ -97,3 +97,13 @@ def test_one_table_of_the_graph() -> None:
     assert names[0] == RECORDER and names[-1] == PLANT and len(set(names)) == len(names)
     axis_y = next(n for n in GRAPH if n.name == "axis_y")
     assert axis_y.ros_arguments() == ("-p", "axis:='y'", "-r", "__node:=axis_y")
+
+
+def test_run_end_and_text_round_trip() -> None:
+    from xy_interfaces_py.ros import messages
+
+    for status, level in ((contract.RUN_COMPLETE, b"\x00"), (contract.RUN_ABORTED, b"\x02")):
+        marker = messages.run_end(12, PERIOD, status, "why", 40)
+        assert contract.read_run_end(marker) == contract.RunEnd(status, "why", 40)
+        assert marker.status[0].level == level and contract.header_step(marker, PERIOD) == 12
+    assert contract.read_text(messages.text("axis_x")) == "axis_x"

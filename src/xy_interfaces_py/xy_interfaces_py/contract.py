@@ -299,9 +299,39 @@ class RunEnd(NamedTuple):
     steps: int
 
 
+def write_run_end(msg: Any, step: int, period_ns: int, end: RunEnd,
+                  new_status: Callable[[bool], Any], new_value: Callable[[], Any]) -> Any:
+    """Fill a DiagnosticArray with one status, level OK for a complete run, else ERROR:
+    ``new_status(complete)`` makes the status with its level, ``new_value()`` a key-value."""
+    _stamp(msg, max(step, 0), period_ns)
+    status = new_status(end.status == RUN_COMPLETE)
+    status.name, status.message, status.hardware_id = RUN_END_NAME, end.reason, "xy_plant_sim"
+    values = []
+    for key, value in (("status", end.status), ("steps", str(end.steps))):
+        kv = new_value()
+        kv.key, kv.value = key, value
+        values.append(kv)
+    status.values = values
+    msg.status = [status]
+    return msg
+
+
 def read_run_end(msg: Any) -> RunEnd:
     status = msg.status[0]
     values = {kv.key: kv.value for kv in status.values}
     steps = values.get("steps", "0")
     return RunEnd(values.get("status", RUN_ABORTED), status.message,
                   int(steps) if steps.isdigit() else 0)
+
+
+# --- /xy/config, /xy/ready, /xy/recorder/done (std_msgs/String) ---------------------------------
+
+def write_text(msg: Any, text: str) -> Any:
+    """The params file (``/xy/config``), a node's name (``/xy/ready``) or the bag's path
+    (``/xy/recorder/done``)."""
+    msg.data = text
+    return msg
+
+
+def read_text(msg: Any) -> str:
+    return str(msg.data)

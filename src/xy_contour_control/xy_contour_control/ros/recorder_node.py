@@ -19,7 +19,6 @@ from collections.abc import Callable
 from typing import Any
 
 from rclpy.serialization import serialize_message
-from std_msgs.msg import String
 
 from xy_interfaces_py import contract
 from xy_interfaces_py.parameters import ParamSpec, dump_params_file
@@ -113,7 +112,7 @@ class RecorderNode(LockstepNode):
         if self.bag.closed:
             return
         self.bag.close()
-        self.done_pub.publish(String(data=str(self.bag.path)))
+        self.done_pub.publish(messages.text(str(self.bag.path)))
         self.finished = True
 
     def on_stop(self) -> None:

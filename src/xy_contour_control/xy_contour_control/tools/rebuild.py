@@ -34,7 +34,7 @@ def config_from_bag(recorded: Recorded) -> ExperimentConfig:
         raise BagError(f"{recorded.path}: no {contract.CONFIG} message: the run's "
                        "configuration is unknown")
     try:
-        doc = yaml.safe_load(messages[0].data)
+        doc = yaml.safe_load(contract.read_text(messages[0]))
         params = doc["/**"]["ros__parameters"]
     except (yaml.YAMLError, KeyError, TypeError):
         raise BagError(f"{recorded.path}: {contract.CONFIG} is not a params file") from None

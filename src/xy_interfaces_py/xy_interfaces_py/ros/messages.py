@@ -84,13 +84,15 @@ def trajectory_point(index: int, period_ns: int) -> JointTrajectoryPoint:
 
 
 def run_end(step: int, period_ns: int, status: str, reason: str, steps: int) -> DiagnosticArray:
-    """The run-end marker (see :class:`xy_interfaces_py.contract.RunEnd`)."""
-    msg = DiagnosticArray()
-    sec, nanosec = contract.stamp_of(max(step, 0), period_ns)
-    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
-    level = DiagnosticStatus.OK if status == contract.RUN_COMPLETE else DiagnosticStatus.ERROR
-    msg.status = [DiagnosticStatus(level=level, name=contract.RUN_END_NAME, message=reason,
-                                   hardware_id="xy_plant_sim",
-                                   values=[KeyValue(key="status", value=status),
-                                           KeyValue(key="steps", value=str(steps))])]
-    return msg
+    """The run-end marker (:func:`xy_interfaces_py.contract.write_run_end`)."""
+    def new_status(complete: bool) -> DiagnosticStatus:
+        return DiagnosticStatus(level=DiagnosticStatus.OK if complete else
+                                DiagnosticStatus.ERROR)
+
+    return contract.write_run_end(DiagnosticArray(), step, period_ns,
+                                  contract.RunEnd(status, reason, steps), new_status, KeyValue)
+
+
+def text(value: str) -> String:
+    """A ``std_msgs/String`` of the contract (config, ready, done)."""
+    return contract.write_text(String(), value)

@@ -30,7 +30,6 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
-from std_msgs.msg import String
 
 from .. import contract
 from ..config import GRAPH_PARAMETERS, ExperimentConfig, GraphParams, build, load_config
@@ -84,14 +83,10 @@ class LockstepNode(Node):
         self._run_end_at: float | None = None
         self._last_progress = (0, time.monotonic())
         self._inputs: list[Any] = []
-        self.ready_pub = self.create_publisher(String, contract.READY, messages.LATCHED_QOS)
-        run_end_type = messages.message_type(contract.RUN_END)
-        self.run_end_pub = self.create_publisher(run_end_type, contract.RUN_END,
-                                                 messages.LATCHED_QOS)
-        self.create_subscription(run_end_type, contract.RUN_END, self._on_run_end,
-                                 messages.LATCHED_QOS)
-        self.create_subscription(String, contract.RECORDER_DONE, self._on_recorder_done,
-                                 messages.LATCHED_QOS)
+        self.ready_pub = self.publisher(contract.READY)
+        self.run_end_pub = self.publisher(contract.RUN_END)
+        self.subscribe(contract.RUN_END, self._on_run_end, watched=False)
+        self.subscribe(contract.RECORDER_DONE, self._on_recorder_done, watched=False)
         self.create_timer(TICK_S, self._tick, clock=self.steady)
 
     # --- hooks ---------------------------------------------------------------------------
@@ -159,7 +154,7 @@ class LockstepNode(Node):
         now = time.monotonic()
         if not self._ready_sent and self.handshake_done():
             self._ready_sent = True
-            self.ready_pub.publish(String(data=self.ready_name))
+            self.ready_pub.publish(messages.text(self.ready_name))
         if self.run_status is None and self.started():
             progress, since = self._last_progress
             if self.progress != progress:
@@ -180,7 +175,7 @@ class LockstepNode(Node):
             self.run_status = contract.read_run_end(msg).status
             self._run_end_at = time.monotonic()
 
-    def _on_recorder_done(self, msg: String) -> None:
+    def _on_recorder_done(self, msg: Any) -> None:
         self.finished = True  # the bag is closed: nothing this node sends can be recorded
 
 

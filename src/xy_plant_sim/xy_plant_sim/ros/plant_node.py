@@ -15,8 +15,6 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-from std_msgs.msg import String
-
 from xy_interfaces_py import contract
 from xy_interfaces_py.contract import AxisTruth
 from xy_interfaces_py.parameters import dump_params_file
@@ -45,7 +43,7 @@ class PlantNode(LockstepNode):
         self.clock_msg = messages.clock()
         self.state_msg = messages.joint_state(contract.AXES)
         self.truth_msg = messages.joint_state(contract.TRUTH_NAMES)
-        self.publisher(contract.CONFIG).publish(String(data=dump_params_file(
+        self.publisher(contract.CONFIG).publish(messages.text(dump_params_file(
             self.config.values)))
         for axis in contract.AXES:
             self.subscribe(contract.COMMAND[axis], self._command_callback(axis))
@@ -55,8 +53,8 @@ class PlantNode(LockstepNode):
     def started(self) -> bool:
         return self.running
 
-    def on_ready(self, msg: String) -> None:
-        self.ready.add(msg.data)
+    def on_ready(self, msg: Any) -> None:
+        self.ready.add(contract.read_text(msg))
         self.maybe_start()
 
     def on_tick(self) -> None:
