@@ -26,7 +26,7 @@ def assert_same_trace(bag: Path, config) -> None:  # type: ignore[no-untyped-def
 
 
 @pytest.mark.parametrize("controller", ["M1", "M2", "M3"])
-@pytest.mark.parametrize("delay", [0, 1])
+@pytest.mark.parametrize("delay", [0, 1, 3])
 def test_single_process_graph_equals_offline(tmp_path: Path, domain_id: int, controller: str,
                                              delay: int) -> None:
     config = short_config(0.04, experiment__controller=controller,

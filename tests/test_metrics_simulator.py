@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from xy_contour_control.core.metrics import max_rms_um, score
+from xy_contour_control.core.metrics import force_figures_n, max_rms_um, score
 from xy_contour_control.core.simulator import simulate
 from xy_contour_control.core.trace import TRACE_COLUMNS
 from xy_interfaces_py.errors import InputError
@@ -86,7 +86,8 @@ def test_metrics_schema() -> None:
     m = simulate(short_config(0.3)).metrics()
     assert m["schema"] == "xyc.metrics/1" and m["status"] == "complete"
     assert set(m) == {"schema", "controller", "case", "trajectory", "steps", "period_s",
-                      "window_s", "contour_error_um", "axis_error_um", "status"}
+                      "window_s", "contour_error_um", "axis_error_um", "force_n", "status"}
+    assert set(m["force_n"]) == {"x", "y"}  # type: ignore[arg-type]
     json.dumps(m)
 
 
@@ -95,3 +96,40 @@ def test_central_claim_on_a_short_clover() -> None:
     rms = {c: simulate(short_config(1.0, experiment__controller=c)).metrics()
            ["contour_error_um"]["estimated"]["rms"] for c in ("M1", "M2", "M3")}  # type: ignore
     assert rms["M3"] < rms["M2"] < rms["M1"]
+
+
+def test_force_figures_of_known_signals() -> None:
+    assert force_figures_n(np.full(100, -3.0)) == {"rms": 3.0, "change_rms": 0.0}
+    alternating = np.where(np.arange(1000) % 2 == 0, 40.0, -40.0)
+    assert force_figures_n(alternating) == {"rms": 40.0, "change_rms": 80.0}
+    ramp = np.arange(5.0)  # 0..4 N: change 1 N every period
+    figures = force_figures_n(ramp)
+    assert figures["change_rms"] == 1.0 and figures["rms"] == pytest.approx(math.sqrt(6.0))
+    assert force_figures_n(np.array([1.0, math.nan])) == {"rms": None, "change_rms": None}
+
+
+def test_the_force_figures_see_the_observer_noise_of_m3() -> None:
+    """The default M3 (omega_o = 2750 rad/s on a 0.5 um encoder) moves its X command by more
+    from one period to the next than M1 does; with the observer at half the bandwidth the
+    change shrinks. A tuner reads it here."""
+    def change(**overrides: object) -> float:
+        m = simulate(short_config(0.4, **overrides)).metrics()
+        return float(m["force_n"]["x"]["change_rms"])  # type: ignore[index]
+
+    m3 = change()
+    assert m3 > change(experiment__controller="M1")
+    assert change(**{"control.ladrc.x.omega_o_rad_s": 1375.0}) < 0.8 * m3
+
+
+@pytest.mark.parametrize("delay", [1, 3, 25])
+def test_the_axes_use_the_compensation_of_d_steps_before(delay: int) -> None:
+    """Step k uses the compensation computed at step k - d (zero before step d): for M3 the
+    position pre-compensation is m_x C_c n_x eps with n_x = -sin(theta)."""
+    trace = simulate(short_config(0.1, experiment__coupling_delay_steps=delay))
+    d = trace.data
+    g = trace.config.control.m3
+    assert not d["comp_x_p"][:delay].any() and not d["comp_y_a"][:delay].any()
+    expected_x = g.cc * g.mx * -np.sin(d["theta"][:-delay]) * d["eps_est"][:-delay]
+    expected_y = g.cc * g.cy * np.cos(d["theta"][:-delay]) * d["eps_est"][:-delay]
+    np.testing.assert_allclose(d["comp_x_p"][delay:], expected_x, rtol=1e-12, atol=1e-18)
+    np.testing.assert_allclose(d["comp_y_a"][delay:], expected_y, rtol=1e-12, atol=1e-12)

@@ -55,6 +55,9 @@ AXES = ("x", "y")
 EVENT_KINDS = ("force_step", "force_ramp", "force_sine", "added_mass")
 #: Prefix of user-defined disturbance events: ``disturbance.event.<name>.<field>``.
 EVENT_PREFIX = "disturbance.event."
+#: The longest cross-axis delay: far below the depth of the graph's reliable topics (4,000
+#: messages), so that every compensation in flight is held.
+MAX_COUPLING_DELAY_STEPS = 1000
 #: The largest ``omega_o T`` accepted: above it the observer's discrete poles
 #: ``exp(-omega_o T)`` fall below 0.37 and the observer amplifies encoder quantisation noise
 #: into ``z3`` without gaining accuracy; omega_o must stay well below the Nyquist rate.
@@ -162,7 +165,8 @@ class ExperimentParams(Section):
     window_start_s: float = param(0.2, "metrics window start; the window ends at the last "
                                   "sample", "s", 0.0)
     coupling_delay_steps: int = param(0, "steps between the coupling law's input and its use "
-                                      "by the axes (0 or 1)", "", 0, 1)
+                                      "by the axes (the graph's topics hold 4000 steps: at "
+                                      "most 1000)", "", 0, MAX_COUPLING_DELAY_STEPS)
 
     def check(self) -> None:
         ns = round(self.period_s * 1e9)

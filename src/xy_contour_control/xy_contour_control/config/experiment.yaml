@@ -7,7 +7,7 @@
       duration_s: 4.0  # length of the run [s]
       period_s: 0.0001  # control period (10 kHz in the paper) [s]
       window_start_s: 0.2  # metrics window start; the window ends at the last sample [s]
-      coupling_delay_steps: 0  # steps between the coupling law's input and its use by the axes (0 or 1)
+      coupling_delay_steps: 0  # steps between the coupling law's input and its use by the axes (the graph's topics hold 4000 steps: at most 1000)
     trajectory:
       clover:
         q_m: 0.0195  # clover size q of eq. (47) [m]

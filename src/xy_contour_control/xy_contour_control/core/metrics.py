@@ -6,9 +6,13 @@ included)::
     rms = sqrt(mean(e_k^2))      (43), (45): (1/T) int e^2 dt by the rectangle rule
     max = max |e_k|              (44), (46)
 
-Reported in micrometres. The default window skips the first 0.2 s of the run, where every
-controller settles from rest onto a reference that starts with full speed (the clover starts at
-the origin at ``q pi`` = 61 mm/s), and ends at the last sample.
+Reported in micrometres. Beside them, for a study (a tuner must see what a gain costs in
+force): per axis the force command's rms and the rms of its change from one period to the next,
+in newtons over the same window (:func:`force_figures_n`).
+
+The default window skips the first 0.2 s of the run, where every controller settles from rest
+onto a reference that starts with full speed (the clover starts at the origin at ``q pi`` =
+61 mm/s), and ends at the last sample.
 """
 
 from __future__ import annotations
@@ -38,14 +42,33 @@ def max_rms_um(signal_m: NDArray[np.float64]) -> dict[str, float]:
             "rms": float(np.sqrt(np.mean(signal * signal)) * UM_PER_M)}
 
 
+def force_figures_n(force_n: NDArray[np.float64]) -> dict[str, float | None]:
+    """``{"rms": rms(F_k), "change_rms": rms(F_k - F_{k-1})}`` [N] of a force command sampled
+    every period. The change from one period to the next is where encoder quantisation,
+    amplified by the loop gains, shows (the default M3 carries tens of newtons of it on X);
+    a smooth command has a change rms far below its rms. None for a figure whose samples are
+    not all finite (a command topic missing from a bag)."""
+    force = np.asarray(force_n, dtype=float)
+    finite = bool(np.isfinite(force).all()) and force.size > 0
+    change = np.diff(force)
+    return {"rms": float(np.sqrt(np.mean(force * force))) if finite else None,
+            "change_rms": float(np.sqrt(np.mean(change * change)))
+            if finite and change.size else None}
+
+
 def score(t: NDArray[np.float64], signals: Mapping[str, NDArray[np.float64]], t0: float,
           t1: float) -> dict[str, object]:
-    """Metrics of the signals ``eps_est``, ``eps_true``, ``ex``, ``ey`` [m] over ``[t0, t1]``."""
+    """Metrics of the signals ``eps_est``, ``eps_true``, ``ex``, ``ey`` [m] over ``[t0, t1]``,
+    and of the force commands ``cmd_x``, ``cmd_y`` [N] where given."""
     mask = window_mask(t, t0, t1)
-    return {
+    out: dict[str, object] = {
         "window_s": [float(t0), float(t1)],
         "contour_error_um": {"estimated": max_rms_um(signals["eps_est"][mask]),
                              "true": max_rms_um(signals["eps_true"][mask])},
         "axis_error_um": {"x": max_rms_um(signals["ex"][mask]),
                           "y": max_rms_um(signals["ey"][mask])},
     }
+    if "cmd_x" in signals and "cmd_y" in signals:
+        out["force_n"] = {axis: force_figures_n(signals[f"cmd_{axis}"][mask])
+                          for axis in ("x", "y")}
+    return out

@@ -66,7 +66,8 @@ class Trace:
         scored = metrics.score(d["t"], {"eps_est": d["eps_est"],
                                         "eps_true": self.true_contour_error(),
                                         "ex": d["ref_x"] - d["meas_x"],
-                                        "ey": d["ref_y"] - d["meas_y"]}, t0, t1)
+                                        "ey": d["ref_y"] - d["meas_y"],
+                                        "cmd_x": d["cmd_x"], "cmd_y": d["cmd_y"]}, t0, t1)
         exp = self.config.experiment
         return {"schema": "xyc.metrics/1", "controller": exp.controller, "case": exp.case,
                 "trajectory": exp.trajectory, "steps": self.steps,

@@ -39,7 +39,21 @@ def format_metrics(m: Metrics) -> str:
             f"  axis error [um]     x:         max {a['x']['max']:8.3f}  "
             f"rms {a['x']['rms']:8.3f}\n"
             f"                      y:         max {a['y']['max']:8.3f}  "
-            f"rms {a['y']['rms']:8.3f}")
+            f"rms {a['y']['rms']:8.3f}" + _format_forces(m.get("force_n")))
+
+
+def _format_forces(forces: Mapping[str, Any] | None) -> str:
+    """The force figures (:func:`..core.metrics.force_figures_n`), one line per axis."""
+    if not forces:
+        return ""
+
+    def number(value: float | None) -> str:
+        return f"{value:8.3f}" if value is not None else f"{'-':>8}"
+
+    lines = [f"\n  {'force command [N]' if axis == 'x' else '':18}  {axis}:         rms "
+             f"{number(f['rms'])}  change rms {number(f['change_rms'])}"
+             for axis, f in forces.items()]
+    return "".join(lines)
 
 
 def format_table3(results: Sequence[Metrics]) -> str:
