@@ -66,14 +66,19 @@ def plant(config: ExperimentConfig) -> XyPlant:
         return XyPlant.from_config(config)
 
 
-def check_experiment(config: ExperimentConfig) -> ExperimentConfig:
-    """Build every core object once (their own checks run) and apply the CEAM gate; returns
-    ``config``. What ``xyc sim`` and every control node run before the first step."""
+def check_objects(config: ExperimentConfig) -> None:
+    """Build every core object once, so that their own checks run."""
     plant(config)
     trajectory(config)
     for axis in AXES:
         axis_controller(config, axis)
     coupling_law(config)
+
+
+def check_experiment(config: ExperimentConfig) -> ExperimentConfig:
+    """:func:`check_objects` and the CEAM gate; returns ``config``. What ``xyc sim`` and every
+    control node run before the first step."""
+    check_objects(config)
     check_stable(config)
     return config
 

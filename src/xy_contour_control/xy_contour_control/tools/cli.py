@@ -299,6 +299,72 @@ def cmd_config(args: argparse.Namespace) -> int:
     return 0
 
 
+def _list(text: str, choices: Sequence[str], option: str) -> list[str]:
+    items = [v.strip() for v in text.split(",") if v.strip()]
+    bad = [v for v in items if v not in choices]
+    if bad or not items:
+        raise InputError(f"{option} expects a comma-separated list of {', '.join(choices)}, "
+                         f"got {text!r}")
+    return items
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from . import sweep
+    from .executors import LocalExecutor
+
+    _check_writable(args.json)
+    _check_writable(args.csv)
+    if args.vary and args.range:
+        raise InputError("--vary (a grid) and --range (a sample) do not mix: choose one")
+    if args.range and args.sample is None:
+        raise InputError("--range needs --sample N")
+    overrides = _parse_set(args.set)
+    for option, name in (("trajectory", "experiment.trajectory"),
+                         ("duration", "experiment.duration_s")):
+        if getattr(args, option) is not None:
+            overrides[name] = getattr(args, option)
+    base = load_config(args.config, overrides)  # the base must load; its points are gated
+    controllers = _list(args.controller, CONTROLLERS, "--controller")
+    cases = _list(args.case, CASES, "--case")
+    if args.sample is not None:
+        ranges = [sweep.parse_range(r) for r in args.range]
+        sets = sweep.sample(ranges, args.sample, args.seed, args.method)
+        varied = [name for name, _, _ in ranges]
+    else:
+        axes = [sweep.parse_vary(v) for v in args.vary]
+        sets, varied = sweep.grid(axes), [name for name, _ in axes]
+    points = sweep.points(controllers, cases, sets)
+    out = Path(args.json)
+    previous = sweep.read_previous(out) if args.resume and out.exists() else None
+    finished = sum(1 for p in points if previous and sweep._key(p) in previous)
+    if not args.resume and out.exists():
+        raise InputError(f"{out} exists: --resume finishes it, or choose another --json")
+    print(f"sweep: {len(points)} points ({len(controllers)} controller(s) x {len(cases)} "
+          f"case(s) x {len(sets)} parameter set(s)), {finished} already done, "
+          f"{args.workers or os.cpu_count()} worker(s)", file=sys.stderr)
+    base_overrides = {k: v for k, v in base.values.items() if PARAMETERS.defaults().get(k) != v}
+    progress = sweep.Progress(len(points), finished)
+    try:
+        document = sweep.run_sweep(dict(base.values), base_overrides, varied, points,
+                                   LocalExecutor(args.workers), out, previous, args.chunk,
+                                   progress)
+    except KeyboardInterrupt:
+        print(f"\nxyc: interrupted; {out} holds the points finished so far (--resume "
+              "finishes it)", file=sys.stderr)
+        return 130
+    counts = {s: sum(1 for p in document["points"] if p["status"] == s)
+              for s in ("ok", "unstable", "refused", "tripped")}
+    print("sweep: " + ", ".join(f"{n} {s}" for s, n in counts.items()) + f"; {out}")
+    if args.csv:
+        sweep.write_csv(Path(args.csv), document)
+    if args.plot:
+        from .plots import plot_sweep
+
+        for path in plot_sweep(document, args.plot):
+            print(path)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="xyc", description="xy-contour: contour control of "
                                      "an X-Y PMLSM stage (Wang et al., IEEE Access 2022)")
@@ -363,6 +429,31 @@ def build_parser() -> argparse.ArgumentParser:
     techo.add_argument("--wait", type=float, default=5.0, metavar="S",
                        help="how long to look for a publisher [s]")
     topic.set_defaults(func=cmd_topic)
+    sw = sub.add_parser("sweep", help="many offline runs over a grid (--vary) or a sample "
+                        "(--sample, --range) of parameters, controllers and cases")
+    sw.add_argument("--config", metavar="FILE", help="ROS 2 params file (YAML): the base")
+    sw.add_argument("--controller", default="M3", metavar="LIST", help="e.g. M1,M2,M3")
+    sw.add_argument("--case", default="0", metavar="LIST", help="e.g. 0,1,2")
+    sw.add_argument("--trajectory", choices=TRAJECTORIES)
+    sw.add_argument("--duration", type=float, metavar="S", help="run length [s]")
+    sw.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                    help="override one parameter of the base, may repeat")
+    sw.add_argument("--vary", action="append", default=[], metavar="NAME=START:STOP:N",
+                    help="a grid axis: N values from START to STOP, or NAME=V1,V2,...")
+    sw.add_argument("--sample", type=int, metavar="N", help="N parameter sets in the ranges")
+    sw.add_argument("--range", action="append", default=[], metavar="NAME=LOW:HIGH")
+    sw.add_argument("--method", choices=("lhs", "random"), default="lhs",
+                    help="sampling: Latin hypercube (default) or uniform random")
+    sw.add_argument("--seed", type=int, default=0)
+    sw.add_argument("--json", required=True, metavar="OUT", help="results (xyc.sweep/1)")
+    sw.add_argument("--csv", metavar="OUT", help="one row per point")
+    sw.add_argument("--plot", metavar="DIR", help="curves (one parameter) or maps (two)")
+    sw.add_argument("--workers", type=int, metavar="N", help="worker processes (default: "
+                    "one per core; 1: in this process)")
+    sw.add_argument("--chunk", type=int, default=4, metavar="N", help="points per task")
+    sw.add_argument("--resume", action="store_true",
+                    help="finish the sweep in --json without redoing its finished points")
+    sw.set_defaults(func=cmd_sweep)
     ceam_p = sub.add_parser("ceam", help="the contour error analysis model: Routh table, "
                             "disturbance gains, predictions, Bode plots")
     ceam_p.add_argument("--config", metavar="FILE")

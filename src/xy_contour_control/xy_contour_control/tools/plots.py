@@ -178,3 +178,86 @@ def _leaf_tips(d: dict[str, Any]) -> list[tuple[float, float]]:
             tips.append((float(d["ref_x"][k]), float(d["ref_y"][k])))
     order = sorted(tips, key=lambda p: (-(p[1] > 0), -(p[0] > 0)))
     return order
+
+
+def plot_sweep(document: dict[str, Any], out: str | Path) -> list[Path]:
+    """Figures of an ``xyc.sweep/1`` result: with one varied parameter, curves of the estimated
+    and true contour error and the X force change against it (one line per controller and
+    case); with two, heat maps of the true contour error rms per controller and case. Points
+    that did not run (unstable, refused, tripped) are gaps, marked with a cross."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    varied = document["varied"]
+    groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    for p in document["points"]:
+        groups.setdefault((p["controller"], p["case"]), []).append(p)
+
+    def figure(p: dict[str, Any], path: tuple[str, ...]) -> float:
+        value: Any = p.get("metrics")
+        for key in path:
+            value = None if value is None else value.get(key)
+        return float(value) if value is not None else float("nan")
+
+    written: list[Path] = []
+    if len(varied) == 1:
+        name = varied[0]
+        panels = (("contour_error_um", "estimated", "rms"), ("contour_error_um", "true", "rms"),
+                  ("force_n", "x", "change_rms"))
+        labels = ("estimated eps rms [um]", "true eps rms [um]", "X force change rms [N]")
+        fig, axes = plt.subplots(len(panels), 1, figsize=(8, 9), sharex=True)
+        for (controller, case), pts in sorted(groups.items()):
+            pts = sorted(pts, key=lambda p: p["parameters"][name])
+            xs = [p["parameters"][name] for p in pts]
+            for ax, panel in zip(axes, panels):
+                ys = [figure(p, panel) for p in pts]
+                line, = ax.plot(xs, ys, marker="o", ms=3, label=f"{controller} case {case}")
+                bad = [x for x, p in zip(xs, pts) if p["status"] != "ok"]
+                ax.plot(bad, [0.0] * len(bad), "x", color=line.get_color())
+        for ax, label in zip(axes, labels):
+            ax.set_ylabel(label)
+            ax.grid(alpha=0.3)
+        axes[0].legend(fontsize=7)
+        axes[0].set_title("Sweep (x: did not run: unstable, refused or tripped)")
+        axes[-1].set_xlabel(name)
+        path = out / "sweep.png"
+        fig.tight_layout()
+        fig.savefig(path, dpi=130)
+        plt.close(fig)
+        written.append(path)
+    elif len(varied) == 2:
+        a, b = varied
+        n = len(groups)
+        cols = min(n, 3)
+        rows = -(-n // cols)
+        fig, axes = plt.subplots(rows, cols, figsize=(5 * cols, 4 * rows), squeeze=False)
+        for ax, ((controller, case), pts) in zip(axes.flat, sorted(groups.items())):
+            xs = sorted({p["parameters"][a] for p in pts})
+            ys = sorted({p["parameters"][b] for p in pts})
+            grid = np.full((len(ys), len(xs)), np.nan)
+            for p in pts:
+                grid[ys.index(p["parameters"][b]), xs.index(p["parameters"][a])] = figure(
+                    p, ("contour_error_um", "true", "rms"))
+            image = ax.pcolormesh(np.arange(len(xs) + 1), np.arange(len(ys) + 1), grid,
+                                  shading="flat")
+            for p in pts:
+                if p["status"] != "ok":
+                    ax.text(xs.index(p["parameters"][a]) + 0.5,
+                            ys.index(p["parameters"][b]) + 0.5, f"x\n{p['status']}",
+                            ha="center", va="center", fontsize=8)
+            ax.set_xticks(np.arange(len(xs)) + 0.5, [f"{x:.3g}" for x in xs], fontsize=7)
+            ax.set_yticks(np.arange(len(ys)) + 0.5, [f"{y:.3g}" for y in ys], fontsize=7)
+            ax.set(xlabel=a, ylabel=b, title=f"{controller} case {case}: true eps rms [um]")
+            fig.colorbar(image, ax=ax)
+        for ax in list(axes.flat)[n:]:
+            ax.set_visible(False)
+        path = out / "sweep_map.png"
+        fig.tight_layout()
+        fig.savefig(path, dpi=130)
+        plt.close(fig)
+        written.append(path)
+    return written

@@ -1,0 +1,314 @@
+"""``xyc sweep``: many offline runs over a grid or a sample of parameters.
+
+A sweep is a base configuration (the params file, ``--set`` and the experiment options), the
+controllers and cases to run, and the parameter sets: a grid (``--vary NAME=START:STOP:N`` or
+``--vary NAME=V1,V2,...``, all combinations) or a sample (``--sample N`` of ``--range
+NAME=LOW:HIGH``, Latin hypercube or uniform random, seeded). Every point is loaded with every
+rule ``xyc sim`` applies; a point the CEAM gate finds unstable is recorded as ``unstable`` with
+the Routh entry, not run and not dropped; a point whose values break a rule is ``refused``; a
+run that trips a safety limit is ``tripped``.
+
+Results (``xyc.sweep/1`` JSON, rewritten after every finished chunk so that an interrupted
+sweep leaves a valid partial file; ``--resume`` finishes it without redoing finished points)
+hold the base configuration, the varied names and per point its parameters, controller, case,
+status, stability verdict, the ``xyc.metrics/1`` object (force figures included) and the
+``xyc sim`` command that replays it. Metrics only, no traces: memory stays bounded.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import os
+import shlex
+import sys
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from xy_interfaces_py.config import PARAMETERS, load_config
+from xy_interfaces_py.errors import ConfigError, InputError, SafetyTrip
+
+from ..core import experiment
+from ..core.simulator import simulate
+from ..core.stability import check_stable
+from .executors import Executor
+
+SCHEMA = "xyc.sweep/1"
+FINISHED = ("ok", "unstable", "refused", "tripped")
+Point = dict[str, Any]
+
+
+def _spec(name: str) -> Any:
+    if name not in PARAMETERS:
+        import difflib
+
+        close = difflib.get_close_matches(name, PARAMETERS.names(), n=1)
+        hint = f" (did you mean '{close[0]}'?)" if close else ""
+        raise ConfigError(name, "a known parameter to vary" + hint, name)
+    return PARAMETERS[name]
+
+
+def _number(text: str, what: str) -> float:
+    try:
+        return float(text)
+    except ValueError:
+        raise InputError(f"{what}: {text!r} is not a number") from None
+
+
+def parse_vary(text: str) -> tuple[str, list[object]]:
+    """``NAME=START:STOP:N`` (N evenly spaced values, ends included) or ``NAME=V1,V2,...``;
+    each value checked against the parameter's spec."""
+    import yaml
+
+    name, sep, spec_text = text.partition("=")
+    if not sep or not name or not spec_text:
+        raise InputError(f"--vary expects NAME=START:STOP:N or NAME=V1,V2,..., got {text!r}")
+    spec = _spec(name.strip())
+    if ":" in spec_text:
+        parts = spec_text.split(":")
+        if len(parts) != 3:
+            raise InputError(f"--vary {text!r}: a grid is START:STOP:N")
+        start, stop = (_number(p, f"--vary {name}") for p in parts[:2])
+        count = _number(parts[2], f"--vary {name}")
+        if not (count >= 1 and count == int(count)):
+            raise InputError(f"--vary {text!r}: N must be an integer >= 1, got {parts[2]!r}")
+        raw: list[object] = [float(v) for v in np.linspace(start, stop, int(count))]
+        if spec.kind is int:
+            raw = list(dict.fromkeys(int(round(float(str(v)))) for v in raw))
+    else:
+        raw = [yaml.safe_load(v) for v in spec_text.split(",") if v.strip()]
+    values = [spec.check(v) for v in raw]
+    return spec.name, values
+
+
+def parse_range(text: str) -> tuple[str, float, float]:
+    """``NAME=LOW:HIGH`` of a numeric parameter."""
+    name, sep, rest = text.partition("=")
+    low_text, colon, high_text = rest.partition(":")
+    if not sep or not colon:
+        raise InputError(f"--range expects NAME=LOW:HIGH, got {text!r}")
+    spec = _spec(name.strip())
+    if spec.kind not in (int, float):
+        raise ConfigError(spec.name, "a numeric parameter to sample", spec.default)
+    low, high = (_number(v, f"--range {name}") for v in (low_text, high_text))
+    if not (high > low):
+        raise InputError(f"--range {text!r}: HIGH must be above LOW")
+    for value in (low, high):
+        spec.check(int(value) if spec.kind is int else value)
+    return spec.name, low, high
+
+
+def grid(varied: Sequence[tuple[str, Sequence[object]]]) -> list[dict[str, object]]:
+    """Every combination of the varied values (one empty set without any)."""
+    names = [name for name, _ in varied]
+    return [dict(zip(names, combo)) for combo in itertools.product(*(v for _, v in varied))]
+
+
+def sample(ranges: Sequence[tuple[str, float, float]], count: int, seed: int,
+           method: str = "lhs") -> list[dict[str, object]]:
+    """``count`` parameter sets in the ranges: a Latin hypercube (scipy.stats.qmc) or
+    uniform random, reproducible from ``seed``."""
+    if not (count >= 1):
+        raise InputError(f"--sample must be >= 1, got {count}")
+    if not ranges:
+        raise InputError("--sample needs at least one --range NAME=LOW:HIGH")
+    if method == "lhs":
+        from scipy.stats import qmc
+
+        unit = qmc.LatinHypercube(d=len(ranges), seed=seed).random(count)
+    else:
+        unit = np.random.default_rng(seed).random((count, len(ranges)))
+    out = []
+    for row in unit:
+        point: dict[str, object] = {}
+        for (name, low, high), u in zip(ranges, row):
+            value = low + float(u) * (high - low)
+            point[name] = int(round(value)) if PARAMETERS[name].kind is int else value
+        out.append(point)
+    return out
+
+
+def points(controllers: Sequence[str], cases: Sequence[str],
+           parameter_sets: Sequence[Mapping[str, object]]) -> list[Point]:
+    """The sweep's points: every parameter set for every controller and case."""
+    out: list[Point] = []
+    for controller, case, parameters in itertools.product(controllers, cases, parameter_sets):
+        out.append({"index": len(out), "controller": controller, "case": case,
+                    "parameters": dict(parameters)})
+    return out
+
+
+def yaml_value(value: object) -> str:
+    """A value as ``--set`` reads it back exactly (YAML 1.1 reads ``1e-05`` as text, so
+    exponents get a decimal point)."""
+    if isinstance(value, float):
+        text = repr(value)
+        if "e" in text and "." not in text:
+            mantissa, _, exponent = text.partition("e")
+            text = f"{mantissa}.0e{exponent}"
+        return text
+    if isinstance(value, (list, tuple)):
+        return "[" + ",".join(str(v) for v in value) + "]"
+    return str(value)
+
+
+def replay_command(base_overrides: Mapping[str, object], point: Point) -> str:
+    """The ``xyc sim`` command that runs one point on its own."""
+    args = ["xyc", "sim", "--controller", point["controller"], "--case", point["case"]]
+    for name, value in {**base_overrides, **point["parameters"]}.items():
+        if name in ("experiment.controller", "experiment.case"):
+            continue
+        args += ["--set", f"{name}={yaml_value(value)}"]
+    return shlex.join(args)
+
+
+def run_point(base: Mapping[str, object], point: Point) -> Point:
+    """One point: load it with every rule of ``xyc sim``, gate it, run it, score it."""
+    result: Point = {**point, "status": "", "reason": "", "stable": None, "metrics": None}
+    values = {**base, "experiment.controller": point["controller"],
+              "experiment.case": point["case"], **point["parameters"]}
+    try:
+        config = load_config(None, values)
+        experiment.check_objects(config)
+    except ConfigError as exc:
+        return {**result, "status": "refused", "reason": str(exc)}
+    try:
+        check_stable(config)
+    except ConfigError as exc:
+        return {**result, "status": "unstable", "reason": str(exc), "stable": False}
+    try:
+        metrics = simulate(config).metrics()
+    except SafetyTrip as exc:
+        return {**result, "status": "tripped", "reason": str(exc), "stable": True}
+    return {**result, "status": "ok", "stable": True, "metrics": metrics}
+
+
+def run_chunk(job: tuple[Mapping[str, object], Sequence[Point]]) -> list[Point]:
+    """The worker's task: every point of one chunk (a top-level function: picklable)."""
+    base, chunk = job
+    return [run_point(base, point) for point in chunk]
+
+
+def _key(point: Mapping[str, Any]) -> str:
+    return json.dumps([point["controller"], point["case"], point["parameters"]],
+                      sort_keys=True)
+
+
+def read_previous(path: Path) -> dict[str, Point]:
+    """Finished points of an earlier (maybe interrupted) run of the same sweep, by key."""
+    try:
+        doc = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise InputError(f"cannot resume from {path}: {exc}") from None
+    if not isinstance(doc, dict) or doc.get("schema") != SCHEMA:
+        raise InputError(f"cannot resume from {path}: not an {SCHEMA} file")
+    return {_key(p): p for p in doc.get("points", []) if p.get("status") in FINISHED}
+
+
+def write_json(path: Path, document: Mapping[str, Any]) -> None:
+    """Write atomically: a reader (or an interruption) never sees half a file."""
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        tmp.write_text(json.dumps(document, indent=1) + "\n", encoding="utf-8")
+        os.replace(tmp, path)
+    except OSError as exc:
+        raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
+
+
+class Progress:
+    """``sweep: 37/256 points (14 %), 2.1 points/s, ETA 1:45`` on stderr."""
+
+    def __init__(self, total: int, already: int) -> None:
+        self.total, self.done, self.already = total, already, already
+        self.started = time.monotonic()
+        self.interactive = sys.stderr.isatty()
+        self._next = 0.0
+
+    def __call__(self, finished: int) -> None:
+        self.done += finished
+        now = time.monotonic()
+        if not self.interactive and self.done < self.total and now < self._next:
+            return
+        self._next = now + 5.0
+        rate = (self.done - self.already) / max(now - self.started, 1e-9)
+        left = (self.total - self.done) / rate if rate > 0 else math.inf
+        eta = f"{int(left // 60)}:{int(left % 60):02d}" if math.isfinite(left) else "?"
+        end = "\n" if self.done == self.total or not self.interactive else "\r"
+        print(f"sweep: {self.done}/{self.total} points ({100 * self.done // self.total} %), "
+              f"{rate:.2f} points/s, ETA {eta}", end=end, file=sys.stderr, flush=True)
+
+
+def run_sweep(base: Mapping[str, object], base_overrides: Mapping[str, object],
+              varied: Sequence[str], all_points: Sequence[Point], executor: Executor,
+              out: Path, previous: Mapping[str, Point] | None = None, chunk_size: int = 4,
+              progress: Callable[[int], None] | None = None) -> dict[str, Any]:
+    """Run the points not finished in ``previous``, writing ``out`` after every chunk."""
+    results: list[Point | None] = [None] * len(all_points)
+    todo: list[Point] = []
+    for point in all_points:
+        done = (previous or {}).get(_key(point))
+        if done is not None:
+            results[point["index"]] = {**done, "index": point["index"]}
+        else:
+            todo.append(point)
+    document: dict[str, Any] = {
+        "schema": SCHEMA, "complete": False, "base": dict(base), "varied": list(varied),
+        "controllers": sorted({p["controller"] for p in all_points}),
+        "cases": sorted({p["case"] for p in all_points}), "points": []}
+
+    def save(complete: bool) -> None:
+        document["complete"] = complete
+        document["points"] = [r for r in results if r is not None]
+        write_json(out, document)
+
+    chunks = [todo[i:i + chunk_size] for i in range(0, len(todo), chunk_size)]
+    save(not chunks)
+    try:
+        for index, finished in executor.run(run_chunk, [(dict(base), c) for c in chunks]):
+            for result in finished:
+                result["command"] = replay_command(base_overrides, result)
+                results[result["index"]] = result
+            save(False)
+            if progress is not None:
+                progress(len(chunks[index]))
+    finally:
+        executor.close()
+    save(True)
+    return document
+
+
+def summary_rows(document: Mapping[str, Any]) -> Iterable[dict[str, object]]:
+    """One flat row per point (the CSV)."""
+    for p in document["points"]:
+        row: dict[str, object] = {"index": p["index"], "controller": p["controller"],
+                                  "case": p["case"]}
+        row.update({name: p["parameters"].get(name) for name in document["varied"]})
+        row.update(status=p["status"], stable=p["stable"])
+        m = p.get("metrics") or {}
+        c, a, f = (m.get(k, {}) for k in ("contour_error_um", "axis_error_um", "force_n"))
+        for kind, short in (("estimated", "est"), ("true", "true")):
+            for stat in ("rms", "max"):
+                row[f"eps_{short}_{stat}_um"] = c.get(kind, {}).get(stat)
+        for axis in ("x", "y"):
+            row[f"e{axis}_rms_um"] = a.get(axis, {}).get("rms")
+            row[f"f{axis}_rms_n"] = f.get(axis, {}).get("rms")
+            row[f"f{axis}_change_rms_n"] = f.get(axis, {}).get("change_rms")
+        yield row
+
+
+def write_csv(path: Path, document: Mapping[str, Any]) -> None:
+    import csv
+
+    rows = list(summary_rows(document))
+    try:
+        with open(path, "w", newline="", encoding="utf-8") as stream:
+            writer = csv.DictWriter(stream, fieldnames=list(rows[0]) if rows else ["index"])
+            writer.writeheader()
+            writer.writerows(rows)
+    except OSError as exc:
+        raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None

@@ -1,0 +1,161 @@
+"""``xyc sweep``: grids and samples, every point gated and recorded, replayable, resumable, and
+the same results whatever runs the points."""
+
+from __future__ import annotations
+
+import json
+import shlex
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from xy_contour_control.tools import sweep
+from xy_contour_control.tools.cli import main
+from xy_contour_control.tools.executors import LocalExecutor
+from xy_interfaces_py.config import load_config
+from xy_interfaces_py.errors import ConfigError, InputError
+
+SHORT = ["--duration", "0.05", "--set", "experiment.window_start_s=0.01"]
+VENV_BIN = Path(sys.executable).parent
+
+
+def test_grids_lists_and_integers() -> None:
+    assert sweep.parse_vary("control.m2.cc=0:2:5") == ("control.m2.cc", [0.0, 0.5, 1.0, 1.5, 2.0])
+    assert sweep.parse_vary("experiment.coupling_delay_steps=0:3:7")[1] == [0, 1, 2, 3]
+    assert sweep.parse_vary("control.ladrc.form=paper,tracking")[1] == ["paper", "tracking"]
+    points = sweep.grid([("a", [1, 2]), ("b", ["x", "y", "z"])])
+    assert len(points) == 6 and points[0] == {"a": 1, "b": "x"}
+    assert sweep.grid([]) == [{}]
+
+
+@pytest.mark.parametrize("text, error", [
+    ("control.m2.ccc=0:1:2", ConfigError), ("control.m2.cc=-1:1:2", ConfigError),
+    ("control.m2.cc=0:1:0", InputError), ("control.m2.cc=0:1", InputError),
+    ("control.m2.cc", InputError), ("control.m2.cc=a:1:2", InputError),
+])
+def test_bad_grids_are_refused_before_anything_runs(text: str, error: type) -> None:
+    with pytest.raises(error):
+        sweep.parse_vary(text)
+
+
+def test_samples_are_seeded_and_inside_their_ranges() -> None:
+    ranges = [sweep.parse_range("plant.y.mass_kg=2:6"),
+              sweep.parse_range("experiment.coupling_delay_steps=0:10")]
+    a = sweep.sample(ranges, 16, seed=3)
+    assert a == sweep.sample(ranges, 16, seed=3) != sweep.sample(ranges, 16, seed=4)
+    assert all(2 <= p["plant.y.mass_kg"] <= 6 for p in a)  # type: ignore[operator]
+    assert all(isinstance(p["experiment.coupling_delay_steps"], int) for p in a)
+    # a Latin hypercube puts one sample in each of the 16 strata of every range
+    strata = sorted(int((float(p["plant.y.mass_kg"]) - 2.0) / 4.0 * 16) for p in a)
+    assert strata == list(range(16))
+
+
+def test_points_are_gated_recorded_and_replayable(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "sweep.json"
+    code = main(["sweep", *SHORT, "--controller", "M2", "--vary", "control.m2.cx=270,20000",
+                 "--vary", "control.m2.cc=1.0", "--json", str(out), "--csv",
+                 str(tmp_path / "s.csv"), "--workers", "1"])
+    assert code == 0
+    doc = json.loads(out.read_text())
+    assert doc["schema"] == "xyc.sweep/1" and doc["complete"] is True
+    assert doc["varied"] == ["control.m2.cx", "control.m2.cc"]
+    ok, unstable = doc["points"]
+    assert ok["status"] == "ok" and ok["stable"] is True
+    assert ok["metrics"]["schema"] == "xyc.metrics/1" and "force_n" in ok["metrics"]
+    assert unstable["status"] == "unstable" and unstable["stable"] is False
+    assert "Routh table unstable" in unstable["reason"] and unstable["metrics"] is None
+    assert (tmp_path / "s.csv").read_text().count("\n") == 3
+    # the recorded command replays the point exactly
+    capsys.readouterr()
+    replay = tmp_path / "replay.json"
+    argv = shlex.split(ok["command"])[1:] + ["--json", str(replay)]
+    assert main(argv) == 0
+    assert json.loads(replay.read_text()) == ok["metrics"]
+
+
+def test_local_workers_give_the_results_of_one_process(tmp_path: Path) -> None:
+    base = load_config(None, {"experiment.duration_s": 0.05,
+                              "experiment.window_start_s": 0.01}).values
+    pts = sweep.points(["M1", "M3"], ["0", "2"], sweep.grid(
+        [("disturbance.case2_time_s", [0.01, 0.03])]))
+    results = []
+    for workers in (1, 2):
+        doc = sweep.run_sweep(base, {}, ["disturbance.case2_time_s"], pts,
+                              LocalExecutor(workers), tmp_path / f"w{workers}.json",
+                              chunk_size=3)
+        results.append(doc["points"])
+    assert len(results[0]) == 8 and results[0] == results[1]
+
+
+def test_resume_keeps_finished_points_and_runs_the_rest(tmp_path: Path) -> None:
+    out = tmp_path / "sweep.json"
+    argv = ["sweep", *SHORT, "--vary", "control.ladrc.x.xi=0.8:1.2:3", "--json", str(out),
+            "--workers", "1"]
+    assert main(argv) == 0
+    doc = json.loads(out.read_text())
+    first = doc["points"][0]
+    first["metrics"]["marker"] = "kept"  # a finished point must not be run again
+    doc["points"] = doc["points"][:1]
+    doc["complete"] = False
+    out.write_text(json.dumps(doc))
+    assert main(argv) == 3  # the file exists: refuse to overwrite it without --resume
+    assert main([*argv, "--resume"]) == 0
+    resumed = json.loads(out.read_text())
+    assert resumed["complete"] is True and len(resumed["points"]) == 3
+    assert resumed["points"][0]["metrics"]["marker"] == "kept"
+    assert all(p["status"] == "ok" for p in resumed["points"])
+
+
+def test_ctrl_c_leaves_a_valid_partial_result_that_resume_finishes(tmp_path: Path) -> None:
+    out = tmp_path / "sweep.json"
+    argv = [str(VENV_BIN / "xyc"), "sweep", *SHORT, "--vary",
+            "control.ladrc.x.xi=0.5:1.5:40", "--json", str(out), "--workers", "1",
+            "--chunk", "1"]
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stderr is not None
+        for line in proc.stderr:  # wait until points are finishing
+            if line.startswith("sweep: ") and "/40 points" in line:
+                break
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130 and "Traceback" not in err and "--resume" in err
+    partial = json.loads(out.read_text())
+    assert partial["complete"] is False and 0 < len(partial["points"]) < 40
+    done = subprocess.run([*argv, "--resume"], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    full = json.loads(out.read_text())
+    assert full["complete"] is True and len(full["points"]) == 40
+    assert [p["index"] for p in full["points"]] == list(range(40))
+
+
+@pytest.mark.parametrize("argv, code, words", [
+    (["--vary", "plant.x.mas_kg=1:2:2"], 2, "did you mean"),
+    (["--vary", "control.m2.cc=0:1:2", "--range", "control.m2.cc=0:1"], 3, "do not mix"),
+    (["--range", "control.m2.cc=0:1"], 3, "--sample"),
+    (["--sample", "4"], 3, "--range"),
+    (["--controller", "M1,M9"], 3, "--controller"),
+    (["--set", "experiment.period_s=1.0000005e-4"], 2, "experiment.period_s"),
+])
+def test_bad_sweeps_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                 argv: list[str], code: int, words: str) -> None:
+    assert main(["sweep", *SHORT, *argv, "--json", str(tmp_path / "s.json")]) == code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0]
+
+
+def test_sweep_plots(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    one = ["sweep", *SHORT, "--controller", "M1,M3", "--vary",
+           "experiment.coupling_delay_steps=0,2", "--workers", "1"]
+    assert main([*one, "--json", str(tmp_path / "a.json"), "--plot", str(tmp_path / "p1")]) == 0
+    two = [*one, "--vary", "control.ladrc.x.xi=0.9,1.1"]
+    assert main([*two, "--json", str(tmp_path / "b.json"), "--plot", str(tmp_path / "p2")]) == 0
+    assert (tmp_path / "p1" / "sweep.png").stat().st_size > 0
+    assert (tmp_path / "p2" / "sweep_map.png").stat().st_size > 0
