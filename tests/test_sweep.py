@@ -159,3 +159,35 @@ def test_sweep_plots(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     assert main([*two, "--json", str(tmp_path / "b.json"), "--plot", str(tmp_path / "p2")]) == 0
     assert (tmp_path / "p1" / "sweep.png").stat().st_size > 0
     assert (tmp_path / "p2" / "sweep_map.png").stat().st_size > 0
+
+
+def test_a_dask_cluster_gives_the_local_results(tmp_path: Path,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    """A real distributed.LocalCluster (scheduler and two worker processes on loopback) runs
+    the same sweep to the same results, and --scheduler reaches it from the command line."""
+    from distributed import LocalCluster
+
+    from xy_contour_control.tools.executors import DaskExecutor
+
+    argv = ["sweep", *SHORT, "--controller", "M2,M3", "--vary", "control.ladrc.x.xi=0.9,1.1",
+            "--chunk", "1"]
+    assert main([*argv, "--workers", "1", "--json", str(tmp_path / "local.json")]) == 0
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        assert main([*argv, "--scheduler", cluster.scheduler_address,
+                     "--json", str(tmp_path / "dask.json")]) == 0
+        executor = DaskExecutor(cluster.scheduler_address)
+        chunks = [[1, 2], [3]]
+        assert sorted(executor.run(len, chunks)) == [(0, 2), (1, 1)]
+        executor.close()
+    assert "on the Dask cluster at tcp://127.0.0.1:" in capsys.readouterr().err
+    local, dask = (json.loads((tmp_path / f"{n}.json").read_text()) for n in ("local", "dask"))
+    assert local["points"] == dask["points"] and len(local["points"]) == 4
+
+
+def test_an_unreachable_scheduler_is_one_line(tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    code = main(["sweep", *SHORT, "--json", str(tmp_path / "s.json"), "--scheduler",
+                 "tcp://127.0.0.1:9", "--connect-timeout", "1"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 3 and "no Dask scheduler reached at tcp://127.0.0.1:9 within 1 s" in err[-1]

@@ -310,7 +310,7 @@ def _list(text: str, choices: Sequence[str], option: str) -> list[str]:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     from . import sweep
-    from .executors import LocalExecutor
+    from .executors import executor_for
 
     _check_writable(args.json)
     _check_writable(args.csv)
@@ -318,6 +318,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise InputError("--vary (a grid) and --range (a sample) do not mix: choose one")
     if args.range and args.sample is None:
         raise InputError("--range needs --sample N")
+    for option in ("workers", "chunk"):
+        value = getattr(args, option)
+        if value is not None and not (value >= 1):
+            raise InputError(f"--{option} must be >= 1, got {value}")
     overrides = _parse_set(args.set)
     for option, name in (("trajectory", "experiment.trajectory"),
                          ("duration", "experiment.duration_s")):
@@ -339,15 +343,18 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     finished = sum(1 for p in points if previous and sweep._key(p) in previous)
     if not args.resume and out.exists():
         raise InputError(f"{out} exists: --resume finishes it, or choose another --json")
+    where = (f"on the Dask cluster at {args.scheduler or os.environ['DASK_SCHEDULER_ADDRESS']}"
+             if args.scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS") else
+             f"{args.workers or os.cpu_count()} local worker(s)")
     print(f"sweep: {len(points)} points ({len(controllers)} controller(s) x {len(cases)} "
-          f"case(s) x {len(sets)} parameter set(s)), {finished} already done, "
-          f"{args.workers or os.cpu_count()} worker(s)", file=sys.stderr)
+          f"case(s) x {len(sets)} parameter set(s)), {finished} already done, {where}",
+          file=sys.stderr)
     base_overrides = {k: v for k, v in base.values.items() if PARAMETERS.defaults().get(k) != v}
     progress = sweep.Progress(len(points), finished)
+    executor = executor_for(args.scheduler, args.workers, args.connect_timeout)
     try:
         document = sweep.run_sweep(dict(base.values), base_overrides, varied, points,
-                                   LocalExecutor(args.workers), out, previous, args.chunk,
-                                   progress)
+                                   executor, out, previous, args.chunk, progress)
     except KeyboardInterrupt:
         print(f"\nxyc: interrupted; {out} holds the points finished so far (--resume "
               "finishes it)", file=sys.stderr)
@@ -451,6 +458,10 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--workers", type=int, metavar="N", help="worker processes (default: "
                     "one per core; 1: in this process)")
     sw.add_argument("--chunk", type=int, default=4, metavar="N", help="points per task")
+    sw.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run the points on a Dask "
+                    "cluster (default: DASK_SCHEDULER_ADDRESS if set, else local workers)")
+    sw.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
+                    help="how long to try to reach the scheduler [s]")
     sw.add_argument("--resume", action="store_true",
                     help="finish the sweep in --json without redoing its finished points")
     sw.set_defaults(func=cmd_sweep)

@@ -3,7 +3,8 @@
 An executor takes a picklable function and chunks of work and yields ``(chunk index, results)``
 as chunks finish, in any order. :class:`LocalExecutor` runs them in worker processes on this
 machine (the ``spawn`` start method: nothing of the parent, rclpy included, is inherited);
-``workers = 1`` runs them in this process, in order.
+``workers = 1`` runs them in this process, in order. :class:`DaskExecutor` sends them to a Dask
+cluster instead (:func:`executor_for` picks one).
 """
 
 from __future__ import annotations
@@ -52,3 +53,43 @@ class LocalExecutor:
         if self._pool is not None:
             self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
+
+
+class DaskExecutor:
+    """The chunks as tasks of a Dask cluster (``distributed``) whose scheduler is at
+    ``address`` (``tcp://HOST:PORT``). Its workers need this project installed in the same
+    versions; results travel back by value, so they equal a local run's."""
+
+    def __init__(self, address: str, timeout_s: float = 10.0) -> None:
+        from distributed import Client
+
+        from xy_interfaces_py.errors import InputError
+
+        try:
+            self.client = Client(address, timeout=timeout_s)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise InputError(f"no Dask scheduler reached at {address} within {timeout_s:g} s "
+                             f"({type(exc).__name__}: {exc})") from None
+        self._futures: list[Any] = []
+
+    def run(self, fn: Callable[[Chunk], list[Any]], chunks: Sequence[Chunk]
+            ) -> Iterator[tuple[int, list[Any]]]:
+        from distributed import as_completed
+
+        self._futures = [self.client.submit(fn, chunk, pure=False) for chunk in chunks]
+        index = {future.key: i for i, future in enumerate(self._futures)}
+        for future in as_completed(self._futures):
+            yield index[future.key], future.result()
+
+    def close(self) -> None:
+        for future in self._futures:
+            future.cancel()
+        self.client.close()
+
+
+def executor_for(scheduler: str | None, workers: int | None,
+                 connect_timeout_s: float = 10.0) -> Executor:
+    """A Dask executor when a scheduler is named (the option, else the environment's
+    ``DASK_SCHEDULER_ADDRESS``), else local worker processes."""
+    address = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
+    return DaskExecutor(address, connect_timeout_s) if address else LocalExecutor(workers)
