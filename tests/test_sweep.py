@@ -55,7 +55,7 @@ def test_samples_are_seeded_and_inside_their_ranges() -> None:
 
 def test_points_are_gated_recorded_and_replayable(tmp_path: Path,
                                                    capsys: pytest.CaptureFixture[str]) -> None:
-    out = tmp_path / "sweep.json"
+    out = tmp_path / "study" / "sweep.json"  # the folder is made for it
     code = main(["sweep", *SHORT, "--controller", "M2", "--vary", "control.m2.cx=270,20000",
                  "--vary", "control.m2.cc=1.0", "--json", str(out), "--csv",
                  str(tmp_path / "s.csv"), "--workers", "1"])

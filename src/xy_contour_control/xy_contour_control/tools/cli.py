@@ -312,6 +312,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from . import sweep
     from .executors import executor_for
 
+    for path in (args.json, args.csv):
+        if path is not None and not Path(path).parent.exists():
+            try:  # a study's folder, like a bag's, is made for it
+                Path(path).parent.mkdir(parents=True)
+            except OSError as exc:
+                raise InputError(f"cannot create {Path(path).parent}: {exc.strerror or exc}"
+                                 ) from None
     _check_writable(args.json)
     _check_writable(args.csv)
     if args.vary and args.range:
