@@ -80,8 +80,10 @@ def test_points_are_gated_recorded_and_replayable(tmp_path: Path,
 def test_local_workers_give_the_results_of_one_process(tmp_path: Path) -> None:
     base = load_config(None, {"experiment.duration_s": 0.05,
                               "experiment.window_start_s": 0.01}).values
-    pts = sweep.points(["M1", "M3"], ["0", "2"], sweep.grid(
-        [("disturbance.case2_time_s", [0.01, 0.03])]))
+    sets = sweep.as_sets(sweep.grid([("disturbance.case2_time_s", [0.01, 0.03])]))
+    pts = sweep.points(["M1", "M3-tracking"], ["0", "2"], lambda variant: sets)
+    assert pts[-1]["controller"] == "M3" and pts[-1]["parameters"] == {
+        "control.ladrc.form": "tracking", "disturbance.case2_time_s": 0.03}
     results = []
     for workers in (1, 2):
         doc = sweep.run_sweep(base, {}, ["disturbance.case2_time_s"], pts,
@@ -191,3 +193,34 @@ def test_an_unreachable_scheduler_is_one_line(tmp_path: Path,
                  "tcp://127.0.0.1:9", "--connect-timeout", "1"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 3 and "no Dask scheduler reached at tcp://127.0.0.1:9 within 1 s" in err[-1]
+
+
+def test_presets_are_relative_to_the_base_and_plot_as_a_map(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "y.json"
+    assert main(["sweep", *SHORT, "--preset", "y-mass", "--controller", "M1,M3-tracking",
+                 "--set", "plant.y.mass_kg=5.0", "--json", str(out), "--plot",
+                 str(tmp_path / "p"), "--workers", "1"]) == 0
+    doc = json.loads(out.read_text())
+    assert doc["varied"] == ["Y mass factor"] and len(doc["points"]) == 22
+    last = doc["points"][-1]
+    assert last["variant"] == "M3-tracking" and last["controller"] == "M3"
+    assert last["coordinates"] == {"Y mass factor": 1.5}
+    assert last["parameters"] == {"control.ladrc.form": "tracking", "plant.y.mass_kg": 7.5}
+    assert all(p["status"] == "ok" for p in doc["points"])
+    assert (tmp_path / "p" / "robustness.png").stat().st_size > 0
+    capsys.readouterr()
+    assert main(["sweep", *SHORT, "--preset", "observer", "--controller", "M1",
+                 "--json", str(tmp_path / "o.json")]) == 3
+    assert "no point" in capsys.readouterr().err
+    assert main(["sweep", *SHORT, "--preset", "nope", "--json", str(tmp_path / "n.json")]) == 3
+    assert "presets: y-mass, x-mass" in capsys.readouterr().err
+
+
+def test_the_cases_preset_runs_every_case(tmp_path: Path) -> None:
+    out = tmp_path / "c.json"
+    assert main(["sweep", *SHORT, "--preset", "cases", "--controller", "M2", "--json",
+                 str(out), "--workers", "1", "--set", "disturbance.case2_time_s=0.02"]) == 0
+    points = json.loads(out.read_text())["points"]
+    assert [p["case"] for p in points] == ["0", "1", "2"]
+    assert points[0]["metrics"] != points[2]["metrics"]

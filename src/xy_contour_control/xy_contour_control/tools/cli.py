@@ -12,6 +12,7 @@ import os
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -308,6 +309,29 @@ def _list(text: str, choices: Sequence[str], option: str) -> list[str]:
     return items
 
 
+def _preset_points(name: str, base: ExperimentConfig, variants: list[str] | None,
+                   cases: list[str] | None) -> tuple[list[dict[str, Any]], list[str]]:
+    """The points of one preset or of ``all`` (``--controller``/``--case`` narrow them)."""
+    from . import sweep
+    from .presets import PRESETS, preset
+
+    if name != "all":
+        preset(name)  # an unknown name is refused with the list of presets
+    names = list(PRESETS) if name == "all" else [name]
+    points: list[dict[str, Any]] = []
+    for key in names:
+        p = PRESETS[key]
+        chosen = [v for v in p.variants if variants is None or v in variants]
+        these = sweep.points(chosen, p.cases if key == "cases" or cases is None else cases,
+                             partial(p.sets, base), preset=key)
+        for point in these:
+            point["index"] = len(points)
+            points.append(point)
+    if not points:
+        raise InputError(f"preset {name} has no point for --controller {','.join(variants or [])}")
+    return points, [PRESETS[k].axis for k in names]
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     from . import sweep
     from .executors import executor_for
@@ -321,8 +345,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                                  ) from None
     _check_writable(args.json)
     _check_writable(args.csv)
-    if args.vary and args.range:
-        raise InputError("--vary (a grid) and --range (a sample) do not mix: choose one")
+    if sum(map(bool, (args.vary, args.range, args.preset))) > 1:
+        raise InputError("--vary (a grid), --range (a sample) and --preset do not mix: "
+                         "choose one")
     if args.range and args.sample is None:
         raise InputError("--range needs --sample N")
     for option in ("workers", "chunk"):
@@ -335,16 +360,25 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         if getattr(args, option) is not None:
             overrides[name] = getattr(args, option)
     base = load_config(args.config, overrides)  # the base must load; its points are gated
-    controllers = _list(args.controller, CONTROLLERS, "--controller")
-    cases = _list(args.case, CASES, "--case")
-    if args.sample is not None:
-        ranges = [sweep.parse_range(r) for r in args.range]
-        sets = sweep.sample(ranges, args.sample, args.seed, args.method)
-        varied = [name for name, _, _ in ranges]
+    variants = _list(args.controller, tuple(sweep.VARIANTS), "--controller") \
+        if args.controller else None
+    cases = _list(args.case, CASES, "--case") if args.case else None
+    if args.preset:
+        points, varied = _preset_points(args.preset, base, variants, cases)
+        n_sets = len({json.dumps(p["coordinates"], sort_keys=True) for p in points})
     else:
-        axes = [sweep.parse_vary(v) for v in args.vary]
-        sets, varied = sweep.grid(axes), [name for name, _ in axes]
-    points = sweep.points(controllers, cases, sets)
+        if args.sample is not None:
+            ranges = [sweep.parse_range(r) for r in args.range]
+            sets = sweep.sample(ranges, args.sample, args.seed, args.method)
+            varied = [name for name, _, _ in ranges]
+        else:
+            axes = [sweep.parse_vary(v) for v in args.vary]
+            sets, varied = sweep.grid(axes), [name for name, _ in axes]
+        fixed = sweep.as_sets(sets)
+        points = sweep.points(variants or ["M3"], cases or ["0"], lambda variant: fixed)
+        n_sets = len(fixed)
+    controllers = sorted({p["variant"] for p in points})
+    cases = sorted({p["case"] for p in points})
     out = Path(args.json)
     previous = sweep.read_previous(out) if args.resume and out.exists() else None
     finished = sum(1 for p in points if previous and sweep._key(p) in previous)
@@ -354,7 +388,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
              if args.scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS") else
              f"{args.workers or os.cpu_count()} local worker(s)")
     print(f"sweep: {len(points)} points ({len(controllers)} controller(s) x {len(cases)} "
-          f"case(s) x {len(sets)} parameter set(s)), {finished} already done, {where}",
+          f"case(s) x {n_sets} parameter set(s)), {finished} already done, {where}",
           file=sys.stderr)
     base_overrides = {k: v for k, v in base.values.items() if PARAMETERS.defaults().get(k) != v}
     progress = sweep.Progress(len(points), finished)
@@ -446,8 +480,11 @@ def build_parser() -> argparse.ArgumentParser:
     sw = sub.add_parser("sweep", help="many offline runs over a grid (--vary) or a sample "
                         "(--sample, --range) of parameters, controllers and cases")
     sw.add_argument("--config", metavar="FILE", help="ROS 2 params file (YAML): the base")
-    sw.add_argument("--controller", default="M3", metavar="LIST", help="e.g. M1,M2,M3")
-    sw.add_argument("--case", default="0", metavar="LIST", help="e.g. 0,1,2")
+    sw.add_argument("--controller", metavar="LIST", help="e.g. M1,M2,M3,M3-tracking (M3 in "
+                    "the tracking form); default M3, or the preset's")
+    sw.add_argument("--case", metavar="LIST", help="e.g. 0,1,2 (default 0)")
+    sw.add_argument("--preset", metavar="NAME", help="a robustness axis: y-mass, x-mass, "
+                    "friction, encoder, delay, y-bandwidth, observer, cases, or all")
     sw.add_argument("--trajectory", choices=TRAJECTORIES)
     sw.add_argument("--duration", type=float, metavar="S", help="run length [s]")
     sw.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",

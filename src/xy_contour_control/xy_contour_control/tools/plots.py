@@ -195,7 +195,7 @@ def plot_sweep(document: dict[str, Any], out: str | Path) -> list[Path]:
     varied = document["varied"]
     groups: dict[tuple[str, str], list[dict[str, Any]]] = {}
     for p in document["points"]:
-        groups.setdefault((p["controller"], p["case"]), []).append(p)
+        groups.setdefault((p["variant"], p["case"]), []).append(p)
 
     def figure(p: dict[str, Any], path: tuple[str, ...]) -> float:
         value: Any = p.get("metrics")
@@ -204,15 +204,17 @@ def plot_sweep(document: dict[str, Any], out: str | Path) -> list[Path]:
         return float(value) if value is not None else float("nan")
 
     written: list[Path] = []
-    if len(varied) == 1:
+    if any("preset" in p for p in document["points"]):
+        written.append(_plot_presets(document, out, figure))
+    elif len(varied) == 1:
         name = varied[0]
         panels = (("contour_error_um", "estimated", "rms"), ("contour_error_um", "true", "rms"),
                   ("force_n", "x", "change_rms"))
         labels = ("estimated eps rms [um]", "true eps rms [um]", "X force change rms [N]")
         fig, axes = plt.subplots(len(panels), 1, figsize=(8, 9), sharex=True)
         for (controller, case), pts in sorted(groups.items()):
-            pts = sorted(pts, key=lambda p: p["parameters"][name])
-            xs = [p["parameters"][name] for p in pts]
+            pts = sorted(pts, key=lambda p: p["coordinates"][name])
+            xs = [p["coordinates"][name] for p in pts]
             for ax, panel in zip(axes, panels):
                 ys = [figure(p, panel) for p in pts]
                 line, = ax.plot(xs, ys, marker="o", ms=3, label=f"{controller} case {case}")
@@ -236,18 +238,18 @@ def plot_sweep(document: dict[str, Any], out: str | Path) -> list[Path]:
         rows = -(-n // cols)
         fig, axes = plt.subplots(rows, cols, figsize=(5 * cols, 4 * rows), squeeze=False)
         for ax, ((controller, case), pts) in zip(axes.flat, sorted(groups.items())):
-            xs = sorted({p["parameters"][a] for p in pts})
-            ys = sorted({p["parameters"][b] for p in pts})
+            xs = sorted({p["coordinates"][a] for p in pts})
+            ys = sorted({p["coordinates"][b] for p in pts})
             grid = np.full((len(ys), len(xs)), np.nan)
             for p in pts:
-                grid[ys.index(p["parameters"][b]), xs.index(p["parameters"][a])] = figure(
+                grid[ys.index(p["coordinates"][b]), xs.index(p["coordinates"][a])] = figure(
                     p, ("contour_error_um", "true", "rms"))
             image = ax.pcolormesh(np.arange(len(xs) + 1), np.arange(len(ys) + 1), grid,
                                   shading="flat")
             for p in pts:
                 if p["status"] != "ok":
-                    ax.text(xs.index(p["parameters"][a]) + 0.5,
-                            ys.index(p["parameters"][b]) + 0.5, f"x\n{p['status']}",
+                    ax.text(xs.index(p["coordinates"][a]) + 0.5,
+                            ys.index(p["coordinates"][b]) + 0.5, f"x\n{p['status']}",
                             ha="center", va="center", fontsize=8)
             ax.set_xticks(np.arange(len(xs)) + 0.5, [f"{x:.3g}" for x in xs], fontsize=7)
             ax.set_yticks(np.arange(len(ys)) + 0.5, [f"{y:.3g}" for y in ys], fontsize=7)
@@ -261,3 +263,49 @@ def plot_sweep(document: dict[str, Any], out: str | Path) -> list[Path]:
         plt.close(fig)
         written.append(path)
     return written
+
+
+def _plot_presets(document: dict[str, Any], out: Path,
+                  figure: Any) -> Path:
+    """One panel per robustness preset: true (solid) and estimated (dashed) contour error rms
+    against the preset's axis, one colour per controller variant."""
+    import matplotlib.pyplot as plt
+
+    presets: dict[str, list[dict[str, Any]]] = {}
+    for p in document["points"]:
+        presets.setdefault(p["preset"], []).append(p)
+    variants = sorted({p["variant"] for p in document["points"]})
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    cols = min(len(presets), 4)
+    rows = -(-len(presets) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.4 * rows), squeeze=False)
+    for ax, (name, pts) in zip(axes.flat, presets.items()):
+        axis = next(iter(pts[0]["coordinates"]), "case")
+        for i, variant in enumerate(variants):
+            mine = [p for p in pts if p["variant"] == variant]
+            if not mine:
+                continue
+            mine.sort(key=lambda p: float(p["coordinates"].get(axis, p["case"])))
+            xs = [float(p["coordinates"].get(axis, p["case"])) for p in mine]
+            color = colors[i % len(colors)]
+            ax.plot(xs, [figure(p, ("contour_error_um", "true", "rms")) for p in mine], "-o",
+                    ms=3, color=color, label=variant)
+            ax.plot(xs, [figure(p, ("contour_error_um", "estimated", "rms")) for p in mine],
+                    "--", lw=0.8, color=color)
+            bad = [x for x, p in zip(xs, mine) if p["status"] != "ok"]
+            ax.plot(bad, [0.0] * len(bad), "x", color=color)
+        if axis == "encoder resolution [um]":
+            ax.set_xscale("log")
+        ax.set(xlabel=axis, ylabel="eps rms [um]", title=name)
+        ax.set_ylim(bottom=0.0)
+        ax.grid(alpha=0.3)
+    axes.flat[0].legend(fontsize=7)
+    for ax in list(axes.flat)[len(presets):]:
+        ax.set_visible(False)
+    fig.suptitle("Robustness: true contour error rms (solid) and the estimate (4) (dashed); "
+                 "x: did not run", fontsize=10)
+    fig.tight_layout()
+    path = out / "robustness.png"
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path

@@ -10,7 +10,9 @@ run that trips a safety limit is ``tripped``.
 
 Results (``xyc.sweep/1`` JSON, rewritten after every finished chunk so that an interrupted
 sweep leaves a valid partial file; ``--resume`` finishes it without redoing finished points)
-hold the base configuration, the varied names and per point its parameters, controller, case,
+hold the base configuration, the varied names (the axes) and per point its coordinates on
+them, the parameters it sets, its controller (and variant: ``M3-tracking`` is M3 in the
+tracking form), case,
 status, stability verdict, the ``xyc.metrics/1`` object (force figures included) and the
 ``xyc sim`` command that replays it. Metrics only, no traces: memory stays bounded.
 """
@@ -41,6 +43,14 @@ from .executors import Executor
 SCHEMA = "xyc.sweep/1"
 FINISHED = ("ok", "unstable", "refused", "tripped")
 Point = dict[str, Any]
+#: A parameter set: where it sits on the sweep's axes (``coordinates``, what plots use) and the
+#: parameters it sets. For a grid both are the same; a preset's axis may set several
+#: parameters at once (a friction factor scales every friction parameter).
+ParameterSet = tuple[dict[str, object], dict[str, object]]
+#: What ``--controller`` accepts: the paper's controllers and M3 in the tracking form.
+VARIANTS: dict[str, tuple[str, dict[str, object]]] = {
+    "M1": ("M1", {}), "M2": ("M2", {}), "M3": ("M3", {}),
+    "M3-tracking": ("M3", {"control.ladrc.form": "tracking"})}
 
 
 def _spec(name: str) -> Any:
@@ -133,14 +143,27 @@ def sample(ranges: Sequence[tuple[str, float, float]], count: int, seed: int,
     return out
 
 
-def points(controllers: Sequence[str], cases: Sequence[str],
-           parameter_sets: Sequence[Mapping[str, object]]) -> list[Point]:
-    """The sweep's points: every parameter set for every controller and case."""
+def points(variants: Sequence[str], cases: Sequence[str],
+           sets_for: Callable[[str], Sequence[ParameterSet]], preset: str | None = None
+           ) -> list[Point]:
+    """The sweep's points: every parameter set (``sets_for(variant)``) for every controller
+    variant (:data:`VARIANTS`) and case."""
     out: list[Point] = []
-    for controller, case, parameters in itertools.product(controllers, cases, parameter_sets):
-        out.append({"index": len(out), "controller": controller, "case": case,
-                    "parameters": dict(parameters)})
+    for variant in variants:
+        controller, extra = VARIANTS[variant]
+        for case, (coordinates, parameters) in itertools.product(cases, sets_for(variant)):
+            point: Point = {"index": len(out), "variant": variant, "controller": controller,
+                            "case": case, "coordinates": dict(coordinates),
+                            "parameters": {**extra, **parameters}}
+            if preset is not None:
+                point["preset"] = preset
+            out.append(point)
     return out
+
+
+def as_sets(parameter_sets: Sequence[Mapping[str, object]]) -> list[ParameterSet]:
+    """Grid or sample parameter sets as :data:`ParameterSet` (coordinates = parameters)."""
+    return [(dict(p), dict(p)) for p in parameter_sets]
 
 
 def yaml_value(value: object) -> str:
@@ -196,7 +219,7 @@ def run_chunk(job: tuple[Mapping[str, object], Sequence[Point]]) -> list[Point]:
 
 def _key(point: Mapping[str, Any]) -> str:
     return json.dumps([point["controller"], point["case"], point["parameters"]],
-                      sort_keys=True)
+                      sort_keys=True, default=str)
 
 
 def read_previous(path: Path) -> dict[str, Point]:
@@ -258,7 +281,7 @@ def run_sweep(base: Mapping[str, object], base_overrides: Mapping[str, object],
             todo.append(point)
     document: dict[str, Any] = {
         "schema": SCHEMA, "complete": False, "base": dict(base), "varied": list(varied),
-        "controllers": sorted({p["controller"] for p in all_points}),
+        "controllers": sorted({p["variant"] for p in all_points}),
         "cases": sorted({p["case"] for p in all_points}), "points": []}
 
     def save(complete: bool) -> None:
@@ -285,9 +308,11 @@ def run_sweep(base: Mapping[str, object], base_overrides: Mapping[str, object],
 def summary_rows(document: Mapping[str, Any]) -> Iterable[dict[str, object]]:
     """One flat row per point (the CSV)."""
     for p in document["points"]:
-        row: dict[str, object] = {"index": p["index"], "controller": p["controller"],
-                                  "case": p["case"]}
-        row.update({name: p["parameters"].get(name) for name in document["varied"]})
+        row: dict[str, object] = {"index": p["index"], "variant": p["variant"],
+                                  "controller": p["controller"], "case": p["case"]}
+        if "preset" in p:
+            row["preset"] = p["preset"]
+        row.update({name: p["coordinates"].get(name) for name in document["varied"]})
         row.update(status=p["status"], stable=p["stable"])
         m = p.get("metrics") or {}
         c, a, f = (m.get(k, {}) for k in ("contour_error_um", "axis_error_um", "force_n"))
