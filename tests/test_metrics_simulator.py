@@ -99,13 +99,14 @@ def test_central_claim_on_a_short_clover() -> None:
 
 
 def test_force_figures_of_known_signals() -> None:
-    assert force_figures_n(np.full(100, -3.0)) == {"rms": 3.0, "change_rms": 0.0}
+    assert force_figures_n(np.full(100, -3.0)) == {"rms": 3.0, "change_rms": 0.0, "max": 3.0}
     alternating = np.where(np.arange(1000) % 2 == 0, 40.0, -40.0)
-    assert force_figures_n(alternating) == {"rms": 40.0, "change_rms": 80.0}
+    assert force_figures_n(alternating) == {"rms": 40.0, "change_rms": 80.0, "max": 40.0}
     ramp = np.arange(5.0)  # 0..4 N: change 1 N every period
     figures = force_figures_n(ramp)
     assert figures["change_rms"] == 1.0 and figures["rms"] == pytest.approx(math.sqrt(6.0))
-    assert force_figures_n(np.array([1.0, math.nan])) == {"rms": None, "change_rms": None}
+    assert force_figures_n(np.array([1.0, math.nan])) == {"rms": None, "change_rms": None,
+                                                          "max": None}
 
 
 def test_the_force_figures_see_the_observer_noise_of_m3() -> None:

@@ -43,7 +43,8 @@ def max_rms_um(signal_m: NDArray[np.float64]) -> dict[str, float]:
 
 
 def force_figures_n(force_n: NDArray[np.float64]) -> dict[str, float | None]:
-    """``{"rms": rms(F_k), "change_rms": rms(F_k - F_{k-1})}`` [N] of a force command sampled
+    """``{"rms": rms(F_k), "change_rms": rms(F_k - F_{k-1}), "max": max |F_k|}`` [N] of a
+    force command sampled
     every period. The change from one period to the next is where encoder quantisation,
     amplified by the loop gains, shows (the default M3 carries tens of newtons of it on X);
     a smooth command has a change rms far below its rms. None for a figure whose samples are
@@ -53,7 +54,8 @@ def force_figures_n(force_n: NDArray[np.float64]) -> dict[str, float | None]:
     change = np.diff(force)
     return {"rms": float(np.sqrt(np.mean(force * force))) if finite else None,
             "change_rms": float(np.sqrt(np.mean(change * change)))
-            if finite and change.size else None}
+            if finite and change.size else None,
+            "max": float(np.max(np.abs(force))) if finite else None}
 
 
 def score(t: NDArray[np.float64], signals: Mapping[str, NDArray[np.float64]], t0: float,

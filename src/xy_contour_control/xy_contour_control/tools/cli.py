@@ -413,6 +413,82 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_tune(args: argparse.Namespace) -> int:
+    from xy_interfaces_py.parameters import dump_params_file
+
+    from .executors import executor_for, mapper
+    from .tune import KNOBS, OBJECTIVES, Objective, tune
+
+    _check_writable(args.output)
+    _check_writable(args.json)
+    for option in ("population", "generations", "workers"):
+        value = getattr(args, option)
+        if value is not None and not (value >= 1):
+            raise InputError(f"--{option} must be >= 1, got {value}")
+    if not (args.time_budget > 0):
+        raise InputError(f"--time-budget must be > 0 s, got {args.time_budget}")
+    if not (args.noise_weight >= 0):
+        raise InputError(f"--noise-weight must be >= 0, got {args.noise_weight}")
+    overrides = _parse_set(args.set)
+    if args.duration is not None:
+        overrides["experiment.duration_s"] = args.duration
+    overrides["experiment.controller"] = args.controller
+    base = load_experiment(args.config, overrides)  # the start must pass every rule
+    cases = tuple(_list(args.case, CASES, "--case"))
+    objective = Objective(dict(base.values), args.controller, cases, args.objective,
+                          args.combine, args.noise_weight)
+    knobs = [k.label for k, _ in KNOBS[args.controller]]
+    print(f"tune: {args.controller} over case(s) {','.join(cases)}, {args.combine} "
+          f"{args.objective} + {args.noise_weight:g} x force change rms [N]; knobs: "
+          f"{', '.join(knobs)}; budget {args.time_budget:g} s", file=sys.stderr)
+
+    def progress(generation: int, best: float, elapsed: float) -> None:
+        print(f"tune: generation {generation}, best {best:.4f}, {elapsed:.0f} s",
+              file=sys.stderr, flush=True)
+
+    executor = executor_for(args.scheduler, args.workers)
+    try:
+        result = tune(objective, base, mapper(executor), args.seed, args.population,
+                      args.generations, args.time_budget, progress)
+    except KeyboardInterrupt:
+        print("xyc: interrupted; nothing written", file=sys.stderr)
+        return 130
+    finally:
+        executor.close()
+    tuned = load_experiment(None, {**base.values, **result.parameters})
+    text = dump_params_file(dict(tuned.values), PARAMETERS)
+    try:
+        Path(args.output).write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot write {args.output}: {exc.strerror or exc}") from None
+    print(f"tune: {result.evaluations} candidates ({result.evaluations * len(cases)} runs), "
+          f"{result.generations} generations in "
+          f"{result.wall_s:.0f} s (stopped by {result.stopped_by}); objective "
+          f"{result.start_objective:.4f} -> {result.objective:.4f}; wrote {args.output}")
+    for (knob, _), value in zip(KNOBS[args.controller], result.x):
+        print(f"  {knob.label:22} {value:.6g}")
+    kind, stat = OBJECTIVES[args.objective]
+    rows = {"start": objective.case_scores({}), "tuned": objective.case_scores(
+        result.parameters)}
+    print(f"  {'case':6}" + "".join(f"{name + ' ' + kind + ' ' + stat + ' [um]':>24}"
+                                    for name in rows))
+    for i, case in enumerate(cases):
+        print(f"  {case:6}" + "".join(
+            f"{r[i]['metrics']['contour_error_um'][kind][stat]:24.4f}" if r[i]["metrics"]
+            else f"{r[i]['status']:>24}" for r in rows.values()))
+    if args.json:
+        _write_json(args.json, {"schema": "xyc.tune/1", "controller": args.controller,
+                                "cases": list(cases), "objective": args.objective,
+                                "combine": args.combine, "noise_weight": args.noise_weight,
+                                "knobs": dict(zip(knobs, result.x)),
+                                "parameters": result.parameters,
+                                "objective_value": result.objective,
+                                "start_objective_value": result.start_objective,
+                                "evaluations": result.evaluations, "wall_s": result.wall_s,
+                                "stopped_by": result.stopped_by, "runs": rows})
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="xyc", description="xy-contour: contour control of "
                                      "an X-Y PMLSM stage (Wang et al., IEEE Access 2022)")
@@ -509,6 +585,30 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--resume", action="store_true",
                     help="finish the sweep in --json without redoing its finished points")
     sw.set_defaults(func=cmd_sweep)
+    tn = sub.add_parser("tune", help="gains that minimise the contour error over the cases "
+                        "(differential evolution), written as a params file")
+    tn.add_argument("--config", metavar="FILE", help="ROS 2 params file (YAML): the start")
+    tn.add_argument("--controller", choices=CONTROLLERS, default="M3")
+    tn.add_argument("--case", default="0,1,2", metavar="LIST")
+    tn.add_argument("--duration", type=float, metavar="S", help="run length [s]")
+    tn.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
+    tn.add_argument("--objective", choices=("true_rms", "est_rms", "true_max", "est_max"),
+                    default="true_rms")
+    tn.add_argument("--combine", choices=("worst", "mean"), default="worst",
+                    help="over the cases")
+    tn.add_argument("--noise-weight", type=float, default=0.0, metavar="W",
+                    help="um of objective per N of force change rms")
+    tn.add_argument("--time-budget", type=float, default=600.0, metavar="S")
+    tn.add_argument("--generations", type=int, default=30, metavar="N")
+    tn.add_argument("--population", type=int, default=6, metavar="N",
+                    help="population per knob (scipy's popsize)")
+    tn.add_argument("--seed", type=int, default=0)
+    tn.add_argument("--workers", type=int, metavar="N")
+    tn.add_argument("--scheduler", metavar="tcp://HOST:PORT")
+    tn.add_argument("-o", "--output", required=True, metavar="OUT.yaml",
+                    help="the tuned params file")
+    tn.add_argument("--json", metavar="OUT")
+    tn.set_defaults(func=cmd_tune)
     ceam_p = sub.add_parser("ceam", help="the contour error analysis model: Routh table, "
                             "disturbance gains, predictions, Bode plots")
     ceam_p.add_argument("--config", metavar="FILE")

@@ -12,7 +12,7 @@ from __future__ import annotations
 import concurrent.futures
 import multiprocessing
 import os
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any, Protocol
 
 #: One task's work: whatever the function given to :meth:`Executor.run` takes.
@@ -43,8 +43,9 @@ class LocalExecutor:
             for index, chunk in enumerate(chunks):
                 yield index, fn(chunk)
             return
-        self._pool = concurrent.futures.ProcessPoolExecutor(
-            self.workers, mp_context=multiprocessing.get_context("spawn"))
+        if self._pool is None:  # one pool for every run until close()
+            self._pool = concurrent.futures.ProcessPoolExecutor(
+                self.workers, mp_context=multiprocessing.get_context("spawn"))
         futures = {self._pool.submit(fn, chunk): i for i, chunk in enumerate(chunks)}
         for future in concurrent.futures.as_completed(futures):
             yield futures[future], future.result()
@@ -93,3 +94,22 @@ def executor_for(scheduler: str | None, workers: int | None,
     ``DASK_SCHEDULER_ADDRESS``), else local worker processes."""
     address = scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS")
     return DaskExecutor(address, connect_timeout_s) if address else LocalExecutor(workers)
+
+
+def _apply(job: tuple[Callable[[Any], Any], Sequence[Any]]) -> list[Any]:
+    fn, items = job
+    return [fn(item) for item in items]
+
+
+def mapper(executor: Executor, chunk_size: int = 1) -> Callable[[Callable[[Any], Any],
+                                                                  Iterable[Any]], list[Any]]:
+    """A ``map(fn, items)`` over an executor, results in the order of ``items`` (what
+    ``scipy.optimize.differential_evolution(workers=...)`` takes)."""
+    def run(fn: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]:
+        todo = list(items)
+        chunks = [(fn, todo[i:i + chunk_size]) for i in range(0, len(todo), chunk_size)]
+        results: list[list[Any]] = [[] for _ in chunks]
+        for index, values in executor.run(_apply, chunks):
+            results[index] = values
+        return [value for chunk in results for value in chunk]
+    return run

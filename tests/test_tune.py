@@ -1,0 +1,73 @@
+"""``xyc tune``: a seeded search that never ends worse than its start and writes a params
+file every entry point accepts."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from xy_contour_control.core.experiment import load_experiment
+from xy_contour_control.tools.cli import main
+from xy_contour_control.tools.tune import INFEASIBLE, KNOBS, Objective, decode, start_vector
+
+SHORT = ["--duration", "0.05", "--set", "experiment.window_start_s=0.01"]
+
+
+def test_knobs_set_both_axes_and_start_at_the_base() -> None:
+    base = load_experiment()
+    x = start_vector("M3", base)
+    assert x == pytest.approx([550.0, 5.0, 0.5, 151250.0, 1.0])
+    params = decode("M3", [600.0, 4.0, 0.3, 1e5, 1.5])
+    assert params["control.ladrc.y.omega_c_rad_s"] == 600.0
+    assert params["control.ladrc.x.omega_o_rad_s"] == 2400.0
+    assert params["control.m3.my"] == 0.3 and params["control.m3.cc"] == 1.5
+    assert set(KNOBS) == {"M1", "M2", "M3"}
+
+
+def test_the_objective_refuses_unstable_and_saturating_gains() -> None:
+    base = load_experiment(None, {"experiment.duration_s": 0.05,
+                                  "experiment.window_start_s": 0.01,
+                                  "experiment.controller": "M2"})
+    objective = Objective(dict(base.values), "M2", ("0",))
+    assert objective(start_vector("M2", base)) < INFEASIBLE
+    assert objective([0.25, 20000.0, 2.0]) == INFEASIBLE  # CEAM: unstable
+    saturating = Objective({**base.values, "plant.x.peak_force_n": 150.0,
+                            "plant.x.continuous_force_n": 100.0}, "M2", ("0",))
+    low = dict(saturating.base)
+    low["plant.x.peak_force_n"] = 5.0
+    low["plant.x.continuous_force_n"] = 5.0
+    assert Objective(low, "M2", ("0",))(start_vector("M2", base)) == INFEASIBLE
+
+
+def test_tune_improves_and_writes_a_params_file_every_entry_point_takes(
+        tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
+    """(capfd, not capsys: rclpy's EventsExecutor needs a real stderr file descriptor.)"""
+    out, report = tmp_path / "tuned.yaml", tmp_path / "tune.json"
+    assert main(["tune", *SHORT, "--case", "0,2", "--set", "disturbance.case2_time_s=0.02",
+                 "--generations", "1", "--population", "2", "--workers", "1", "-o", str(out),
+                 "--json", str(report)]) == 0
+    doc = json.loads(report.read_text())
+    assert doc["schema"] == "xyc.tune/1" and doc["objective_value"] <= doc[
+        "start_objective_value"]
+    assert doc["evaluations"] >= 10
+    tuned = load_experiment(out)
+    assert tuned.control.ladrc.x.omega_c_rad_s == pytest.approx(
+        doc["knobs"]["omega_c [rad/s]"])
+    capfd.readouterr()
+    assert main(["sim", "--config", str(out), "--json", str(tmp_path / "m.json")]) == 0
+    assert main(["graph", "--single-process", "--config", str(out), "--bag",
+                 str(tmp_path / "bag"), "--compare-offline"]) == 0
+    assert "equals xyc sim's" in capfd.readouterr().out
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["--time-budget", "0"], "--time-budget"), (["--population", "0"], "--population"),
+    (["--case", "3"], "--case"), (["--noise-weight", "-1"], "--noise-weight"),
+])
+def test_bad_tunes_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                argv: list[str], words: str) -> None:
+    assert main(["tune", *SHORT, *argv, "-o", str(tmp_path / "t.yaml")]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0]
