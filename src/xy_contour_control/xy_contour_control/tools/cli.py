@@ -446,7 +446,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         print(f"tune: generation {generation}, best {best:.4f}, {elapsed:.0f} s",
               file=sys.stderr, flush=True)
 
-    executor = executor_for(args.scheduler, args.workers)
+    executor = executor_for(args.scheduler, args.workers, args.connect_timeout)
     try:
         result = tune(objective, base, mapper(executor), args.seed, args.population,
                       args.generations, args.time_budget, progress)
@@ -487,6 +487,16 @@ def cmd_tune(args: argparse.Namespace) -> int:
                                 "evaluations": result.evaluations, "wall_s": result.wall_s,
                                 "stopped_by": result.stopped_by, "runs": rows})
     return 0
+
+
+def _add_executor_options(parser: argparse.ArgumentParser) -> None:
+    """Where a study's runs go: local workers, or a Dask cluster."""
+    parser.add_argument("--workers", type=int, metavar="N", help="local worker processes "
+                        "(default: one per core; 1: in this process)")
+    parser.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on a Dask cluster "
+                        "(default: DASK_SCHEDULER_ADDRESS if set, else local workers)")
+    parser.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
+                        help="how long to try to reach the scheduler [s]")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -575,13 +585,8 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--json", required=True, metavar="OUT", help="results (xyc.sweep/1)")
     sw.add_argument("--csv", metavar="OUT", help="one row per point")
     sw.add_argument("--plot", metavar="DIR", help="curves (one parameter) or maps (two)")
-    sw.add_argument("--workers", type=int, metavar="N", help="worker processes (default: "
-                    "one per core; 1: in this process)")
+    _add_executor_options(sw)
     sw.add_argument("--chunk", type=int, default=4, metavar="N", help="points per task")
-    sw.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run the points on a Dask "
-                    "cluster (default: DASK_SCHEDULER_ADDRESS if set, else local workers)")
-    sw.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
-                    help="how long to try to reach the scheduler [s]")
     sw.add_argument("--resume", action="store_true",
                     help="finish the sweep in --json without redoing its finished points")
     sw.set_defaults(func=cmd_sweep)
@@ -603,8 +608,7 @@ def build_parser() -> argparse.ArgumentParser:
     tn.add_argument("--population", type=int, default=6, metavar="N",
                     help="population per knob (scipy's popsize)")
     tn.add_argument("--seed", type=int, default=0)
-    tn.add_argument("--workers", type=int, metavar="N")
-    tn.add_argument("--scheduler", metavar="tcp://HOST:PORT")
+    _add_executor_options(tn)
     tn.add_argument("-o", "--output", required=True, metavar="OUT.yaml",
                     help="the tuned params file")
     tn.add_argument("--json", metavar="OUT")
