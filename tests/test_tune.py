@@ -71,3 +71,36 @@ def test_bad_tunes_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert main(["tune", *SHORT, *argv, "-o", str(tmp_path / "t.yaml")]) == 3
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and words in err[0]
+
+
+def test_calibration_fits_plant_parameters_to_given_figures(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """Fit the encoder resolution so that M1's estimated eps rms comes near 1.3x its default;
+    the report predicts every controller and case beside Table 3."""
+    out, report = tmp_path / "cal.yaml", tmp_path / "cal.json"
+    assert main(["sim", *SHORT, "--controller", "M1", "--json", str(tmp_path / "m.json")]) == 0
+    base_rms = json.loads((tmp_path / "m.json").read_text())["contour_error_um"]["estimated"][
+        "rms"]
+    target = 1.3 * base_rms
+    assert main(["tune", *SHORT, "--controller", "M1", "--case", "0", "--fit",
+                 f"eps_est_rms_um={target}", "--free", "plant.encoder_resolution_m=1e-7:8e-6",
+                 "--generations", "3", "--population", "4", "--workers", "1", "-o", str(out),
+                 "--json", str(report)]) == 0
+    doc = json.loads(report.read_text())
+    assert doc["schema"] == "xyc.calibration/1" and len(doc["predictions"]) == 9
+    m1 = next(p for p in doc["predictions"] if p["controller"] == "M1" and p["case"] == "0")
+    assert abs(m1["eps_est_rms_um"] - target) < abs(base_rms - target)  # moved towards it
+    assert m1["paper_eps_rms_um"] == 7.45
+    fitted = load_experiment(out)
+    assert fitted.plant.encoder_resolution_m == pytest.approx(
+        doc["parameters"]["plant.encoder_resolution_m"])
+    assert "beside Table 3" in capsys.readouterr().out
+
+
+def test_a_calibration_needs_targets_and_free_parameters(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    for argv in (["--fit", "eps_est_rms_um=7"], ["--free", "plant.x.mass_kg=10:30"],
+                 ["--fit", "eps_bad=7", "--free", "plant.x.mass_kg=10:30"],
+                 ["--fit", "eps_est_rms_um=-1", "--free", "plant.x.mass_kg=10:30"]):
+        assert main(["tune", *SHORT, *argv, "-o", str(tmp_path / "c.yaml")]) == 3
+        assert len(capsys.readouterr().err.strip().splitlines()) == 1

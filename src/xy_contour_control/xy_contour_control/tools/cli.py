@@ -413,9 +413,76 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def _fit_targets(items: Sequence[str]) -> tuple[tuple[str, float], ...]:
+    from .sweep import FIGURES
+
+    out = []
+    for item in items:
+        name, sep, text = item.partition("=")
+        if not sep or name not in FIGURES:
+            raise InputError(f"--fit expects FIGURE=VALUE with FIGURE one of "
+                             f"{', '.join(FIGURES)}, got {item!r}")
+        try:
+            value = float(text)
+        except ValueError:
+            raise InputError(f"--fit {item!r}: {text!r} is not a number") from None
+        if not (value > 0):
+            raise InputError(f"--fit {item!r}: the target must be > 0")
+        out.append((name, value))
+    return tuple(out)
+
+
+def _report_calibration(args: argparse.Namespace, base: ExperimentConfig,
+                        fitted: Mapping[str, object],
+                        fit: Sequence[tuple[str, float]]) -> int:
+    """What the calibrated plant predicts for every controller and case, beside Table 3."""
+    from . import sweep
+    from .executors import executor_for
+    from .report import PAPER_TABLE3
+
+    values = {**base.values, **fitted}
+    points = sweep.points(list(CONTROLLERS), list(CASES),
+                          lambda variant: [({}, {})])
+    executor = executor_for(args.scheduler, args.workers, args.connect_timeout)
+    results: dict[int, dict[str, Any]] = {}
+    try:
+        for _, chunk in executor.run(sweep.run_chunk, [(values, [p]) for p in points]):
+            for r in chunk:
+                results[r["index"]] = r
+    finally:
+        executor.close()
+    print(f"  calibrated plant, every controller and case (estimate (4), true) [um] beside "
+          f"Table 3:\n  {'':4}{'case':>5} {'eps_max':>8} {'paper':>7} {'eps_rms':>8} "
+          f"{'paper':>7} {'true rms':>9}")
+    rows = []
+    for p in points:
+        r = results[p["index"]]
+        f = sweep.figures(r.get("metrics"))
+        pmax, prms = PAPER_TABLE3[p["controller"]][p["case"]]
+        rows.append({"controller": p["controller"], "case": p["case"], "status": r["status"],
+                     **f, "paper_eps_max_um": pmax, "paper_eps_rms_um": prms})
+        shown = (f"{f['eps_est_max_um']:8.2f} {pmax:7.2f} {f['eps_est_rms_um']:8.2f} "
+                 f"{prms:7.2f} {f['eps_true_rms_um']:9.2f}" if r["status"] == "ok" else
+                 f"{r['status']:>8}")
+        print(f"  {p['controller']:4}{p['case']:>5} {shown}")
+    calibrated = load_config(None, values)
+    try:
+        Path(args.output).write_text(dump_params_file(dict(calibrated.values), PARAMETERS),
+                                     encoding="utf-8")
+    except OSError as exc:
+        raise InputError(f"cannot write {args.output}: {exc.strerror or exc}") from None
+    print(f"  wrote {args.output}")
+    if args.json:
+        _write_json(args.json, {"schema": "xyc.calibration/1", "controller": args.controller,
+                                "fit": dict(fit), "parameters": dict(fitted),
+                                "predictions": rows})
+    return 0
+
+
 def cmd_tune(args: argparse.Namespace) -> int:
     from xy_interfaces_py.parameters import dump_params_file
 
+    from . import sweep
     from .executors import executor_for, mapper
     from .tune import KNOBS, OBJECTIVES, Objective, tune
 
@@ -435,11 +502,15 @@ def cmd_tune(args: argparse.Namespace) -> int:
     overrides["experiment.controller"] = args.controller
     base = load_experiment(args.config, overrides)  # the start must pass every rule
     cases = tuple(_list(args.case, CASES, "--case"))
+    fit, free = _fit_targets(args.fit), tuple(sweep.parse_range(f) for f in args.free)
+    if bool(fit) != bool(free):
+        raise InputError("a calibration needs both --fit FIGURE=VALUE and --free NAME=LOW:HIGH")
     objective = Objective(dict(base.values), args.controller, cases, args.objective,
-                          args.combine, args.noise_weight)
-    knobs = [k.label for k, _ in KNOBS[args.controller]]
-    print(f"tune: {args.controller} over case(s) {','.join(cases)}, {args.combine} "
-          f"{args.objective} + {args.noise_weight:g} x force change rms [N]; knobs: "
+                          args.combine, args.noise_weight, fit, free)
+    knobs = [n for n, _, _ in free] if fit else [k.label for k, _ in KNOBS[args.controller]]
+    goal = ("fit " + ", ".join(f"{n}={v:g}" for n, v in fit)) if fit else (
+        f"{args.combine} {args.objective} + {args.noise_weight:g} x force change rms [N]")
+    print(f"tune: {args.controller} over case(s) {','.join(cases)}, {goal}; knobs: "
           f"{', '.join(knobs)}; budget {args.time_budget:g} s", file=sys.stderr)
 
     def progress(generation: int, best: float, elapsed: float) -> None:
@@ -455,18 +526,21 @@ def cmd_tune(args: argparse.Namespace) -> int:
         return 130
     finally:
         executor.close()
-    tuned = load_experiment(None, {**base.values, **result.parameters})
-    text = dump_params_file(dict(tuned.values), PARAMETERS)
-    try:
-        Path(args.output).write_text(text, encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot write {args.output}: {exc.strerror or exc}") from None
+    if not fit:
+        tuned = load_experiment(None, {**base.values, **result.parameters})
+        try:
+            Path(args.output).write_text(dump_params_file(dict(tuned.values), PARAMETERS),
+                                         encoding="utf-8")
+        except OSError as exc:
+            raise InputError(f"cannot write {args.output}: {exc.strerror or exc}") from None
     print(f"tune: {result.evaluations} candidates ({result.evaluations * len(cases)} runs), "
           f"{result.generations} generations in "
           f"{result.wall_s:.0f} s (stopped by {result.stopped_by}); objective "
           f"{result.start_objective:.4f} -> {result.objective:.4f}; wrote {args.output}")
-    for (knob, _), value in zip(KNOBS[args.controller], result.x):
-        print(f"  {knob.label:22} {value:.6g}")
+    for label, value in zip(knobs, result.x):
+        print(f"  {label:22} {value:.6g}")
+    if fit:
+        return _report_calibration(args, base, result.parameters, fit)
     kind, stat = OBJECTIVES[args.objective]
     rows = {"start": objective.case_scores({}), "tuned": objective.case_scores(
         result.parameters)}
@@ -609,6 +683,11 @@ def build_parser() -> argparse.ArgumentParser:
                     help="population per knob (scipy's popsize)")
     tn.add_argument("--seed", type=int, default=0)
     _add_executor_options(tn)
+    tn.add_argument("--fit", action="append", default=[], metavar="FIGURE=VALUE",
+                    help="calibrate: make this figure of the run match (e.g. "
+                    "eps_est_rms_um=7.45); needs --free")
+    tn.add_argument("--free", action="append", default=[], metavar="NAME=LOW:HIGH",
+                    help="calibrate: a plant or disturbance parameter to fit")
     tn.add_argument("-o", "--output", required=True, metavar="OUT.yaml",
                     help="the tuned params file")
     tn.add_argument("--json", metavar="OUT")

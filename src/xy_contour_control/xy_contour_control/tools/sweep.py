@@ -314,16 +314,29 @@ def summary_rows(document: Mapping[str, Any]) -> Iterable[dict[str, object]]:
             row["preset"] = p["preset"]
         row.update({name: p["coordinates"].get(name) for name in document["varied"]})
         row.update(status=p["status"], stable=p["stable"])
-        m = p.get("metrics") or {}
-        c, a, f = (m.get(k, {}) for k in ("contour_error_um", "axis_error_um", "force_n"))
-        for kind, short in (("estimated", "est"), ("true", "true")):
-            for stat in ("rms", "max"):
-                row[f"eps_{short}_{stat}_um"] = c.get(kind, {}).get(stat)
-        for axis in ("x", "y"):
-            row[f"e{axis}_rms_um"] = a.get(axis, {}).get("rms")
-            row[f"f{axis}_rms_n"] = f.get(axis, {}).get("rms")
-            row[f"f{axis}_change_rms_n"] = f.get(axis, {}).get("change_rms")
+        row.update(figures(p.get("metrics")))
         yield row
+
+
+#: The flat names of a run's figures (CSV columns, ``xyc tune --fit`` targets).
+FIGURES = ("eps_est_rms_um", "eps_est_max_um", "eps_true_rms_um", "eps_true_max_um",
+           "ex_rms_um", "fx_rms_n", "fx_change_rms_n", "ey_rms_um", "fy_rms_n",
+           "fy_change_rms_n")
+
+
+def figures(metrics: Mapping[str, Any] | None) -> dict[str, float | None]:
+    """A metrics object's figures by their flat names (:data:`FIGURES`; None if absent)."""
+    m = metrics or {}
+    c, a, f = (m.get(k, {}) for k in ("contour_error_um", "axis_error_um", "force_n"))
+    out: dict[str, float | None] = {}
+    for kind, short in (("estimated", "est"), ("true", "true")):
+        for stat in ("rms", "max"):
+            out[f"eps_{short}_{stat}_um"] = c.get(kind, {}).get(stat)
+    for axis in ("x", "y"):
+        out[f"e{axis}_rms_um"] = a.get(axis, {}).get("rms")
+        out[f"f{axis}_rms_n"] = f.get(axis, {}).get("rms")
+        out[f"f{axis}_change_rms_n"] = f.get(axis, {}).get("change_rms")
+    return out
 
 
 def write_csv(path: Path, document: Mapping[str, Any]) -> None:

@@ -18,6 +18,10 @@ Tuned, per controller (both axes alike, so that the comparison stays about struc
   CCC gain ``C`` (``C_x = C_y``) and ``C_c``;
 * M2: the position loops' ``KT``, the CCC gain ``C`` and ``C_c``;
 * M1: ``KT`` and the velocity loop's ``h``.
+
+Calibration (``--fit FIGURE=VALUE`` with ``--free NAME=LOW:HIGH``) uses the same search on
+plant or disturbance parameters instead, to make one controller's figures match given values
+(the paper's Table 3, say): the sum of squared relative misses is minimised.
 """
 
 from __future__ import annotations
@@ -115,7 +119,11 @@ def start_vector(controller: str, base: ExperimentConfig) -> list[float]:
 
 @dataclass(frozen=True)
 class Objective:
-    """The figure to minimise for one knob vector (picklable: it runs in the workers)."""
+    """The figure to minimise for one knob vector (picklable: it runs in the workers).
+
+    With ``fit`` (``(figure name, target)`` pairs, :data:`.sweep.FIGURES`) it is a
+    calibration: the knobs are the ``free`` parameters ``(name, low, high)`` and the figure
+    is the sum over cases and targets of the squared relative misses."""
 
     base: Mapping[str, object]
     controller: str
@@ -123,6 +131,27 @@ class Objective:
     objective: str = "true_rms"
     combine: str = "worst"
     noise_weight: float = 0.0
+    fit: tuple[tuple[str, float], ...] = ()
+    free: tuple[tuple[str, float, float], ...] = ()
+
+    def bounds(self) -> list[tuple[float, float]]:
+        if self.fit:
+            return [(low, high) for _, low, high in self.free]
+        return [(k.low, k.high) for k, _ in KNOBS[self.controller]]
+
+    def decode(self, x: Sequence[float]) -> dict[str, object]:
+        if self.fit:
+            from xy_interfaces_py.config import PARAMETERS
+
+            return {name: (int(round(v)) if PARAMETERS[name].kind is int else float(v))
+                    for (name, _, _), v in zip(self.free, x)}
+        return decode(self.controller, x)
+
+    def start(self, base: ExperimentConfig) -> list[float]:
+        if self.fit:
+            return [min(max(float(base.values[name]), low), high)  # type: ignore[arg-type]
+                    for name, low, high in self.free]
+        return start_vector(self.controller, base)
 
     def case_scores(self, params: Mapping[str, object]) -> list[dict[str, Any]]:
         out = []
@@ -133,12 +162,19 @@ class Objective:
         return out
 
     def score(self, results: Sequence[Mapping[str, Any]]) -> float:
+        from .sweep import figures
+
         kind, stat = OBJECTIVES[self.objective]
         values = []
         for r in results:
             m = r.get("metrics")
             if r["status"] != "ok" or m is None:
                 return INFEASIBLE
+            if self.fit:
+                got = figures(m)
+                values.append(sum(((float(got[name] or 0.0) - target) / target) ** 2
+                                  for name, target in self.fit))
+                continue
             limits = [float(self.base[f"plant.{a}.peak_force_n"])  # type: ignore[arg-type]
                       for a in ("x", "y")]
             forces = m["force_n"]
@@ -147,10 +183,12 @@ class Objective:
                 return INFEASIBLE
             noise = 0.5 * (forces["x"]["change_rms"] + forces["y"]["change_rms"])
             values.append(m["contour_error_um"][kind][stat] + self.noise_weight * noise)
+        if self.fit:
+            return float(sum(values))
         return max(values) if self.combine == "worst" else float(np.mean(values))
 
     def __call__(self, x: Sequence[float]) -> float:
-        return self.score(self.case_scores(decode(self.controller, x)))
+        return self.score(self.case_scores(self.decode(x)))
 
 
 @dataclass
@@ -174,9 +212,8 @@ def tune(objective: Objective, base: ExperimentConfig, workers: Callable[..., li
     """Differential evolution over the controller's knobs (see the module docstring)."""
     from scipy.optimize import differential_evolution
 
-    knobs = [k for k, _ in KNOBS[objective.controller]]
-    bounds = [(k.low, k.high) for k in knobs]
-    x0 = start_vector(objective.controller, base)
+    bounds = objective.bounds()
+    x0 = objective.start(base)
     start = objective(x0)
     started = time.monotonic()
     generation = [0]
@@ -202,5 +239,5 @@ def tune(objective: Objective, base: ExperimentConfig, workers: Callable[..., li
         best_x, best = x0, start
     if best >= INFEASIBLE:
         raise InputError("no feasible gains found: every candidate was unstable or saturated")
-    return Tuned(best_x, decode(objective.controller, best_x), best, start, int(result.nfev),
+    return Tuned(best_x, objective.decode(best_x), best, start, int(result.nfev),
                  generation[0], time.monotonic() - started, stopped_by[0])
