@@ -30,3 +30,11 @@ def time_step(dt: float) -> float:
     if not (dt > 0 and math.isfinite(dt)):
         raise InputError(f"step size dt must be a finite number > 0 s, got {dt!r}")
     return dt
+
+
+def number(name: str, value: object) -> float:
+    """``value`` as a float if it is a real number (not a bool), else ConfigError: for flat
+    parameter values, which are typed ``object``."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ConfigError(name, "a number", value)
+    return float(value)

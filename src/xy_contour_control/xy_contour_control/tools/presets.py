@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from xy_interfaces_py.checks import number
 from xy_interfaces_py.config import ExperimentConfig
 from xy_interfaces_py.errors import InputError
 
@@ -42,8 +43,7 @@ def _scaled(names: Sequence[str], factors: Sequence[float], axis: str
             ) -> Callable[[ExperimentConfig, str], list[ParameterSet]]:
     def sets(base: ExperimentConfig, variant: str) -> list[ParameterSet]:
         values = base.values
-        return [({axis: f}, {n: float(values[n]) * f for n in names})  # type: ignore[arg-type]
-                for f in factors]
+        return [({axis: f}, {n: number(n, values[n]) * f for n in names}) for f in factors]
     return sets
 
 
@@ -75,11 +75,11 @@ def _observer(base: ExperimentConfig, variant: str) -> list[ParameterSet]:
     return out
 
 
-def _values(name: str, values: Sequence[object], axis: str, scale: float = 1.0
+def _values(name: str, values: Sequence[float], axis: str, scale: float = 1.0
             ) -> Callable[[ExperimentConfig, str], list[ParameterSet]]:
+    """The values as shown on the axis; the parameter gets ``value / scale`` (um -> m)."""
     def sets(base: ExperimentConfig, variant: str) -> list[ParameterSet]:
-        return [({axis: v}, {name: (float(v) / scale if scale != 1.0 else v)})  # type: ignore
-                for v in values]
+        return [({axis: v}, {name: v / scale if scale != 1.0 else v}) for v in values]
     return sets
 
 

@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from xy_interfaces_py.checks import number
 from xy_interfaces_py.config import ExperimentConfig
 from xy_interfaces_py.errors import InputError
 
@@ -70,8 +71,8 @@ def _set(*names: str) -> Callable[[float, dict[str, object]], None]:
 
 def _observer_ratio(value: float, params: dict[str, object]) -> None:
     for axis in ("x", "y"):  # after omega_c: omega_o = ratio * omega_c
-        params[f"control.ladrc.{axis}.omega_o_rad_s"] = value * float(
-            params[f"control.ladrc.{axis}.omega_c_rad_s"])  # type: ignore[arg-type]
+        name = f"control.ladrc.{axis}.omega_c_rad_s"
+        params[f"control.ladrc.{axis}.omega_o_rad_s"] = value * number(name, params[name])
 
 
 #: The knobs per controller, in the order they are applied, with where each starts.
@@ -149,7 +150,7 @@ class Objective:
 
     def start(self, base: ExperimentConfig) -> list[float]:
         if self.fit:
-            return [min(max(float(base.values[name]), low), high)  # type: ignore[arg-type]
+            return [min(max(number(name, base.values[name]), low), high)
                     for name, low, high in self.free]
         return start_vector(self.controller, base)
 
@@ -175,7 +176,7 @@ class Objective:
                 values.append(sum(((float(got[name] or 0.0) - target) / target) ** 2
                                   for name, target in self.fit))
                 continue
-            limits = [float(self.base[f"plant.{a}.peak_force_n"])  # type: ignore[arg-type]
+            limits = [number(f"plant.{a}.peak_force_n", self.base[f"plant.{a}.peak_force_n"])
                       for a in ("x", "y")]
             forces = m["force_n"]
             if any(forces[a]["max"] is None or forces[a]["max"] >= limit
