@@ -48,11 +48,20 @@ def _check_writable(path: str | None) -> None:
         raise InputError(f"cannot write {path}: permission denied")
 
 
-def _write_json(path: str, payload: object) -> None:
+def _write_text(path: str, text: str) -> None:
     try:
-        Path(path).write_text(json.dumps(payload, indent=2) + "\n", encoding="utf-8")
+        Path(path).write_text(text, encoding="utf-8")
     except OSError as exc:
         raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
+
+
+def _write_json(path: str, payload: object) -> None:
+    _write_text(path, json.dumps(payload, indent=2) + "\n")
+
+
+def _write_params(path: str, config: ExperimentConfig) -> None:
+    """A configuration as a commented params file every entry point reads."""
+    _write_text(path, dump_params_file(dict(config.values), PARAMETERS))
 
 
 def _parse_set(items: Sequence[str]) -> dict[str, object]:
@@ -294,7 +303,7 @@ def cmd_config(args: argparse.Namespace) -> int:
     text = dump_params_file(values, PARAMETERS)
     if args.output:
         _check_writable(args.output)
-        Path(args.output).write_text(text, encoding="utf-8")
+        _write_text(args.output, text)
     else:
         sys.stdout.write(text)
     return 0
@@ -354,12 +363,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         value = getattr(args, option)
         if value is not None and not (value >= 1):
             raise InputError(f"--{option} must be >= 1, got {value}")
-    overrides = _parse_set(args.set)
-    for option, name in (("trajectory", "experiment.trajectory"),
-                         ("duration", "experiment.duration_s")):
-        if getattr(args, option) is not None:
-            overrides[name] = getattr(args, option)
-    base = load_config(args.config, overrides)  # the base must load; its points are gated
+    # the base must load (its points are gated one by one); controllers and cases are lists
+    base = _config_from(args, gate=False, controller=None, case=None)
     variants = _list(args.controller, tuple(sweep.VARIANTS), "--controller") \
         if args.controller else None
     cases = _list(args.case, CASES, "--case") if args.case else None
@@ -381,7 +386,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     cases = sorted({p["case"] for p in points})
     out = Path(args.json)
     previous = sweep.read_previous(out) if args.resume and out.exists() else None
-    finished = sum(1 for p in points if previous and sweep._key(p) in previous)
+    finished = sum(1 for p in points if previous and sweep.point_key(p) in previous)
     if not args.resume and out.exists():
         raise InputError(f"{out} exists: --resume finishes it, or choose another --json")
     where = (f"on the Dask cluster at {args.scheduler or os.environ['DASK_SCHEDULER_ADDRESS']}"
@@ -465,12 +470,7 @@ def _report_calibration(args: argparse.Namespace, base: ExperimentConfig,
                  f"{prms:7.2f} {f['eps_true_rms_um']:9.2f}" if r["status"] == "ok" else
                  f"{r['status']:>8}")
         print(f"  {p['controller']:4}{p['case']:>5} {shown}")
-    calibrated = load_config(None, values)
-    try:
-        Path(args.output).write_text(dump_params_file(dict(calibrated.values), PARAMETERS),
-                                     encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot write {args.output}: {exc.strerror or exc}") from None
+    _write_params(args.output, load_config(None, values))
     print(f"  wrote {args.output}")
     if args.json:
         _write_json(args.json, {"schema": "xyc.calibration/1", "controller": args.controller,
@@ -480,7 +480,6 @@ def _report_calibration(args: argparse.Namespace, base: ExperimentConfig,
 
 
 def cmd_tune(args: argparse.Namespace) -> int:
-    from xy_interfaces_py.parameters import dump_params_file
 
     from . import sweep
     from .executors import executor_for, mapper
@@ -496,11 +495,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         raise InputError(f"--time-budget must be > 0 s, got {args.time_budget}")
     if not (args.noise_weight >= 0):
         raise InputError(f"--noise-weight must be >= 0, got {args.noise_weight}")
-    overrides = _parse_set(args.set)
-    if args.duration is not None:
-        overrides["experiment.duration_s"] = args.duration
-    overrides["experiment.controller"] = args.controller
-    base = load_experiment(args.config, overrides)  # the start must pass every rule
+    base = _config_from(args, case=None)  # the start must pass every rule
     cases = tuple(_list(args.case, CASES, "--case"))
     fit, free = _fit_targets(args.fit), tuple(sweep.parse_range(f) for f in args.free)
     if bool(fit) != bool(free):
@@ -527,12 +522,8 @@ def cmd_tune(args: argparse.Namespace) -> int:
     finally:
         executor.close()
     if not fit:
-        tuned = load_experiment(None, {**base.values, **result.parameters})
-        try:
-            Path(args.output).write_text(dump_params_file(dict(tuned.values), PARAMETERS),
-                                         encoding="utf-8")
-        except OSError as exc:
-            raise InputError(f"cannot write {args.output}: {exc.strerror or exc}") from None
+        _write_params(args.output, load_experiment(None, {**base.values,
+                                                          **result.parameters}))
     print(f"tune: {result.evaluations} candidates ({result.evaluations * len(cases)} runs), "
           f"{result.generations} generations in "
           f"{result.wall_s:.0f} s (stopped by {result.stopped_by}); objective "

@@ -217,7 +217,8 @@ def run_chunk(job: tuple[Mapping[str, object], Sequence[Point]]) -> list[Point]:
     return [run_point(base, point) for point in chunk]
 
 
-def _key(point: Mapping[str, Any]) -> str:
+def point_key(point: Mapping[str, Any]) -> str:
+    """What identifies a point across runs of a sweep (for ``--resume``)."""
     return json.dumps([point["controller"], point["case"], point["parameters"]],
                       sort_keys=True, default=str)
 
@@ -230,7 +231,7 @@ def read_previous(path: Path) -> dict[str, Point]:
         raise InputError(f"cannot resume from {path}: {exc}") from None
     if not isinstance(doc, dict) or doc.get("schema") != SCHEMA:
         raise InputError(f"cannot resume from {path}: not an {SCHEMA} file")
-    return {_key(p): p for p in doc.get("points", []) if p.get("status") in FINISHED}
+    return {point_key(p): p for p in doc.get("points", []) if p.get("status") in FINISHED}
 
 
 def write_json(path: Path, document: Mapping[str, Any]) -> None:
@@ -274,7 +275,7 @@ def run_sweep(base: Mapping[str, object], base_overrides: Mapping[str, object],
     results: list[Point | None] = [None] * len(all_points)
     todo: list[Point] = []
     for point in all_points:
-        done = (previous or {}).get(_key(point))
+        done = (previous or {}).get(point_key(point))
         if done is not None:
             results[point["index"]] = {**done, "index": point["index"]}
         else:

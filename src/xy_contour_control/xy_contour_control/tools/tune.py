@@ -38,7 +38,7 @@ from xy_interfaces_py.checks import number
 from xy_interfaces_py.config import ExperimentConfig
 from xy_interfaces_py.errors import InputError
 
-from .sweep import run_point
+from .sweep import figures, run_point
 
 INFEASIBLE = 1e6
 OBJECTIVES = {"true_rms": ("true", "rms"), "est_rms": ("estimated", "rms"),
@@ -163,8 +163,6 @@ class Objective:
         return out
 
     def score(self, results: Sequence[Mapping[str, Any]]) -> float:
-        from .sweep import figures
-
         kind, stat = OBJECTIVES[self.objective]
         values = []
         for r in results:
