@@ -193,12 +193,30 @@ def test_compare_puts_runs_side_by_side(fixtures: dict[str, Path], tmp_path: Pat
 FIXTURES = Path(__file__).parent / "fixtures"
 
 
-def test_a_bag_recorded_before_the_floor_plan_still_scores() -> None:
+def test_a_bag_recorded_before_the_floor_plan_still_scores(monkeypatch) -> None:  # type: ignore[no-untyped-def]
     """``fixtures/bag_0_1_m2_case2_delay1``: 300 steps of M2, Case 2 (the weights land at
     10 ms), coupling delay 1, recorded by the single-process graph of version 0.1 before the
-    code was reorganised. It still scores complete, to the offline run's trace, bit for bit."""
+    code was reorganised. It still scores complete, to the offline run's trace, bit for bit.
+
+    One law changed since, on purpose: the path speed ``|v*|`` of the coupling law is now
+    ``sqrt(vx^2 + vy^2)`` (exactly rounded everywhere) where 0.1 used CPython's
+    ``math.hypot``; the offline run here uses 0.1's formula, so that everything else is held
+    to the last bit."""
+    import math
+
+    from xy_contour_control.core import coupling
     from xy_contour_control.core.trace import TRACE_COLUMNS
     from xy_contour_control.tools.rebuild import trace_from_bag
+
+    def law_of_0_1(cos_t, sin_t, kpx, kvx, kax, kpy, kvy, kay, rx, ry, vx, vy, mx, my):  # type: ignore[no-untyped-def]
+        speed = math.hypot(vx, vy)  # the one difference from coupling.coupling_law
+        if speed > 0.0:
+            cos_t, sin_t = vx / speed, vy / speed
+        eps = -sin_t * (rx - mx) + cos_t * (ry - my)
+        nx, ny = -sin_t * eps, cos_t * eps
+        return eps, cos_t, sin_t, kpx * nx, kvx * nx, kax * nx, kpy * ny, kvy * ny, kay * ny
+
+    monkeypatch.setattr(coupling, "coupling_law", law_of_0_1)
 
     bag = FIXTURES / "bag_0_1_m2_case2_delay1"
     scored = score_bag(bag)
@@ -206,7 +224,7 @@ def test_a_bag_recorded_before_the_floor_plan_still_scores() -> None:
     config = scored.trace.config
     assert (config.experiment.controller, config.experiment.case,
             config.experiment.coupling_delay_steps) == ("M2", "2", 1)
-    offline = simulate(config)
+    offline = simulate(config, engine="reference")
     recorded = trace_from_bag(bag)
     for name in TRACE_COLUMNS:
         assert np.array_equal(recorded.data[name], offline.data[name]), name

@@ -31,9 +31,10 @@ ZERO_GAINS = {"M2": {"control.m2.cx": 0.0, "control.m2.cy": 0.0},
 
 
 class FlippedCoupling(CouplingLaw):
-    def step(self, *args: float):  # type: ignore[no-untyped-def,override]
-        eps, cx, cy = super().step(*args)
-        return eps, tuple(-c for c in cx), tuple(-c for c in cy)
+    """Every compensation with its sign flipped (both engines read the factors)."""
+
+    def factors(self):  # type: ignore[no-untyped-def]
+        return tuple(-f for f in super().factors())
 
 
 def line_rms(controller: str, angle: float, coupled: str) -> float:

@@ -13,8 +13,9 @@ setup(
         ("share/" + package_name + "/config", [package_name + "/config/experiment.yaml"]),
     ],
     # ROS packages (rclpy and the messages) come from ROS: see package.xml
-    install_requires=["setuptools", "numpy", "scipy", "PyYAML", "mcap", "mcap-ros2-support",
-                      "rosbags", "matplotlib", "xy_interfaces_py", "xy_plant_sim"],
+    install_requires=["setuptools", "numpy", "scipy", "numba", "PyYAML", "mcap",
+                      "mcap-ros2-support", "rosbags", "matplotlib", "xy_interfaces_py",
+                      "xy_plant_sim"],
     zip_safe=False,
     maintainer="xy-contour developers",
     description="Contour control of an X-Y stage (M1, M2, M3) and the xyc command line",

@@ -50,6 +50,9 @@ CONTROLLERS = ("M1", "M2", "M3")
 CASES = ("0", "1", "2")
 TRAJECTORIES = ("clover", "circle", "line")
 LAW_FORMS = ("paper", "tracking")
+#: The offline engines: ``fast`` (compiled) and ``reference`` (plain Python over the core
+#: objects: the readable definition); both give the same bits.
+ENGINES = ("fast", "reference")
 CURRENT_MODELS = ("ideal", "electrical")
 AXES = ("x", "y")
 EVENT_KINDS = ("force_step", "force_ramp", "force_sine", "added_mass")

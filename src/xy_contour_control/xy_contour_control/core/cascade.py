@@ -21,6 +21,7 @@ import math
 from dataclasses import dataclass
 
 from xy_interfaces_py.checks import positive, time_step
+from xy_interfaces_py.kernels import kernel
 
 from .guard import InputGuard
 from .tuning import position_p_gain, velocity_loop_time_constant, velocity_pi_oscillation_index
@@ -46,6 +47,32 @@ class CascadeGains:
         return cls(kp=kp, kvp=kvp, kvk=kvk, tau_v_s=tau_v_s)
 
 
+@kernel
+def cascade_law(kp: float, kvp: float, kvk: float, alpha: float, limit: float, dt: float,
+                velocity: float, integral: float, previous_p: float, ref_p: float,
+                meas_p: float, comp_v: float) -> tuple[float, float, float, float]:
+    """One period of the module docstring's equations (a kernel: plain floats in and out, the
+    fast engine compiles this very function). State: filtered velocity, integrator and the
+    previous reading (NaN before the first). Returns ``(force, velocity, integrator,
+    v_ref)``."""
+    raw = 0.0 if previous_p != previous_p else (meas_p - previous_p) / dt
+    velocity = alpha * velocity + (1.0 - alpha) * raw
+    v_ref = kp * (ref_p - meas_p) + comp_v
+    error = v_ref - velocity
+    force = kvp * error + integral
+    if force > limit:
+        force = limit
+        if error < 0.0:
+            integral += kvk * dt * error
+    elif force < -limit:
+        force = -limit
+        if error > 0.0:
+            integral += kvk * dt * error
+    else:
+        integral += kvk * dt * error
+    return force, velocity, integral, v_ref
+
+
 class CascadeAxisController:
     """One axis of M1/M2. ``step`` returns the saturated force command [N]."""
 
@@ -65,21 +92,26 @@ class CascadeAxisController:
         self.velocity_mps = 0.0
         self.integral_n = 0.0
         self.velocity_ref_mps = 0.0
-        self._previous_p: float | None = None
+        self.previous_p = math.nan
 
     def state(self) -> tuple[float, float, float]:
         """``(filtered velocity [m/s], integrator [N], velocity reference [m/s])``."""
         return self.velocity_mps, self.integral_n, self.velocity_ref_mps
+
+    def alpha(self, dt: float) -> float:
+        """The velocity filter's pole ``exp(-T / tau_v)`` at the step ``dt``."""
+        if dt != self._alpha_dt:
+            time_step(dt)
+            self._alpha = math.exp(-dt / self.gains.tau_v_s)
+            self._alpha_dt = dt
+        return self._alpha
 
     def step(self, ref_p: float, ref_v: float, ref_a: float, meas_p: float,
              comp_p: float, comp_v: float, comp_a: float, dt: float) -> float:
         """One period: reference ``(p*, v*, a*)`` (only ``p*`` is used: the paper's cascade
         has no feedforward), encoder reading ``meas_p`` [m], compensation (only the velocity
         offset ``comp_v`` [m/s] is used), step ``dt`` [s]."""
-        if dt != self._alpha_dt:
-            time_step(dt)
-            self._alpha = math.exp(-dt / self.gains.tau_v_s)
-            self._alpha_dt = dt
+        alpha = self.alpha(dt)
         values = (ref_p, meas_p, comp_v, ref_v, ref_a)
         check = ref_p + meas_p + comp_v + ref_v + ref_a
         if check - check != 0.0:
@@ -87,25 +119,8 @@ class CascadeAxisController:
         else:
             self.guard.good(values)
         g = self.gains
-        previous = self._previous_p
-        raw = 0.0 if previous is None else (meas_p - previous) / dt
-        self._previous_p = meas_p
-        alpha = self._alpha
-        velocity = alpha * self.velocity_mps + (1.0 - alpha) * raw
-        self.velocity_mps = velocity
-        v_ref = g.kp * (ref_p - meas_p) + comp_v
-        self.velocity_ref_mps = v_ref
-        error = v_ref - velocity
-        force = g.kvp * error + self.integral_n
-        limit = self.force_limit_n
-        if force > limit:
-            force = limit
-            if error < 0.0:
-                self.integral_n += g.kvk * dt * error
-        elif force < -limit:
-            force = -limit
-            if error > 0.0:
-                self.integral_n += g.kvk * dt * error
-        else:
-            self.integral_n += g.kvk * dt * error
+        force, self.velocity_mps, self.integral_n, self.velocity_ref_mps = cascade_law(
+            g.kp, g.kvp, g.kvk, alpha, self.force_limit_n, dt, self.velocity_mps,
+            self.integral_n, self.previous_p, ref_p, meas_p, comp_v)
+        self.previous_p = meas_p
         return force

@@ -24,8 +24,32 @@ from xy_interfaces_py.checks import nonnegative
 from xy_interfaces_py.config import CONTROLLERS, CouplingGains
 from xy_interfaces_py.contract import ZERO, Compensation
 from xy_interfaces_py.errors import ConfigError
+from xy_interfaces_py.kernels import kernel
 
 __all__ = ["ZERO", "Compensation", "CouplingGains", "CouplingLaw"]
+
+
+@kernel
+def coupling_law(cos_theta: float, sin_theta: float, kpx: float, kvx: float, kax: float,
+                 kpy: float, kvy: float, kay: float, ref_x: float, ref_y: float, ref_vx: float,
+                 ref_vy: float, meas_x: float, meas_y: float
+                 ) -> tuple[float, float, float, float, float, float, float, float, float]:
+    """One period (a kernel: plain floats, compiled as it is by the fast engine): the tangent
+    (held where ``|v*| = 0``), eq. (4)-(5)'s ``eps`` and the compensations ``k n_i eps``.
+    Returns ``(eps, cos theta, sin theta, dp_x, dv_x, da_x, dp_y, dv_y, da_y)``.
+
+    ``|v*|`` is ``sqrt(vx^2 + vy^2)``, not ``math.hypot``: IEEE 754 rounds a square root
+    exactly, so every language and compiler gets the same bits, while CPython's ``hypot`` is
+    its own algorithm (it differs from C's in about 0.1 % of cases, and between versions)."""
+    speed = math.sqrt(ref_vx * ref_vx + ref_vy * ref_vy)
+    if speed > 0.0:
+        cos_theta = ref_vx / speed
+        sin_theta = ref_vy / speed
+    eps = -sin_theta * (ref_x - meas_x) + cos_theta * (ref_y - meas_y)
+    nx = -sin_theta * eps
+    ny = cos_theta * eps
+    return (eps, cos_theta, sin_theta, kpx * nx, kvx * nx, kax * nx, kpy * ny, kvy * ny,
+            kay * ny)
 
 
 class CouplingLaw:
@@ -51,16 +75,15 @@ class CouplingLaw:
             self._kp = self._kv = self._ka = (0.0, 0.0)
         self._cos = 1.0
         self._sin = 0.0
+        self._factors = self.factors()
+
+    def factors(self) -> tuple[float, float, float, float, float, float]:
+        """``(kp_x, kv_x, ka_x, kp_y, kv_y, ka_y)``: what multiplies ``n_i eps`` per channel."""
+        kp, kv, ka = self._kp, self._kv, self._ka
+        return kp[0], kv[0], ka[0], kp[1], kv[1], ka[1]
 
     def step(self, ref_x: float, ref_y: float, ref_vx: float, ref_vy: float,
              meas_x: float, meas_y: float) -> tuple[float, Compensation, Compensation]:
-        speed = math.hypot(ref_vx, ref_vy)
-        if speed > 0.0:
-            self._cos = ref_vx / speed
-            self._sin = ref_vy / speed
-        sin_theta, cos_theta = self._sin, self._cos
-        eps = -sin_theta * (ref_x - meas_x) + cos_theta * (ref_y - meas_y)
-        nx = -sin_theta * eps
-        ny = cos_theta * eps
-        kp, kv, ka = self._kp, self._kv, self._ka
-        return (eps, (kp[0] * nx, kv[0] * nx, ka[0] * nx), (kp[1] * ny, kv[1] * ny, ka[1] * ny))
+        eps, self._cos, self._sin, px, vx, ax, py, vy, ay = coupling_law(
+            self._cos, self._sin, *self._factors, ref_x, ref_y, ref_vx, ref_vy, meas_x, meas_y)
+        return eps, (px, vx, ax), (py, vy, ay)

@@ -40,6 +40,7 @@ from dataclasses import dataclass
 from xy_interfaces_py.checks import positive, time_step
 from xy_interfaces_py.config import LAW_FORMS, MAX_OBSERVER_BANDWIDTH_PERIOD
 from xy_interfaces_py.errors import ConfigError
+from xy_interfaces_py.kernels import kernel
 
 from .guard import InputGuard
 from .tuning import ladrc_gains, leso_gains_discrete
@@ -54,6 +55,34 @@ class LadrcGains:
     omega_o: float
     mass_kg: float
     form: str = "paper"
+
+
+@kernel
+def ladrc_law(kp: float, kd: float, b0: float, l1: float, l2: float, l3: float, dt: float,
+              half_t2: float, limit: float, tracking: bool, z1: float, z2: float, z3: float,
+              ref_p: float, ref_v: float, ref_a: float, meas_p: float, comp_p: float,
+              comp_a: float) -> tuple[float, float, float, float, float, float, float]:
+    """One period of the module docstring's observer and law (a kernel: plain floats in and
+    out, the fast engine compiles this very function). ``(z1, z2, z3)`` is the predicted
+    observer state; returns ``(force, next predicted z1, z2, z3, corrected z1, z2, z3)``."""
+    # correct with p_k
+    innovation = meas_p - z1
+    e1 = z1 + l1 * innovation
+    e2 = z2 + l2 * innovation
+    e3 = z3 + l3 * innovation
+    # unified law (31)
+    if tracking:
+        u0 = kp * (ref_p - e1 + comp_p) + kd * (ref_v - e2) + ref_a + comp_a
+    else:
+        u0 = kp * (ref_p - e1 + comp_p) - kd * e2 + comp_a
+    force = (u0 - e3) / b0
+    if force > limit:
+        force = limit
+    elif force < -limit:
+        force = -limit
+    # predict with the applied command
+    bu = b0 * force
+    return (force, e1 + dt * e2 + half_t2 * (e3 + bu), e2 + dt * (e3 + bu), e3, e1, e2, e3)
 
 
 class LadrcAxisController:
@@ -85,7 +114,7 @@ class LadrcAxisController:
                               self.gains.omega_o)
         self.period_s = dt
         self.l1, self.l2, self.l3 = leso_gains_discrete(self.gains.omega_o, dt)
-        self._half_t2 = 0.5 * dt * dt
+        self.half_t2 = 0.5 * dt * dt
 
     def reset(self) -> None:
         #: predicted observer state zbar (p [m], v [m/s], a_L [m/s^2]) for the next step
@@ -111,27 +140,9 @@ class LadrcAxisController:
             ref_p, ref_v, ref_a, meas_p, comp_p, comp_v, comp_a = self.guard.filter(values)
         else:
             self.guard.good(values)
-        # correct with p_k
-        innovation = meas_p - self.z1
-        z1 = self.z1 + self.l1 * innovation
-        z2 = self.z2 + self.l2 * innovation
-        z3 = self.z3 + self.l3 * innovation
-        self.estimate = (z1, z2, z3)
-        # unified law (31)
-        if self.tracking:
-            u0 = self.kp * (ref_p - z1 + comp_p) + self.kd * (ref_v - z2) + ref_a + comp_a
-        else:
-            u0 = self.kp * (ref_p - z1 + comp_p) - self.kd * z2 + comp_a
-        force = (u0 - z3) / self.b0
-        limit = self.force_limit_n
-        if force > limit:
-            force = limit
-        elif force < -limit:
-            force = -limit
-        # predict with the applied command
-        dt = self.period_s
-        bu = self.b0 * force
-        self.z1 = z1 + dt * z2 + self._half_t2 * (z3 + bu)
-        self.z2 = z2 + dt * (z3 + bu)
-        self.z3 = z3
+        force, self.z1, self.z2, self.z3, e1, e2, e3 = ladrc_law(
+            self.kp, self.kd, self.b0, self.l1, self.l2, self.l3, self.period_s, self.half_t2,
+            self.force_limit_n, self.tracking, self.z1, self.z2, self.z3, ref_p, ref_v, ref_a,
+            meas_p, comp_p, comp_a)
+        self.estimate = (e1, e2, e3)
         return force

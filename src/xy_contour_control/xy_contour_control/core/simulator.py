@@ -21,17 +21,32 @@ from collections.abc import Callable
 import numpy as np
 from numpy.typing import NDArray
 
-from xy_interfaces_py.config import ExperimentConfig
+from xy_interfaces_py.config import ENGINES, ExperimentConfig
 from xy_interfaces_py.contract import ZERO, Compensation
+from xy_interfaces_py.errors import ConfigError
 
 from . import experiment
 from .trace import RAW_COLUMNS, Trace, derive_trace
 from .trajectory import reference_table
 
 
-def simulate(config: ExperimentConfig,
-             progress: Callable[[int, int], None] | None = None) -> Trace:
-    """Run the experiment offline and return its trace."""
+def simulate(config: ExperimentConfig, progress: Callable[[int, int], None] | None = None,
+             engine: str = "fast", full: bool = True) -> Trace:
+    """Run the experiment offline and return its trace (both engines give the same bits).
+    ``full`` False: the fast engine keeps only what the metrics need (see
+    :func:`.engine.simulate_fast`); the reference always keeps everything."""
+    if engine == "fast":
+        from .engine import simulate_fast
+
+        return simulate_fast(config, progress, full)
+    if engine != "reference":
+        raise ConfigError("engine", " or ".join(ENGINES), engine)
+    return simulate_reference(config, progress)
+
+
+def simulate_reference(config: ExperimentConfig,
+                       progress: Callable[[int, int], None] | None = None) -> Trace:
+    """The experiment, stepped by the core objects in plain Python (the reference)."""
     started = time.perf_counter()
     n = config.experiment.steps
     dt = config.experiment.period_s

@@ -13,7 +13,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from xy_interfaces_py.config import ExperimentConfig
-from xy_plant_sim.core.pmlsm import friction_n
+from xy_interfaces_py.kernels import compiled
+from xy_plant_sim.core.pmlsm import friction_samples
 
 from . import metrics
 from .contour import true_contour_error
@@ -101,8 +102,12 @@ def derive_trace(config: ExperimentConfig, raw: dict[str, NDArray[np.float64]]
     data["theta"] = np.arctan2(raw["ref_vy"], raw["ref_vx"])
     for axis in ("x", "y"):
         params = config.plant.axis(axis)
-        friction = np.asarray([friction_n(params, v) for v in raw[f"vel_{axis}"].tolist()],
-                              dtype=np.float64)
+        velocity = np.ascontiguousarray(raw[f"vel_{axis}"], dtype=np.float64)
+        friction = np.empty_like(velocity)
+        compiled(friction_samples)(velocity, friction, params.viscous_n_s_per_m,
+                                   params.coulomb_n, params.static_n,
+                                   params.stribeck_velocity_mps,
+                                   1.0 / params.friction_smoothing_mps)
         data[f"{axis}_friction_n"] = friction
         inv_true = 1.0 / (params.mass_kg + raw[f"{axis}_added_mass_kg"])
         inv_nominal = 1.0 / config.control.axis(axis).nominal_mass_kg

@@ -21,6 +21,7 @@ import yaml
 from xy_interfaces_py.config import (
     CASES,
     CONTROLLERS,
+    ENGINES,
     PARAMETERS,
     TRAJECTORIES,
     ExperimentConfig,
@@ -123,7 +124,8 @@ def cmd_sim(args: argparse.Namespace) -> int:
     _check_writable(args.json)
     _check_writable(args.trace)
     config = _config_from(args)
-    trace = simulate(config, _progress(f"sim {_label(config)}"))
+    trace = simulate(config, _progress(f"sim {_label(config)}"), args.engine,
+                     full=bool(args.trace))
     result = trace.metrics()
     print(format_metrics(result))
     if args.json:
@@ -141,7 +143,8 @@ def table3_rows(args: argparse.Namespace) -> list[Metrics]:
         for controller in CONTROLLERS:
             config = _config_from(args, controller=controller, case=case,
                                   trajectory="clover")
-            trace = simulate(config, _progress(f"table3 {controller} case {case}"))
+            trace = simulate(config, _progress(f"table3 {controller} case {case}"),
+                             args.engine, full=False)
             results.append(trace.metrics())
     return results
 
@@ -564,6 +567,12 @@ def _add_executor_options(parser: argparse.ArgumentParser) -> None:
                         help="how long to try to reach the scheduler [s]")
 
 
+def _add_engine_option(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--engine", choices=ENGINES, default="fast",
+                        help="fast: compiled (default); reference: the plain-Python loop over "
+                        "the core objects (the same bits, about 20 times slower)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="xyc", description="xy-contour: contour control of "
                                      "an X-Y PMLSM stage (Wang et al., IEEE Access 2022)")
@@ -572,12 +581,14 @@ def build_parser() -> argparse.ArgumentParser:
     _add_experiment_options(sim)
     sim.add_argument("--json", metavar="OUT", help="write the metrics (xyc.metrics/1)")
     sim.add_argument("--trace", metavar="OUT", help="write the per-step trace (CSV)")
+    _add_engine_option(sim)
     sim.set_defaults(func=cmd_sim)
     table3 = sub.add_parser("table3", help="M1, M2, M3 x Cases 0, 1, 2 beside Table 3")
     table3.add_argument("--config", metavar="FILE", help="ROS 2 params file (YAML)")
     table3.add_argument("--duration", type=float, metavar="S")
     table3.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     table3.add_argument("--json", metavar="OUT", help="write the list of metrics objects")
+    _add_engine_option(table3)
     table3.set_defaults(func=cmd_table3)
     graph = sub.add_parser("graph", help="run the experiment as the ROS 2 node graph, record "
                            "a bag and score it")
@@ -651,7 +662,8 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--csv", metavar="OUT", help="one row per point")
     sw.add_argument("--plot", metavar="DIR", help="curves (one parameter) or maps (two)")
     _add_executor_options(sw)
-    sw.add_argument("--chunk", type=int, default=4, metavar="N", help="points per task")
+    sw.add_argument("--chunk", type=int, default=32, metavar="N", help="points per task (run "
+                    "together by the fast engine)")
     sw.add_argument("--resume", action="store_true",
                     help="finish the sweep in --json without redoing its finished points")
     sw.set_defaults(func=cmd_sweep)

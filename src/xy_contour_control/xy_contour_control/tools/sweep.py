@@ -33,10 +33,9 @@ from typing import Any
 import numpy as np
 
 from xy_interfaces_py.config import PARAMETERS, load_config
-from xy_interfaces_py.errors import ConfigError, InputError, SafetyTrip
+from xy_interfaces_py.errors import ConfigError, InputError
 
 from ..core import experiment
-from ..core.simulator import simulate
 from ..core.stability import check_stable
 from .executors import Executor
 
@@ -190,31 +189,48 @@ def replay_command(base_overrides: Mapping[str, object], point: Point) -> str:
     return shlex.join(args)
 
 
+def run_points(base: Mapping[str, object], points: Sequence[Point]) -> list[Point]:
+    """Points: each loaded with every rule of ``xyc sim`` and gated, then those that pass
+    run together in the fast engine (:func:`..core.engine.run_batch`) and scored."""
+    from ..core.engine import run_batch
+
+    results: list[Point] = []
+    runnable: list[tuple[int, Any]] = []
+    for point in points:
+        result: Point = {**point, "status": "", "reason": "", "stable": None, "metrics": None}
+        results.append(result)
+        values = {**base, "experiment.controller": point["controller"],
+                  "experiment.case": point["case"], **point["parameters"]}
+        try:
+            config = load_config(None, values)
+            experiment.check_objects(config)
+        except ConfigError as exc:
+            result.update(status="refused", reason=str(exc))
+            continue
+        try:
+            check_stable(config)
+        except ConfigError as exc:
+            result.update(status="unstable", reason=str(exc), stable=False)
+            continue
+        runnable.append((len(results) - 1, config))
+    outcomes = run_batch([config for _, config in runnable])
+    for (index, _), outcome in zip(runnable, outcomes):
+        if outcome.trip is not None:
+            results[index].update(status="tripped", reason=str(outcome.trip), stable=True)
+        else:
+            results[index].update(status="ok", stable=True, metrics=outcome.metrics)
+    return results
+
+
 def run_point(base: Mapping[str, object], point: Point) -> Point:
-    """One point: load it with every rule of ``xyc sim``, gate it, run it, score it."""
-    result: Point = {**point, "status": "", "reason": "", "stable": None, "metrics": None}
-    values = {**base, "experiment.controller": point["controller"],
-              "experiment.case": point["case"], **point["parameters"]}
-    try:
-        config = load_config(None, values)
-        experiment.check_objects(config)
-    except ConfigError as exc:
-        return {**result, "status": "refused", "reason": str(exc)}
-    try:
-        check_stable(config)
-    except ConfigError as exc:
-        return {**result, "status": "unstable", "reason": str(exc), "stable": False}
-    try:
-        metrics = simulate(config).metrics()
-    except SafetyTrip as exc:
-        return {**result, "status": "tripped", "reason": str(exc), "stable": True}
-    return {**result, "status": "ok", "stable": True, "metrics": metrics}
+    """One point (:func:`run_points`)."""
+    return run_points(base, [point])[0]
 
 
 def run_chunk(job: tuple[Mapping[str, object], Sequence[Point]]) -> list[Point]:
     """The worker's task: every point of one chunk (a top-level function: picklable)."""
     base, chunk = job
-    return [run_point(base, point) for point in chunk]
+    return run_points(base, chunk)
 
 
 def point_key(point: Mapping[str, Any]) -> str:
@@ -269,7 +285,7 @@ class Progress:
 
 def run_sweep(base: Mapping[str, object], base_overrides: Mapping[str, object],
               varied: Sequence[str], all_points: Sequence[Point], executor: Executor,
-              out: Path, previous: Mapping[str, Point] | None = None, chunk_size: int = 4,
+              out: Path, previous: Mapping[str, Point] | None = None, chunk_size: int = 32,
               progress: Callable[[int], None] | None = None) -> dict[str, Any]:
     """Run the points not finished in ``previous``, writing ``out`` after every chunk."""
     results: list[Point | None] = [None] * len(all_points)

@@ -38,7 +38,7 @@ from xy_interfaces_py.checks import number
 from xy_interfaces_py.config import ExperimentConfig
 from xy_interfaces_py.errors import InputError
 
-from .sweep import figures, run_point
+from .sweep import figures, run_points
 
 INFEASIBLE = 1e6
 OBJECTIVES = {"true_rms": ("true", "rms"), "est_rms": ("estimated", "rms"),
@@ -155,12 +155,10 @@ class Objective:
         return start_vector(self.controller, base)
 
     def case_scores(self, params: Mapping[str, object]) -> list[dict[str, Any]]:
-        out = []
-        for case in self.cases:
-            point = {"index": 0, "variant": self.controller, "controller": self.controller,
-                     "case": case, "coordinates": {}, "parameters": dict(params)}
-            out.append(run_point(self.base, point))
-        return out
+        return run_points(self.base, [
+            {"index": 0, "variant": self.controller, "controller": self.controller,
+             "case": case, "coordinates": {}, "parameters": dict(params)}
+            for case in self.cases])
 
     def score(self, results: Sequence[Mapping[str, Any]]) -> float:
         kind, stat = OBJECTIVES[self.objective]

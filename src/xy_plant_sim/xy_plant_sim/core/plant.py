@@ -13,12 +13,27 @@ from collections.abc import Sequence
 from xy_interfaces_py.checks import positive
 from xy_interfaces_py.config import DisturbanceEvent, ExperimentConfig, PlantParams
 from xy_interfaces_py.errors import reported_as
+from xy_interfaces_py.kernels import kernel
 
 from .disturbance import DisturbanceSchedule, scenario
 from .pmlsm import PmlsmAxis
 
 #: Parameters of the plant that both axes share (the rest of an axis' are its own).
 _SHARED = ("substeps", "bus_voltage_v", "current_loop_sigma_s")
+
+
+#: 2^52: from here on every float is a whole number.
+WHOLE = 4503599627370496.0
+
+
+@kernel
+def quantise(position_m: float, resolution_m: float) -> float:
+    """An encoder reading [m]: the position rounded to the nearest count (a kernel). A
+    position that is not finite reads as it is (the controllers' input guard handles it)."""
+    counts = position_m / resolution_m + 0.5
+    if not -WHOLE < counts < WHOLE:
+        return counts * resolution_m  # already a whole number of counts, or not finite
+    return math.floor(counts) * resolution_m
 
 
 class XyPlant:
@@ -51,8 +66,7 @@ class XyPlant:
         """Encoder readings [m]: the true positions rounded to the nearest count."""
         res = self.resolution_m
         x, y = self.axes
-        return (math.floor(x.position_m / res + 0.5) * res,
-                math.floor(y.position_m / res + 0.5) * res)
+        return quantise(x.position_m, res), quantise(y.position_m, res)
 
     def step(self, force_x_n: float, force_y_n: float, t: float, dt: float) -> None:
         """Advance from ``t`` to ``t + dt`` [s] with the force commands [N] held."""

@@ -30,22 +30,108 @@ motor force (or drive voltage) and the load are held over the period (zero-order
 from __future__ import annotations
 
 import math
-from functools import partial
+from collections.abc import Sequence
 
 from xy_interfaces_py.checks import positive, time_step
 from xy_interfaces_py.config import PlantAxisParams
 from xy_interfaces_py.errors import ConfigError
+from xy_interfaces_py.kernels import kernel
+
+
+@kernel
+def friction(velocity_mps: float, viscous: float, coulomb: float, static: float,
+             stribeck_velocity: float, inv_smoothing: float) -> float:
+    """Total friction force opposing motion [N]: ``B v + F_c(v)`` of the module docstring, with
+    ``inv_smoothing = 1 / v_sm``. A kernel: plain floats in and out, no objects, so that the
+    fast engine compiles this very function (:mod:`xy_contour_control.core.engine`)."""
+    if static > coulomb:
+        ratio = velocity_mps / stribeck_velocity
+        coulomb = coulomb + (static - coulomb) * math.exp(-ratio * ratio)
+    return viscous * velocity_mps + coulomb * math.tanh(velocity_mps * inv_smoothing)
+
+
+@kernel
+def friction_samples(velocities: Sequence[float], out: list[float] | object, viscous: float,
+                     coulomb: float, static: float, stribeck_velocity: float,
+                     inv_smoothing: float) -> None:
+    """:func:`friction` of every velocity, into ``out`` (a kernel)."""
+    for k in range(len(velocities)):
+        out[k] = friction(velocities[k], viscous, coulomb, static,  # type: ignore[index]
+                          stribeck_velocity, inv_smoothing)
 
 
 def friction_n(params: PlantAxisParams, velocity_mps: float) -> float:
     """Total friction force opposing motion (viscous + Coulomb/Stribeck) [N]."""
-    fc = params.coulomb_n
-    if params.static_n > fc:
-        ratio = velocity_mps / params.stribeck_velocity_mps
-        fc += (params.static_n - fc) * math.exp(-ratio * ratio)
-    # written as in the inlined hot path of PmlsmAxis.step, so both round alike
-    return params.viscous_n_s_per_m * velocity_mps + fc * math.tanh(
-        velocity_mps * (1.0 / params.friction_smoothing_mps))
+    return friction(velocity_mps, params.viscous_n_s_per_m, params.coulomb_n, params.static_n,
+                    params.stribeck_velocity_mps, 1.0 / params.friction_smoothing_mps)
+
+
+#: Layout of an axis' constants (:meth:`PmlsmAxis.constants`), what :func:`axis_step` reads.
+AXIS_CONSTANTS = ("mass_kg", "peak_force_n", "viscous", "coulomb", "static", "stribeck_velocity",
+                  "inv_smoothing", "electrical", "substeps", "force_constant", "current_kp",
+                  "current_ki", "bus_voltage", "inv_inductance", "resistance", "emf_constant")
+
+
+@kernel
+def axis_step(c: tuple[float, ...], p: float, v: float, i: float, integral: float,
+              force_cmd: float, load: float, added_mass: float, dt: float
+              ) -> tuple[float, float, float, float, float]:
+    """One control period of an axis (a kernel, see :func:`friction`): constants ``c``
+    (:data:`AXIS_CONSTANTS`), state ``(p, v, i, current-PI integral)``, the force command, the
+    load force and added mass held over ``dt``. Returns the new state and the motor force
+    applied (for the electrical model, the mean of the period's end points)."""
+    peak = c[1]
+    if force_cmd > peak:
+        force_cmd = peak
+    elif force_cmd < -peak:
+        force_cmd = -peak
+    b, fc, fs, vst, inv_vs = c[2], c[3], c[4], c[5], c[6]
+    inv_m = 1.0 / (c[0] + added_mass)
+    substeps = int(c[8])
+    h = dt / substeps
+    if c[7] == 0.0:
+        # ideal current loop: F = clip(F_cmd), RK4 of (p, v) with F held
+        drive = force_cmd + load
+        half = 0.5 * h
+        sixth = h / 6.0
+        for _ in range(substeps):
+            a1 = (drive - friction(v, b, fc, fs, vst, inv_vs)) * inv_m
+            v2 = v + half * a1
+            a2 = (drive - friction(v2, b, fc, fs, vst, inv_vs)) * inv_m
+            v3 = v + half * a2
+            a3 = (drive - friction(v3, b, fc, fs, vst, inv_vs)) * inv_m
+            v4 = v + h * a3
+            a4 = (drive - friction(v4, b, fc, fs, vst, inv_vs)) * inv_m
+            p += sixth * (v + 2.0 * v2 + 2.0 * v3 + v4)
+            v += sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        return p, v, i, integral, force_cmd
+    # electrical: drive current PI (once per period, held) and RK4 of (p, v, i)
+    kf, vbus, inv_l, r, ke = c[9], c[12], c[13], c[14], c[15]
+    error = force_cmd / kf - i
+    new_integral = integral + c[11] * dt * error
+    voltage = c[10] * error + new_integral
+    if voltage > vbus or voltage < -vbus:
+        voltage = max(-vbus, min(vbus, voltage))
+        # conditional integration: do not wind the integrator further into the limit
+        if (voltage > 0) == (error > 0):
+            new_integral = integral
+    i0 = i
+    for _ in range(substeps):
+        a1 = (kf * i + load - friction(v, b, fc, fs, vst, inv_vs)) * inv_m
+        di1 = (voltage - r * i - ke * v) * inv_l
+        v2, i2 = v + 0.5 * h * a1, i + 0.5 * h * di1
+        a2 = (kf * i2 + load - friction(v2, b, fc, fs, vst, inv_vs)) * inv_m
+        di2 = (voltage - r * i2 - ke * v2) * inv_l
+        v3, i3 = v + 0.5 * h * a2, i + 0.5 * h * di2
+        a3 = (kf * i3 + load - friction(v3, b, fc, fs, vst, inv_vs)) * inv_m
+        di3 = (voltage - r * i3 - ke * v3) * inv_l
+        v4, i4 = v + h * a3, i + h * di3
+        a4 = (kf * i4 + load - friction(v4, b, fc, fs, vst, inv_vs)) * inv_m
+        di4 = (voltage - r * i4 - ke * v4) * inv_l
+        p += h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
+        v += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
+        i += h / 6.0 * (di1 + 2.0 * di2 + 2.0 * di3 + di4)
+    return p, v, i, new_integral, kf * 0.5 * (i0 + i)
 
 
 def siemens_optimum_current_pi(resistance_ohm: float, inductance_h: float,
@@ -82,108 +168,26 @@ class PmlsmAxis:
         self.substeps = substeps
         self.current_kp, self.current_ki = siemens_optimum_current_pi(
             params.resistance_ohm, params.inductance_h, current_sigma_s)
-        self.position_m = 0.0
-        self.velocity_mps = 0.0
-        self.current_a = 0.0
-        self._current_integral_v = 0.0
-        self.force_n = 0.0  # motor force applied during the last step
+        self.constants = (
+            params.mass_kg, params.peak_force_n, params.viscous_n_s_per_m, params.coulomb_n,
+            params.static_n, params.stribeck_velocity_mps, 1.0 / params.friction_smoothing_mps,
+            1.0 if electrical else 0.0, float(substeps), params.force_constant_n_per_a,
+            self.current_kp, self.current_ki, self.bus_voltage_v, 1.0 / params.inductance_h,
+            params.resistance_ohm, params.emf_constant_v_s_per_m)
+        self.reset()
 
     def reset(self, position_m: float = 0.0, velocity_mps: float = 0.0) -> None:
         self.position_m = float(position_m)
         self.velocity_mps = float(velocity_mps)
         self.current_a = 0.0
         self._current_integral_v = 0.0
-        self.force_n = 0.0
+        self.force_n = 0.0  # motor force applied during the last step
 
     def step(self, force_cmd_n: float, load_force_n: float, added_mass_kg: float,
              dt: float) -> None:
         """Advance the axis by ``dt`` seconds with the command held (zero-order hold)."""
         time_step(dt)
-        prm = self.params
-        peak = prm.peak_force_n
-        if force_cmd_n > peak:
-            force_cmd_n = peak
-        elif force_cmd_n < -peak:
-            force_cmd_n = -peak
-        if self.electrical:
-            self._step_electrical(force_cmd_n, load_force_n, added_mass_kg, dt)
-            return
-        self.force_n = force_cmd_n
-        inv_m = 1.0 / (prm.mass_kg + added_mass_kg)
-        drive = force_cmd_n + load_force_n
-        h = dt / self.substeps
-        half = 0.5 * h
-        sixth = h / 6.0
-        p = self.position_m
-        v = self.velocity_mps
-        if prm.static_n > prm.coulomb_n:
-            friction = partial(friction_n, prm)
-            for _ in range(self.substeps):
-                a1 = (drive - friction(v)) * inv_m
-                v2 = v + half * a1
-                a2 = (drive - friction(v2)) * inv_m
-                v3 = v + half * a2
-                a3 = (drive - friction(v3)) * inv_m
-                v4 = v + h * a3
-                a4 = (drive - friction(v4)) * inv_m
-                p += sixth * (v + 2.0 * v2 + 2.0 * v3 + v4)
-                v += sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        else:
-            # the same RK4 with friction_n inlined (no Stribeck term): the hot path
-            tanh = math.tanh
-            b = prm.viscous_n_s_per_m
-            fc = prm.coulomb_n
-            inv_vs = 1.0 / prm.friction_smoothing_mps
-            for _ in range(self.substeps):
-                a1 = (drive - (b * v + fc * tanh(v * inv_vs))) * inv_m
-                v2 = v + half * a1
-                a2 = (drive - (b * v2 + fc * tanh(v2 * inv_vs))) * inv_m
-                v3 = v + half * a2
-                a3 = (drive - (b * v3 + fc * tanh(v3 * inv_vs))) * inv_m
-                v4 = v + h * a3
-                a4 = (drive - (b * v4 + fc * tanh(v4 * inv_vs))) * inv_m
-                p += sixth * (v + 2.0 * v2 + 2.0 * v3 + v4)
-                v += sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-        self.position_m = p
-        self.velocity_mps = v
-
-    def _step_electrical(self, force_cmd_n: float, load_force_n: float, added_mass_kg: float,
-                         dt: float) -> None:
-        """Drive current PI (once per period, held) and RK4 of ``(p, v, i)``."""
-        prm = self.params
-        kf = prm.force_constant_n_per_a
-        error = force_cmd_n / kf - self.current_a
-        vbus = self.bus_voltage_v
-        integral = self._current_integral_v + self.current_ki * dt * error
-        voltage = self.current_kp * error + integral
-        if voltage > vbus or voltage < -vbus:
-            voltage = max(-vbus, min(vbus, voltage))
-            # conditional integration: do not wind the integrator further into the limit
-            if (voltage > 0) == (error > 0):
-                integral = self._current_integral_v
-        self._current_integral_v = integral
-        inv_m = 1.0 / (prm.mass_kg + added_mass_kg)
-        inv_l = 1.0 / prm.inductance_h
-        r = prm.resistance_ohm
-        ke = prm.emf_constant_v_s_per_m
-        friction = partial(friction_n, prm)
-
-        def deriv(v: float, i: float) -> tuple[float, float]:
-            return ((kf * i + load_force_n - friction(v)) * inv_m,
-                    (voltage - r * i - ke * v) * inv_l)
-
-        h = dt / self.substeps
-        p, v, i = self.position_m, self.velocity_mps, self.current_a
-        for _ in range(self.substeps):
-            a1, di1 = deriv(v, i)
-            v2, i2 = v + 0.5 * h * a1, i + 0.5 * h * di1
-            a2, di2 = deriv(v2, i2)
-            v3, i3 = v + 0.5 * h * a2, i + 0.5 * h * di2
-            a3, di3 = deriv(v3, i3)
-            v4, i4 = v + h * a3, i + h * di3
-            a4, di4 = deriv(v4, i4)
-            p += h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
-            v += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
-            i += h / 6.0 * (di1 + 2.0 * di2 + 2.0 * di3 + di4)
-        self.force_n = kf * 0.5 * (self.current_a + i)
-        self.position_m, self.velocity_mps, self.current_a = p, v, i
+        (self.position_m, self.velocity_mps, self.current_a, self._current_integral_v,
+         self.force_n) = axis_step(self.constants, self.position_m, self.velocity_mps,
+                                   self.current_a, self._current_integral_v, force_cmd_n,
+                                   load_force_n, added_mass_kg, dt)

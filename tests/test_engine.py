@@ -1,0 +1,191 @@
+"""The fast engine equals the reference, bit for bit: traces, trips, batches, true contour."""
+
+from __future__ import annotations
+
+import itertools
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from xy_contour_control.core import contour, engine, experiment
+from xy_contour_control.core.simulator import simulate
+from xy_contour_control.core.trace import TRACE_COLUMNS
+from xy_interfaces_py.config import load_config
+from xy_interfaces_py.errors import ConfigError, SafetyTrip
+
+#: Two user events: a force step that starts when X reaches 5 mm and lasts 50 ms, and a sine
+#: on Y from 0.1 s (a position trigger, a time trigger, a duration, a phase).
+USER_EVENTS = {
+    "disturbance.events": ["kick", "shake"],
+    "disturbance.event.kick.kind": "force_step", "disturbance.event.kick.axis": "x",
+    "disturbance.event.kick.value": 5.0, "disturbance.event.kick.start_position_m": 0.005,
+    "disturbance.event.kick.duration_s": 0.05,
+    "disturbance.event.shake.kind": "force_sine", "disturbance.event.shake.axis": "y",
+    "disturbance.event.shake.value": 3.0, "disturbance.event.shake.frequency_hz": 37.0,
+    "disturbance.event.shake.phase_rad": 0.3, "disturbance.event.shake.start_time_s": 0.1}
+VARIANTS = (("M1", "paper"), ("M2", "paper"), ("M3", "paper"), ("M3", "tracking"))
+
+
+def both(overrides: dict[str, object]) -> tuple[object, object]:
+    """The fast and the reference engine's trace (or the trip each raised, as text)."""
+    config = experiment.load_experiment(None, overrides)
+    out: list[object] = []
+    for name in ("fast", "reference"):
+        try:
+            out.append(simulate(config, engine=name))
+        except SafetyTrip as trip:
+            out.append(str(trip))
+    return out[0], out[1]
+
+
+def assert_same_trace(fast: object, reference: object) -> None:
+    assert not isinstance(fast, str) and not isinstance(reference, str), (fast, reference)
+    for name in TRACE_COLUMNS:
+        assert np.array_equal(fast.data[name], reference.data[name]), name  # type: ignore
+
+
+def scenario(variant: tuple[str, str], case: str, delay: int, model: str,
+             user: bool) -> dict[str, object]:
+    over: dict[str, object] = {
+        "experiment.controller": variant[0], "control.ladrc.form": variant[1],
+        "experiment.case": case, "experiment.coupling_delay_steps": delay,
+        "plant.current_model": model, "experiment.duration_s": 0.3,
+        "disturbance.case2_time_s": 0.15}
+    return {**over, **(USER_EVENTS if user else {})}
+
+
+MATRIX = list(itertools.product(VARIANTS, "012", (0, 1, 3), ("ideal", "electrical"),
+                                (False, True)))
+
+
+@pytest.mark.parametrize("variant", VARIANTS, ids=lambda v: "-".join(v))
+def test_fast_trace_equals_the_reference_bit_for_bit(variant: tuple[str, str]) -> None:
+    """Every combination of case (0, 1, 2), cross-axis delay (0, 1, 3 steps), current model
+    (ideal, electrical) and user events, for one controller: every column, every step."""
+    for _, case, delay, model, user in (m for m in MATRIX if m[0] == variant):
+        fast, reference = both(scenario(variant, case, delay, model, user))
+        assert_same_trace(fast, reference)
+
+
+def test_stribeck_friction_and_a_long_delay_agree_too() -> None:
+    fast, reference = both({"experiment.controller": "M2", "plant.x.static_n": 6.0,
+                            "plant.y.static_n": 9.0, "experiment.coupling_delay_steps": 40,
+                            "experiment.duration_s": 0.3})
+    assert_same_trace(fast, reference)
+
+
+@pytest.mark.parametrize("controller", ["M1", "M3"])
+def test_a_trip_is_the_same_trip(controller: str) -> None:
+    """A Y load ramping to infinity: the state goes non-finite, the guard holds 10 steps and
+    trips; both engines raise the same SafetyTrip at the same step with the same values."""
+    fast, reference = both({
+        "experiment.controller": controller, "experiment.duration_s": 0.3,
+        "disturbance.events": ["boom"], "disturbance.event.boom.kind": "force_ramp",
+        "disturbance.event.boom.axis": "y", "disturbance.event.boom.value": 1e308,
+        "disturbance.event.boom.start_time_s": 0.1})
+    assert isinstance(fast, str) and "non-finite input for 11 consecutive steps" in fast
+    assert fast == reference
+
+
+def test_an_unknown_engine_is_refused() -> None:
+    config = experiment.load_experiment(None, {"experiment.duration_s": 0.3})
+    with pytest.raises(ConfigError, match="fast or reference"):
+        simulate(config, engine="turbo")
+
+
+def test_a_batch_scores_every_scenario_as_its_own_run() -> None:
+    """Scenarios of several trajectories, lengths, controllers, delays and plants in one
+    batch, one of them tripping: each outcome equals that scenario run alone by the
+    reference engine (the metrics object compared whole, every float exact)."""
+    base = {"experiment.duration_s": 0.4}
+    variants = [
+        {"experiment.controller": "M1", "plant.y.mass_kg": 11.0},
+        {"experiment.controller": "M2", "experiment.case": "1",
+         "experiment.coupling_delay_steps": 2},
+        {"experiment.controller": "M3", "experiment.case": "2", "plant.x.coulomb_n": 2.0},
+        {"experiment.controller": "M3", "experiment.trajectory": "circle"},
+        {"experiment.controller": "M2", "experiment.duration_s": 0.25,
+         "plant.current_model": "electrical"},
+        {"experiment.controller": "M3", "disturbance.events": ["boom"],
+         "disturbance.event.boom.kind": "force_ramp", "disturbance.event.boom.axis": "x",
+         "disturbance.event.boom.value": 1e308, "disturbance.event.boom.start_time_s": 0.1},
+        {"experiment.controller": "M3", "control.ladrc.form": "tracking", **USER_EVENTS},
+    ]
+    configs = [load_config(None, {**base, **v}) for v in variants]
+    outcomes = engine.run_batch(configs, group_size=2)
+    assert len(outcomes) == len(configs)
+    for config, outcome in zip(configs, outcomes):
+        try:
+            reference = simulate(config, engine="reference")
+        except SafetyTrip as trip:
+            assert outcome.metrics is None and str(outcome.trip) == str(trip)
+            continue
+        assert outcome.trip is None and outcome.metrics == reference.metrics()
+
+
+def test_a_metrics_only_run_scores_like_the_full_one() -> None:
+    config = experiment.load_experiment(None, {"experiment.duration_s": 0.5,
+                                               "experiment.case": "2"})
+    lean = simulate(config, full=False)
+    assert set(lean.data) < set(TRACE_COLUMNS)
+    assert lean.metrics() == simulate(config).metrics()
+
+
+@pytest.mark.parametrize("overrides", [{}, {"experiment.controller": "M1"},
+                                       {"experiment.trajectory": "circle"}],
+                         ids=["clover-M3", "clover-M1", "circle"])
+def test_true_contour_error_agrees_with_the_direct_method(overrides: dict[str, object]
+                                                          ) -> None:
+    """The compiled foot-point search against the k-d tree + Newton on the closed-form curve:
+    on a run, and on points scattered 300 um around the whole path (the clover's centre
+    crossing, where another branch is nearer, included). The bound, 1e-15 m, is rounding:
+    the local model's own error is below 1e-15 m at the table's spacing."""
+    config = experiment.load_experiment(None, {**overrides, "experiment.duration_s": 4.0})
+    trajectory = experiment.trajectory(config)
+    trace = simulate(config, full=False)
+    t, px, py = trace.data["t"], trace.data["meas_x"], trace.data["meas_y"]
+    rng = np.random.default_rng(7)
+    tt = rng.uniform(0.0, 4.0, 20_000)
+    s = trajectory.sample(tt)
+    sx, sy = s.x + rng.normal(0.0, 3e-4, tt.size), s.y + rng.normal(0.0, 3e-4, tt.size)
+    for times, xs, ys in ((t, px, py), (tt, sx, sy)):
+        fast = contour.true_contour_error(trajectory, times, xs, ys)
+        direct = contour.true_contour_error_newton(trajectory, times, xs, ys)
+        assert np.max(np.abs(fast - direct)) < 1e-15
+    # rows of runs at once give each row's own answer
+    rows = contour.true_contour_error(trajectory, t, np.vstack([px, px[::-1]]),
+                                      np.vstack([py, py[::-1]]))
+    assert np.array_equal(rows[0], contour.true_contour_error(trajectory, t, px, py))
+    assert np.array_equal(rows[1], contour.true_contour_error(trajectory, t, px[::-1],
+                                                              py[::-1]))
+
+
+def test_a_point_far_off_the_clover_finds_the_nearest_branch() -> None:
+    """A point near the centre whose own reference time is on a far leaf: the search from
+    its own time ends on that leaf; the clearance test sends it to the global search."""
+    config = experiment.load_experiment(None, {})
+    trajectory = experiment.trajectory(config)
+    t = np.array([0.5, 1.5, 2.5])  # leaf tips
+    px = np.array([3e-6, -2e-6, 1e-6])
+    py = np.array([1e-6, 4e-6, -3e-6])
+    fast = contour.true_contour_error(trajectory, t, px, py)
+    assert np.all(np.abs(fast) < 5e-6)
+    assert np.max(np.abs(fast - contour.true_contour_error_newton(trajectory, t, px, py))
+                  ) < 1e-15
+    assert math.isnan(contour.true_contour_error(trajectory, t[:1], np.array([math.nan]),
+                                                 py[:1])[0])
+
+
+def test_xyc_sim_engines_print_the_same_metrics(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    out = {}
+    for name in ("fast", "reference"):
+        path = tmp_path / f"{name}.json"
+        subprocess.run([sys.executable, "-m", "xy_contour_control.tools.cli", "sim",
+                        "--duration", "0.3", "--controller", "M2", "--engine", name,
+                        "--json", str(path)], check=True, capture_output=True, timeout=120)
+        out[name] = json.loads(path.read_text())
+    assert out["fast"] == out["reference"]
