@@ -35,8 +35,10 @@ XYC = [sys.executable, "-m", "xy_contour_control.tools.cli"]
 
 def wall(args: list[str], env: dict[str, str] | None = None) -> float:
     started = time.perf_counter()
-    subprocess.run(args, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                   env=env, timeout=600)
+    done = subprocess.run(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
+                          env=env, timeout=600)
+    if done.returncode:
+        raise SystemExit(f"{' '.join(args[2:])}: exit {done.returncode}\n{done.stderr[-2000:]}")
     return time.perf_counter() - started
 
 
@@ -64,7 +66,7 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as cache:
         cold = wall(probe, {**os.environ, "NUMBA_CACHE_DIR": cache})
     warm = min(wall(probe) for _ in range(args.repeat))
-    print(f"xyc sim 0.3 s: {cold:.2f} s with a cold numba cache (compiles every kernel), "
+    print(f"xyc sim 0.3 s: {cold:.2f} s with a cold numba cache (compiles the kernels `xyc sim` uses), "
           f"{warm:.2f} s cached: compile time {cold - warm:.2f} s")
 
     long_s = min(wall(XYC + ["sim", "--duration", "40"]) for _ in range(args.repeat))
@@ -92,11 +94,10 @@ def main() -> int:
           f"warm-up {warm_up:.2f} s; peak RSS {peak:.0f} MB (target < 1,024)")
 
     with tempfile.TemporaryDirectory() as tmp:
-        out = Path(tmp) / "sweep.json"
         sweep = min(wall(XYC + ["sweep", "--controller", "M1,M2,M3", "--case", "0,1,2",
                                 "--vary", "plant.x.viscous_n_s_per_m=5:40:28",
-                                "--vary", "plant.y.mass_kg=12,13,14",
-                                "--json", str(out)]) for _ in range(args.repeat))
+                                "--json", str(Path(tmp) / f"sweep{i}.json")])
+                    for i in range(args.repeat))
     print(f"xyc sweep of 252 points end to end (load, check, CEAM gate, run, score, JSON): "
           f"{sweep:.2f} s, {252 * 40_000 / sweep:,.0f} scenario-steps/s")
     return 0
