@@ -66,8 +66,8 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as cache:
         cold = wall(probe, {**os.environ, "NUMBA_CACHE_DIR": cache})
     warm = min(wall(probe) for _ in range(args.repeat))
-    print(f"xyc sim 0.3 s: {cold:.2f} s with a cold numba cache (compiles the kernels `xyc sim` uses), "
-          f"{warm:.2f} s cached: compile time {cold - warm:.2f} s")
+    print(f"xyc sim 0.3 s: {cold:.2f} s with a cold numba cache (compiles the kernels "
+          f"`xyc sim` uses), {warm:.2f} s cached: compile time {cold - warm:.2f} s")
 
     long_s = min(wall(XYC + ["sim", "--duration", "40"]) for _ in range(args.repeat))
     short_s = min(wall(XYC + ["sim", "--duration", "4"]) for _ in range(args.repeat))
