@@ -3,8 +3,11 @@
 # would), record a bag, wait for the run end, stop everything cleanly and score the bag.
 #   scripts/run_experiment.sh [--bag DIR] [xyc experiment options: --config FILE --controller M3
 #                              --case 0 --trajectory clover --duration 4 --set NAME=VALUE ...]
+# The domain: ROS_DOMAIN_ID if set (refused when in use), else a free one; either is locked
+# for the run (xy_interfaces_py.domains). Node parameters: --set graph.NAME=VALUE.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
+named_domain="${ROS_DOMAIN_ID:-}"
 source "$here/ros_env.sh"
 xyc="$venv/bin/xyc"
 bag=""
@@ -18,12 +21,27 @@ done
 bag="${bag:-runs/$(date +%Y%m%d_%H%M%S)_graph}"
 [ ! -e "$bag" ] || { echo "run_experiment.sh: $bag exists already" >&2; exit 3; }
 mkdir -p "$(dirname "$bag")"
-work="$(mktemp -d)"
-params="$work/experiment.yaml"
-"$xyc" config "${options[@]}" -o "$params"   # validates everything first: one clear line
-echo "run_experiment.sh: domain $ROS_DOMAIN_ID, bag $bag" >&2
+
+locks="${TMPDIR:-/tmp}/xy-contour-domains"
+mkdir -p "$locks"
+if [ -n "$named_domain" ]; then
+  "$venv/bin/python" -m xy_interfaces_py.domains "$named_domain" || exit 3
+  exec 9>"$locks/$named_domain.lock"
+  flock -n 9 || { echo "run_experiment.sh: ROS_DOMAIN_ID $named_domain is taken by another" \
+    "run of xy-contour: name another, or none to get a free one" >&2; exit 3; }
+  ROS_DOMAIN_ID="$named_domain"
+else
+  ROS_DOMAIN_ID=""
+  for domain in $("$venv/bin/python" -m xy_interfaces_py.domains); do
+    exec 9>"$locks/$domain.lock"
+    if flock -n 9; then ROS_DOMAIN_ID="$domain"; break; fi
+  done
+  [ -n "$ROS_DOMAIN_ID" ] || { echo "run_experiment.sh: no free ROS domain" >&2; exit 3; }
+fi
+export ROS_DOMAIN_ID
 
 pids=()
+work="$(mktemp -d)"
 cleanup() {
   local alive=()
   for pid in "${pids[@]}"; do kill -0 "$pid" 2>/dev/null && alive+=("$pid"); done
@@ -36,6 +54,11 @@ cleanup() {
 }
 trap cleanup EXIT
 trap 'echo "run_experiment.sh: interrupted" >&2; exit 130' INT TERM
+params="$work/experiment.yaml"
+run_id="r$(od -An -N6 -tx1 /dev/urandom | tr -d ' \n')"
+# validates everything first (one clear line); a --set graph.run_id=... of the user's wins
+"$xyc" config --set "graph.run_id=$run_id" "${options[@]}" -o "$params"
+echo "run_experiment.sh: domain $ROS_DOMAIN_ID, run $run_id, bag $bag" >&2
 
 # the nodes, in start order, from the one table of the graph (xy_interfaces_py.topology):
 # one line per node: name package executable [its own ROS arguments...]
@@ -50,9 +73,25 @@ while read -r name package executable own; do
 done < <("$venv/bin/python" -m xy_interfaces_py.topology)
 [ -n "$recorder" ] || { echo "run_experiment.sh: the graph has no recorder" >&2; exit 1; }
 
+# wait for every node; when one fails, the others get 1 s to record the run end, then SIGINT
 status=0
-wait "$recorder" || status=$?
-for pid in "${pids[@]}"; do wait "$pid" || status=$?; done
+failed=0
+live=("${pids[@]}")
+while [ ${#live[@]} -gt 0 ]; do
+  next=()
+  for pid in "${live[@]}"; do
+    if kill -0 "$pid" 2>/dev/null; then next+=("$pid"); continue; fi
+    code=0; wait "$pid" || code=$?
+    if [ "$code" -ne 0 ] && [ "$status" -eq 0 ]; then status=$code; failed=1; fi
+  done
+  live=(${next[@]+"${next[@]}"})
+  if [ "$failed" = 1 ] && [ ${#live[@]} -gt 0 ]; then
+    sleep 1
+    kill -INT "${live[@]}" 2>/dev/null || true
+    failed=2
+  fi
+  sleep 0.1
+done
 pids=()
 if [ ! -f "$bag/metadata.yaml" ]; then
   echo "run_experiment.sh: no bag was written (exit $status)" >&2; exit 1

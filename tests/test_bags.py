@@ -88,8 +88,13 @@ def fixtures(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
         return d
 
     out["nan_values"] = rewrite(good, root / "nan.mcap", poison)
+    from xy_contour_control.tools.bag_reader import read_bag
+    from xy_contour_control.tools.rebuild import run_id_of
+
+    run = run_id_of(read_bag(good))  # the marker of this run (another run's is ignored)
+    assert run
     aborted_marker = serialize_message(messages.run_end(300, period, contract.RUN_ABORTED,
-                                                   "x axis controller tripped", 500))
+                                                        "x axis controller tripped", 500, run))
 
     def abort(topic: str, t: int, d: bytes) -> bytes | None:
         if topic == contract.RUN_END:

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from xy_interfaces_py import contract
+from xy_interfaces_py import contract, stepping
 from xy_interfaces_py.contract import AxisTruth, Reference
 from xy_interfaces_py.errors import InputError
 from xy_interfaces_py.stepping import StepJoin
@@ -82,14 +82,26 @@ def test_stamp_of_serialized_bytes() -> None:
 
 
 def test_step_join_hands_out_steps_in_order_whatever_the_arrival() -> None:
-    join = StepJoin(("state", "reference"))
-    assert join.put("reference", 1, "r1") and join.put("state", 1, "s1")
+    join = StepJoin(("state", "reference"), ahead={"state": 1})
+    assert join.put("reference", 1, "r1") is None and join.put("state", 1, "s1") is None
     assert not join.ready()  # step 0 first
-    join.put("state", 0, "s0")
-    join.put("reference", 0, "r0")
+    assert join.put("state", 0, "s0") is None and join.put("reference", 0, "r0") is None
     assert join.pop() == (0, ("s0", "r0")) and join.pop() == (1, ("s1", "r1"))
-    assert not join.put("state", 0, "late repeat") and join.held() == 0
+    assert join.put("state", 0, "late repeat") == stepping.CONSUMED and join.held() == 0
     assert not join.ready()
+
+
+def test_step_join_refuses_what_the_protocol_cannot_use() -> None:
+    """A second value for a step, one too far ahead, one already used: refused, never
+    handed out; the first value of the step stays."""
+    join = StepJoin(("state", "reference"), ahead={"state": 0})
+    assert join.put("state", 0, "s0") is None
+    assert join.put("state", 0, "forged") == stepping.DUPLICATE
+    assert join.put("state", 5, "ahead") == stepping.AHEAD
+    assert join.put("reference", 500, "far ahead is fine here") is None
+    assert join.put("reference", 0, "r0") is None
+    assert join.pop() == (0, ("s0", "r0"))
+    assert join.put("reference", 0, "again") == stepping.CONSUMED
 
 
 def test_one_table_of_the_graph() -> None:
@@ -107,3 +119,46 @@ def test_run_end_and_text_round_trip() -> None:
         assert contract.read_run_end(marker) == contract.RunEnd(status, "why", 40)
         assert marker.status[0].level == level and contract.header_step(marker, PERIOD) == 12
     assert contract.read_text(messages.text("axis_x")) == "axis_x"
+    assert contract.read_tagged(messages.text("axis_x", "r1234")) == ("r1234", "axis_x")
+    assert contract.read_tagged(messages.text("untagged")) == (None, "untagged")
+
+
+def test_the_run_identity_travels_in_every_header() -> None:
+    from rclpy.serialization import serialize_message
+
+    from xy_interfaces_py.ros import messages
+
+    state = contract.write_state(messages.joint_state(contract.AXES, "r42"), 7, PERIOD,
+                                 (1.0, 2.0))
+    assert contract.run_of(state) == "r42"
+    assert contract.frame_id_of(serialize_message(state)) == "r42"
+    ack = contract.write_ack(messages.ack("r42"), 9, PERIOD)
+    assert contract.run_of(ack) == "r42" and contract.read_ack(ack, PERIOD) == 9
+    marker = messages.run_end(3, PERIOD, contract.RUN_ABORTED, "why", 10, "r42")
+    assert contract.frame_id_of(serialize_message(marker)) == "r42"
+    assert contract.frame_id_of(b"\x00\x01\x00\x00") is None
+
+
+@pytest.mark.parametrize("build, words", [
+    (lambda m: contract.write_state(m.joint_state(contract.AXES), 1, PERIOD, (1.0,)),
+     "position holds 1 values, not 2"),
+    (lambda m: contract.write_command(m.joint_state(("x",)), 1, PERIOD, 1.0, ()),  # type: ignore[arg-type]
+     "effort holds 1 values, not 4"),
+])
+def test_readers_refuse_wrong_field_lengths(build, words: str) -> None:  # type: ignore[no-untyped-def]
+    from xy_interfaces_py.errors import MessageError
+    from xy_interfaces_py.ros import messages
+
+    msg = build(messages)
+    read = contract.read_state if "position" in words else contract.read_command
+    with pytest.raises(MessageError, match=words):
+        read(msg, PERIOD)
+
+
+def test_stamps_before_zero_or_off_the_grid_are_refused() -> None:
+    from xy_interfaces_py.errors import MessageError
+
+    with pytest.raises(MessageError, match="before step 0"):
+        contract.step_of(-1, 0, PERIOD)
+    with pytest.raises(MessageError, match="not on the"):
+        contract.step_of(0, PERIOD + 1, PERIOD)

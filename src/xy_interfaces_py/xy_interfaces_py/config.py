@@ -535,13 +535,19 @@ def resolve_values(path: str | Path | None = None,
                    overrides: Mapping[str, object] | None = None) -> dict[str, object]:
     """Defaults, overlaid by the params file ``path`` (if any), overlaid by ``overrides``
     (flat dotted names), every declared value checked against its spec; user-defined events
-    (``disturbance.event.*``) pass through to :func:`events_from_params`."""
+    (``disturbance.event.*``) pass through to :func:`events_from_params`. Node parameters of
+    the graph (``graph.*``, :class:`GraphParams`) are checked too, then left to the nodes: they
+    are not part of the experiment."""
     values: dict[str, object] = {}
     if path is not None:
         values.update(read_params_file(path))
     if overrides:
         values.update(overrides)
-    return PARAMETERS.resolve(values, dynamic_prefixes=(EVENT_PREFIX,))
+    graph = {k: v for k, v in values.items() if k.startswith(GRAPH_PREFIX)}
+    if graph:
+        GRAPH_PARAMETERS.resolve(graph)
+    return PARAMETERS.resolve({k: v for k, v in values.items() if k not in graph},
+                              dynamic_prefixes=(EVENT_PREFIX,))
 
 
 def load_config(path: str | Path | None = None,
@@ -560,6 +566,15 @@ class GraphParams(Section):
 
     timeout_s: float = param(10.0, "steady time without progress before a trip", "s", 0.0,
                              exclusive_minimum=True)
+    startup_timeout_s: float = param(60.0, "steady time from a node's start to the run's "
+                                     "first step before it ends the run, naming who is "
+                                     "missing", "s", 0.0, exclusive_minimum=True)
+    run_id: str = param("", "the run's identity: every message of the run carries it "
+                        "(header.frame_id, the text topics' first line); a node uses only "
+                        "messages of its own run (the launchers draw one per run)")
+    max_rejected: int = param(0, "messages a node may reject (a step already used, a second "
+                              "message for a step, a stamp off the grid or too far ahead, "
+                              "wrong field lengths) before it ends the run", "", 0, 1000000)
     recorder: bool = param(True, "a recorder is part of the graph")
     expect: tuple[str, ...] = param(list(EXPECTED_BY_PLANT), "nodes the plant waits for "
                                     "before it starts stepping")
@@ -569,4 +584,5 @@ class GraphParams(Section):
                                        "", 10, 3000)
 
 
-GRAPH_PARAMETERS = ParameterTable(parameter_specs(GraphParams, "graph."))
+GRAPH_PREFIX = "graph."
+GRAPH_PARAMETERS = ParameterTable(parameter_specs(GraphParams, GRAPH_PREFIX))

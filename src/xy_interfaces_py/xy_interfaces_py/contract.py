@@ -31,8 +31,16 @@ nanoseconds. Standard messages only, chosen so that a ROS user reading a topic u
   ERROR (aborted), message = the reason, values ``status`` and ``steps``.
 * ``/xy/config`` (``std_msgs/msg/String``): the run's resolved params file (YAML).
 * ``/xy/ready`` (``std_msgs/msg/String``): start-up handshake, a node's name.
-* ``/xy/recorder/ack`` (``rosgraph_msgs/msg/Clock``): the last step the recorder holds.
+* ``/xy/recorder/ack`` (``std_msgs/msg/Header``): the last step the recorder holds.
 * ``/xy/recorder/done`` (``std_msgs/msg/String``): the bag's path, once it is closed.
+
+The run's identity (``graph.run_id``) is in every message that can carry it: the
+``header.frame_id`` of every message with a header, the first line of every text
+(``# xy-contour run: <id>``, a YAML comment in the params file). ``/clock`` has no field for
+it. A reader checks it (:func:`run_of`, :func:`read_tagged`) before anything else.
+
+The readers check what they read: a stamp before step 0 or off the step grid, or arrays of
+the wrong length, raise :class:`~xy_interfaces_py.errors.MessageError`.
 """
 
 from __future__ import annotations
@@ -42,7 +50,7 @@ from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple
 
 from .config import AXES as AXES  # the axes' names, re-exported for the shells
-from .errors import InputError
+from .errors import MessageError
 
 CLOCK = "/clock"
 STATE = "/xy/state"
@@ -57,6 +65,7 @@ RECORDER_ACK = "/xy/recorder/ack"
 RECORDER_DONE = "/xy/recorder/done"
 
 CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
+HEADER = "std_msgs/msg/Header"
 JOINT_STATE = "sensor_msgs/msg/JointState"
 JOINT_TRAJECTORY = "trajectory_msgs/msg/JointTrajectory"
 DIAGNOSTIC_ARRAY = "diagnostic_msgs/msg/DiagnosticArray"
@@ -75,7 +84,7 @@ RECORDED_TOPICS: dict[str, str] = {
     CONFIG: STRING,
 }
 #: The topics of the graph that are not recorded (handshake and flow control).
-CONTROL_TOPICS: dict[str, str] = {READY: STRING, RECORDER_ACK: CLOCK_TYPE,
+CONTROL_TOPICS: dict[str, str] = {READY: STRING, RECORDER_ACK: HEADER,
                                   RECORDER_DONE: STRING}
 #: Topics whose few messages must reach a reader that matches late.
 LATCHED_TOPICS = (CONFIG, READY, RUN_END, RECORDER_DONE)
@@ -108,12 +117,61 @@ def stamp_of(step: int, period_ns: int) -> tuple[int, int]:
 
 
 def step_of(sec: int, nanosec: int, period_ns: int) -> int:
-    """Step index of a stamp; raises InputError if it is not on the step grid."""
+    """Step index of a stamp; MessageError if it is before step 0 or off the step grid."""
     total = sec * 1_000_000_000 + nanosec
+    if total < 0:
+        raise MessageError(f"stamp {total} ns is before step 0")
     step, rest = divmod(total, period_ns)
     if rest:
-        raise InputError(f"stamp {sec}.{nanosec:09d} is not on the {period_ns} ns step grid")
+        raise MessageError(f"stamp {sec}.{nanosec:09d} is not on the {period_ns} ns step grid")
     return step
+
+
+def _length(field: str, values: Sequence[Any], size: int) -> Sequence[Any]:
+    if len(values) != size:
+        raise MessageError(f"{field} holds {len(values)} values, not {size}")
+    return values
+
+
+# --- the run's identity --------------------------------------------------------------------------
+
+#: The first line of every text message: the run's identity (a YAML comment in a params file).
+RUN_TAG = "# xy-contour run: "
+
+
+def run_of(msg: Any) -> str:
+    """The run a message with a header belongs to (its ``header.frame_id``; a Header's own
+    ``frame_id``); AttributeError for a message without one (``/clock``)."""
+    return str(getattr(msg, "header", msg).frame_id)
+
+
+def frame_id_of(data: bytes | memoryview) -> str | None:
+    """The ``header.frame_id`` of a CDR-serialized message with a header (None if the bytes
+    are too short to hold one): after the stamp, a CDR string (uint32 length with the NUL,
+    the characters, NUL)."""
+    if len(data) < 16:
+        return None
+    fmt = "<I" if bytes(data[0:2]) in (b"\x00\x01", b"\x00\x03") else ">I"
+    (length,) = struct.unpack_from(fmt, data, 12)
+    if length == 0 or 16 + length > len(data):
+        return None
+    return bytes(data[16:16 + length - 1]).decode("utf-8", "replace")
+
+
+def write_tagged(msg: Any, run_id: str, text: str) -> Any:
+    """A text message of the run ``run_id`` (config, ready, done)."""
+    msg.data = f"{RUN_TAG}{run_id}\n{text}"
+    return msg
+
+
+def read_tagged(msg: Any) -> tuple[str | None, str]:
+    """``(run id, text)`` of a text message; run id None for an untagged text (a bag
+    recorded before runs had identities)."""
+    data = str(msg.data)
+    if not data.startswith(RUN_TAG):
+        return None, data
+    first, _, rest = data.partition("\n")
+    return first[len(RUN_TAG):], rest
 
 
 def header_step(msg: Any, period_ns: int) -> int:
@@ -134,7 +192,7 @@ def stamp_ns(data: bytes | memoryview) -> int:
     then ``int32 sec``, ``uint32 nanosec``.
     """
     if len(data) < 12:
-        raise InputError("message too short to carry a stamp")
+        raise MessageError("message too short to carry a stamp")
     kind = bytes(data[0:2])
     fmt = "<iI" if kind in (b"\x00\x01", b"\x00\x03") else ">iI"
     sec, nanosec = struct.unpack_from(fmt, data, 4)
@@ -153,6 +211,16 @@ def read_clock(msg: Any, period_ns: int) -> int:
     return step_of(msg.clock.sec, msg.clock.nanosec, period_ns)
 
 
+def write_ack(msg: Any, step: int, period_ns: int) -> Any:
+    """``/xy/recorder/ack``: a Header stamped with the last step the recorder holds."""
+    msg.stamp.sec, msg.stamp.nanosec = stamp_of(step, period_ns)
+    return msg
+
+
+def read_ack(msg: Any, period_ns: int) -> int:
+    return step_of(msg.stamp.sec, msg.stamp.nanosec, period_ns)
+
+
 # --- /xy/state -----------------------------------------------------------------------------------
 
 def write_state(msg: Any, step: int, period_ns: int, position: tuple[float, float]) -> Any:
@@ -164,7 +232,7 @@ def write_state(msg: Any, step: int, period_ns: int, position: tuple[float, floa
 
 def read_state(msg: Any, period_ns: int) -> tuple[int, tuple[float, float]]:
     """``(step, (x, y))``: the encoder readings [m]."""
-    p = msg.position
+    p = _length("position", msg.position, 2)
     return header_step(msg, period_ns), (p[0], p[1])
 
 
@@ -189,7 +257,8 @@ def write_truth(msg: Any, step: int, period_ns: int, x: AxisTruth, y: AxisTruth)
 
 
 def read_truth(msg: Any, period_ns: int) -> tuple[int, AxisTruth, AxisTruth]:
-    p, v, f = msg.position, msg.velocity, msg.effort
+    p, v, f = (_length(name, getattr(msg, name), 4) for name in ("position", "velocity",
+                                                                  "effort"))
     return (header_step(msg, period_ns), AxisTruth(p[0], v[0], f[0], f[2], p[2]),
             AxisTruth(p[1], v[1], f[1], f[3], p[3]))
 
@@ -233,8 +302,17 @@ def write_reference(msg: Any, step: int, period_ns: int, references: Sequence[Re
 
 def read_reference(msg: Any, period_ns: int) -> tuple[int, list[Reference]]:
     """``(first step, references)`` of a reference message."""
-    refs = [Reference(p.positions[0], p.positions[1], p.velocities[0], p.velocities[1],
-                      p.accelerations[0], p.accelerations[1]) for p in msg.points]
+    points = msg.points
+    if not 1 <= len(points) <= REFERENCE_POINTS:
+        raise MessageError(f"a reference holds {len(points)} points, not 1 to "
+                           f"{REFERENCE_POINTS}")
+    refs = []
+    for p in points:
+        pos, vel, acc = p.positions, p.velocities, p.accelerations
+        if not len(pos) == len(vel) == len(acc) == 2:
+            raise MessageError(f"a reference point holds {len(pos)}, {len(vel)} and "
+                               f"{len(acc)} values, not 2 of each")
+        refs.append(Reference(pos[0], pos[1], vel[0], vel[1], acc[0], acc[1]))
     return header_step(msg, period_ns), refs
 
 
@@ -263,8 +341,9 @@ def write_compensation(msg: Any, step: int, period_ns: int, eps: float, x: Compe
 
 def read_compensation(msg: Any, period_ns: int) -> tuple[int, float, Compensation, Compensation]:
     """``(step, eps [m], compensation of x, compensation of y)``."""
-    p = msg.points[0]
-    pos, vel, acc = p.positions, p.velocities, p.accelerations
+    p = _length("points", msg.points, 1)[0]
+    pos, vel, acc = (_length(name, getattr(p, name), 3) for name in ("positions", "velocities",
+                                                                    "accelerations"))
     return (header_step(msg, period_ns), pos[2], (pos[0], vel[0], acc[0]),
             (pos[1], vel[1], acc[1]))
 
@@ -285,7 +364,7 @@ def write_command(msg: Any, step: int, period_ns: int, force: float,
 
 def read_command(msg: Any, period_ns: int) -> tuple[int, float, tuple[float, float, float]]:
     """``(step, force command [N], controller state)``."""
-    e = msg.effort
+    e = _length("effort", msg.effort, 4)
     return header_step(msg, period_ns), e[0], (e[1], e[2], e[3])
 
 
@@ -317,7 +396,7 @@ def write_run_end(msg: Any, step: int, period_ns: int, end: RunEnd,
 
 
 def read_run_end(msg: Any) -> RunEnd:
-    status = msg.status[0]
+    status = _length("status", msg.status, 1)[0]
     values = {kv.key: kv.value for kv in status.values}
     steps = values.get("steps", "0")
     return RunEnd(values.get("status", RUN_ABORTED), status.message,

@@ -57,6 +57,11 @@ class InputError(XycError):
     exit_code = 3
 
 
+class MessageError(InputError):
+    """A message of the graph that cannot be used: off the step grid, before step 0, with the
+    wrong field lengths, or not of this run. Nodes reject it (never a traceback)."""
+
+
 class SafetyTrip(XycError):
     """A running loop stopped itself: a limit was exceeded or an input stayed bad too long."""
 

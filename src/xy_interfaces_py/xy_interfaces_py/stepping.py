@@ -8,26 +8,43 @@ under the step that uses it.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
+
+#: Why :meth:`StepJoin.put` refused a value.
+CONSUMED = "a step already used"
+DUPLICATE = "a second message for a step"
+AHEAD = "a step further ahead than the protocol allows"
 
 
 class StepJoin:
-    """Inputs ``names`` by step; :meth:`pop` hands out step ``next_step`` once all are in."""
+    """Inputs ``names`` by step; :meth:`pop` hands out step ``next_step`` once all are in.
 
-    def __init__(self, names: Sequence[str], first_step: int = 0) -> None:
+    ``ahead[name]`` bounds how far past ``next_step`` a value of that input may be stamped
+    (the protocol's look-ahead; None: unbounded)."""
+
+    def __init__(self, names: Sequence[str], first_step: int = 0,
+                 ahead: Mapping[str, int | None] | None = None) -> None:
         self.names = tuple(names)
         self.next_step = first_step
         self._slots: tuple[dict[int, Any], ...] = tuple({} for _ in self.names)
         self._index = {name: i for i, name in enumerate(self.names)}
+        self._ahead = tuple((ahead or {}).get(name) for name in self.names)
 
-    def put(self, name: str, step: int, value: Any) -> bool:
-        """Hold ``value`` of input ``name`` for ``step``; False (ignored) for a step already
-        done (a repeat delivered to a reader that matched late)."""
+    def put(self, name: str, step: int, value: Any) -> str | None:
+        """Hold ``value`` of input ``name`` for ``step``; None if taken, else why not
+        (:data:`CONSUMED`, :data:`DUPLICATE`, :data:`AHEAD`): such a value is never used."""
+        index = self._index[name]
         if step < self.next_step:
-            return False
-        self._slots[self._index[name]][step] = value
-        return True
+            return CONSUMED
+        ahead = self._ahead[index]
+        if ahead is not None and step > self.next_step + ahead:
+            return AHEAD
+        slot = self._slots[index]
+        if step in slot:
+            return DUPLICATE
+        slot[step] = value
+        return None
 
     def ready(self) -> bool:
         """Whether every input of ``next_step`` is in."""

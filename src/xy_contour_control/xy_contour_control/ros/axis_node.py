@@ -43,9 +43,13 @@ class AxisNode(LockstepNode):
         self.controller = axis_controller(self.config, self.axis)
         self.pub = self.publisher(contract.COMMAND[self.axis])
         self.msg = messages.joint_state(contract.command_names(
-            self.axis, self.experiment.controller))
+            self.axis, self.experiment.controller), self.run_id)
         self.delay = self.experiment.coupling_delay_steps
-        self.inputs = StepJoin(("state", "reference", "compensation"))
+        # the state of k comes only after this axis' command of k - 1: exactly the next step;
+        # the compensation of j (used at j + d) no earlier than j = next step
+        self.inputs = StepJoin(("state", "reference", "compensation"),
+                               ahead={"state": 0, "reference": None,
+                                      "compensation": self.delay})
         for k in range(self.delay):  # the compensation used before step d is zero
             self.inputs.put("compensation", k, ZERO)
         self.subscribe(contract.STATE, self.on_state)
@@ -57,19 +61,34 @@ class AxisNode(LockstepNode):
         return f"axis_{self.axis}"
 
     def on_state(self, msg: Any) -> None:
-        k, position = contract.read_state(msg, self.experiment.period_ns)
-        if self.inputs.put("state", k, position[self.index]):
+        decoded = self.take(contract.STATE, msg,
+                            lambda m: contract.read_state(m, self.experiment.period_ns))
+        if decoded is None:
+            return
+        k, position = decoded
+        if self.placed(contract.STATE, self.inputs.put("state", k, position[self.index]), k):
             self.compute()
 
     def on_ref(self, msg: Any) -> None:
-        first, refs = contract.read_reference(msg, self.experiment.period_ns)
+        decoded = self.take(contract.REFERENCE, msg,
+                            lambda m: contract.read_reference(m, self.experiment.period_ns))
+        if decoded is None:
+            return
+        first, refs = decoded
         for j, ref in enumerate(refs):
-            self.inputs.put("reference", first + j, ref.axis(self.index))
+            if not self.placed(contract.REFERENCE, self.inputs.put(
+                    "reference", first + j, ref.axis(self.index)), first + j):
+                return
         self.compute()
 
     def on_comp(self, msg: Any) -> None:
-        k, _, cx, cy = contract.read_compensation(msg, self.experiment.period_ns)
-        if self.inputs.put("compensation", k + self.delay, cy if self.index else cx):
+        decoded = self.take(contract.COMPENSATION, msg, lambda m: contract.read_compensation(
+            m, self.experiment.period_ns))
+        if decoded is None:
+            return
+        k, _, cx, cy = decoded
+        if self.placed(contract.COMPENSATION, self.inputs.put(
+                "compensation", k + self.delay, cy if self.index else cx), k):
             self.compute()
 
     def compute(self) -> None:

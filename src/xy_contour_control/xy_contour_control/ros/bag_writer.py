@@ -21,6 +21,8 @@ from xy_interfaces_py.errors import BagError
 
 #: The key of the run's params file in the bag's ``metadata.yaml`` custom data.
 CONFIG_KEY = "xy_contour.config"
+#: The key of the run's identity (``graph.run_id``) in the custom data.
+RUN_ID_KEY = "xy_contour.run_id"
 _INFINITE = (9223372036, 854775807)
 
 
@@ -92,7 +94,7 @@ class BagWriter:
     """Write recorded messages to a new rosbag2 bag directory ``path`` (must not exist)."""
 
     def __init__(self, path: str | Path, qos_depth: Mapping[str, int],
-                 config_yaml: str = "") -> None:
+                 config_yaml: str = "", run_id: str = "") -> None:
         from rosbags.rosbag2 import StoragePlugin, Writer
         from rosbags.typesys import Stores, get_typestore
 
@@ -119,6 +121,7 @@ class BagWriter:
         self._writer = RecorderWriter(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         if config_yaml:
             self._writer.set_custom_data(CONFIG_KEY, config_yaml)
+        self._writer.set_custom_data(RUN_ID_KEY, run_id)
         try:
             self._writer.open()
         except OSError as exc:

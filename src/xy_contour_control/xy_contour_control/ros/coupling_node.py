@@ -25,20 +25,33 @@ class CouplingNode(LockstepNode):
         super().__init__("coupling_node", loader=load_experiment_values, **kwargs)
         self.law = coupling_law(self.config)
         self.pub = self.publisher(contract.COMPENSATION)
-        self.msg = messages.trajectory(contract.COMPENSATION_NAMES, points=1)
-        self.inputs = StepJoin(("reference", "state"))
+        self.msg = messages.trajectory(contract.COMPENSATION_NAMES, points=1,
+                                       run_id=self.run_id)
+        # the plant may be up to d steps ahead of this node (the axes use k - d)
+        self.inputs = StepJoin(("reference", "state"), ahead={
+            "reference": None, "state": self.experiment.coupling_delay_steps})
         self.subscribe(contract.REFERENCE, self.on_ref)
         self.subscribe(contract.STATE, self.on_state)
 
     def on_ref(self, msg: Any) -> None:
-        first, refs = contract.read_reference(msg, self.experiment.period_ns)
+        decoded = self.take(contract.REFERENCE, msg,
+                            lambda m: contract.read_reference(m, self.experiment.period_ns))
+        if decoded is None:
+            return
+        first, refs = decoded
         for i, ref in enumerate(refs):
-            self.inputs.put("reference", first + i, ref)
+            if not self.placed(contract.REFERENCE, self.inputs.put("reference", first + i,
+                                                                    ref), first + i):
+                return
         self.compute()
 
     def on_state(self, msg: Any) -> None:
-        k, position = contract.read_state(msg, self.experiment.period_ns)
-        if self.inputs.put("state", k, position):
+        decoded = self.take(contract.STATE, msg,
+                            lambda m: contract.read_state(m, self.experiment.period_ns))
+        if decoded is None:
+            return
+        k, position = decoded
+        if self.placed(contract.STATE, self.inputs.put("state", k, position), k):
             self.compute()
 
     def compute(self) -> None:

@@ -2,14 +2,16 @@
 
 Both take the nodes from :data:`xy_interfaces_py.topology.GRAPH`, run in lockstep over topics
 with sim time, record a bag and return its path. Every ROS process runs with
-``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` and the domain id given (a fresh one per run by
-default), so that DDS stays on loopback and parallel runs never meet.
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` on a domain nobody on this machine uses
+(:mod:`xy_interfaces_py.domains`: the one given is refused if it is in use, else a free one is
+picked and locked for the run), so that DDS stays on loopback and runs never meet. Every run
+gets an identity (``graph.run_id``, drawn here unless given), which every node of the run
+checks on every message.
 """
 
 from __future__ import annotations
 
 import os
-import random
 import shutil
 import signal
 import subprocess
@@ -17,20 +19,34 @@ import sys
 import tempfile
 import threading
 import time
+import uuid
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from xy_interfaces_py.config import ExperimentConfig
+from xy_interfaces_py.config import GRAPH_PARAMETERS, ExperimentConfig
+from xy_interfaces_py.domains import DomainLease, lease
 from xy_interfaces_py.errors import InputError, Interrupted, SafetyTrip
 from xy_interfaces_py.parameters import dump_params_file
 from xy_interfaces_py.ros.environment import ros_environment
 from xy_interfaces_py.topology import GRAPH, RECORDER, GraphNode
 
 
-def pick_domain_id() -> int:
-    """A domain id for one run (1-100; LOCALHOST discovery keeps it on this machine)."""
-    return random.SystemRandom().randint(1, 100)
+def new_run_id() -> str:
+    """A fresh run identity: ``r`` and 12 hex digits (a letter first: YAML reads every
+    spelling as text)."""
+    return "r" + uuid.uuid4().hex[:12]
+
+
+def graph_values(given: Mapping[str, object] | None = None) -> dict[str, object]:
+    """The ``graph.*`` values of a run: ``given`` checked, and a fresh ``graph.run_id`` unless
+    given."""
+    values = dict(given or {})
+    resolved = GRAPH_PARAMETERS.resolve(values)
+    checked = {name: resolved[name] for name in values}
+    if not checked.get("graph.run_id"):
+        checked["graph.run_id"] = new_run_id()
+    return checked
 
 
 def executable(package: str, name: str) -> Path:
@@ -78,20 +94,22 @@ def _node_classes() -> dict[str, Callable[..., Any]]:
 
 
 def run_single_process(config: ExperimentConfig, bag: str | Path,
-                       domain_id: int | None = None, recorder_progress: bool = True) -> Path:
-    """Every node in this process, on one EventsExecutor, in a context of its own."""
+                       domain_id: int | None = None, recorder_progress: bool = True,
+                       graph: Mapping[str, object] | None = None) -> Path:
+    """Every node in this process, on one EventsExecutor, in a context of its own; ``graph``:
+    ``graph.*`` values for every node (:func:`graph_values`)."""
     import rclpy
     from rclpy.parameter import Parameter
     from rclpy.signals import SignalHandlerOptions
 
     from xy_interfaces_py.ros.runtime import StopFlag, spin_nodes
 
-    env = ros_environment(domain_id if domain_id is not None else pick_domain_id())
-    os.environ.update(env)
+    domain = lease(domain_id)
+    os.environ.update(ros_environment(domain.domain))
     classes = _node_classes()
     context = rclpy.Context()
     rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)
-    overrides = parameter_overrides(config.values)
+    overrides = parameter_overrides({**config.values, **graph_values(graph)})
     nodes: list[Any] = []
     stop: Callable[[], bool] = StopFlag() if _main_thread() else (lambda: False)
     try:
@@ -116,6 +134,7 @@ def run_single_process(config: ExperimentConfig, bag: str | Path,
         rclpy.try_shutdown(context=context)
         if isinstance(stop, StopFlag):
             stop.restore()
+        domain.release()
     return Path(bag)
 
 
@@ -133,12 +152,15 @@ def command_line(spec: GraphNode, params: Path, bag: str | Path) -> list[str]:
 
 
 def run_multi_process(config: ExperimentConfig, bag: str | Path, domain_id: int | None = None,
-                      timeout_s: float = 3600.0) -> Path:
-    """One process per node, each started the way ``ros2 run`` would start it."""
-    env = ros_environment(domain_id if domain_id is not None else pick_domain_id())
+                      timeout_s: float = 3600.0, graph: Mapping[str, object] | None = None
+                      ) -> Path:
+    """One process per node, each started the way ``ros2 run`` would start it, with the
+    run's params file (the experiment and ``graph``'s values)."""
+    domain: DomainLease = lease(domain_id)
+    env = ros_environment(domain.domain)
     workdir = Path(tempfile.mkdtemp(prefix="xyc_graph_"))
     params = workdir / "experiment.yaml"
-    params.write_text(dump_params_file(config.values))
+    params.write_text(dump_params_file({**config.values, **graph_values(graph)}))
     procs: list[tuple[str, subprocess.Popen[bytes]]] = []
 
     def terminate(signum: int, frame: Any) -> None:
@@ -169,6 +191,7 @@ def run_multi_process(config: ExperimentConfig, bag: str | Path, domain_id: int 
     finally:
         _stop(procs, signal.SIGKILL)
         shutil.rmtree(workdir, ignore_errors=True)
+        domain.release()
         if previous is not None:
             signal.signal(signal.SIGTERM, previous)
     return Path(bag)

@@ -21,9 +21,10 @@ from typing import Any
 from rclpy.serialization import serialize_message
 
 from xy_interfaces_py import contract
+from xy_interfaces_py.errors import MessageError
 from xy_interfaces_py.parameters import ParamSpec, dump_params_file
 from xy_interfaces_py.ros import messages
-from xy_interfaces_py.ros.runtime import LockstepNode, console_main
+from xy_interfaces_py.ros.runtime import SINGLE_WRITER, LockstepNode, console_main
 from xy_interfaces_py.topology import RECORDER
 
 from ..core.experiment import load_experiment_values
@@ -41,7 +42,7 @@ class RecorderNode(LockstepNode):
                          **kwargs)
         path = bag_path or str(self.local["bag.path"]) or time.strftime("xyc_%Y%m%d_%H%M%S")
         depths = {t: messages.qos_for(t).depth for t in contract.RECORDED_TOPICS}
-        self.bag = BagWriter(path, depths, dump_params_file(self.config.values))
+        self.bag = BagWriter(path, depths, dump_params_file(self.config.values), self.run_id)
         self.show_progress = progress
         steps = self.experiment.steps
         self.last_step = {t: -1 for t in (*contract.PER_STEP_TOPICS, contract.REFERENCE)}
@@ -49,7 +50,7 @@ class RecorderNode(LockstepNode):
         self.final_step[contract.REFERENCE] = contract.last_reference_stamp(steps)
         self.run_end_seen = False
         self.ack_pub = self.publisher(contract.RECORDER_ACK)
-        self.ack_msg = messages.clock()
+        self.ack_msg = messages.ack(self.run_id)
         self.done_pub = self.publisher(contract.RECORDER_DONE)
         self._acked = -1
         self._started_at = 0.0
@@ -62,12 +63,33 @@ class RecorderNode(LockstepNode):
         return lambda data: self.on_message(topic, data)
 
     def on_message(self, topic: str, data: bytes) -> None:
+        """Record a message of this run (another run's ends this one, see
+        :meth:`~LockstepNode.take`). A message of the run is recorded as it came, unusable
+        ones too (the scorer rejects them as the nodes did), except one stamped before 0,
+        which MCAP cannot hold: rejected here."""
         if self.bag.closed:
             return
         if topic == contract.CONFIG:
-            self.bag.write(topic, 0, data)
+            if self.config_run(data) == self.run_id:
+                self.bag.write(topic, 0, data)
             return
-        log_time = contract.stamp_ns(data)
+        if topic != contract.CLOCK:
+            run = contract.frame_id_of(data)
+            if run is None:
+                self.reject(topic, "too short to hold a header")
+                return
+            if run != self.run_id:
+                if topic in SINGLE_WRITER:
+                    self.foreign(topic, run)
+                return  # another run's end marker is not this run's
+        try:
+            log_time = contract.stamp_ns(data)
+        except MessageError as exc:
+            self.reject(topic, str(exc))
+            return
+        if log_time < 0:
+            self.reject(topic, f"stamp {log_time} ns is before step 0")
+            return
         self.bag.write(topic, log_time, data)
         if topic == contract.RUN_END:
             self.run_end_seen = True
@@ -81,6 +103,17 @@ class RecorderNode(LockstepNode):
             if self.run_end_seen:
                 self.maybe_close()
 
+    @staticmethod
+    def config_run(data: bytes) -> str | None:
+        """The run id of a serialized ``/xy/config`` (its text's first line)."""
+        from rclpy.serialization import deserialize_message
+
+        try:
+            return contract.read_tagged(deserialize_message(data, messages.message_type(
+                contract.CONFIG)))[0]
+        except Exception:  # noqa: BLE001 - undecodable bytes belong to no run
+            return None
+
     def on_state_step(self, step: int) -> None:
         if step == 0:
             self._started_at = time.monotonic()
@@ -88,8 +121,8 @@ class RecorderNode(LockstepNode):
         steps = self.experiment.steps
         if step - self._acked >= ACK_EVERY:
             self._acked = step
-            self.ack_pub.publish(contract.write_clock(self.ack_msg, step,
-                                                      self.experiment.period_ns))
+            self.ack_pub.publish(contract.write_ack(self.ack_msg, step,
+                                                    self.experiment.period_ns))
         if self.show_progress and step + 1 >= self._next_report:
             rate = (step + 1) / max(time.monotonic() - self._started_at, 1e-9)
             print(f"recorder: {step + 1}/{steps} steps, {rate:,.0f} steps/s",
@@ -112,7 +145,7 @@ class RecorderNode(LockstepNode):
         if self.bag.closed:
             return
         self.bag.close()
-        self.done_pub.publish(messages.text(str(self.bag.path)))
+        self.done_pub.publish(messages.text(str(self.bag.path), self.run_id))
         self.finished = True
 
     def on_stop(self) -> None:
@@ -120,8 +153,8 @@ class RecorderNode(LockstepNode):
             if not self.run_end_seen:
                 step = max(self.last_step.values())
                 data = serialize_message(messages.run_end(
-                    step, self.experiment.period_ns, contract.RUN_ABORTED,
-                    "recorder stopped by a signal", self.experiment.steps))
+                    max(step, 0), self.experiment.period_ns, contract.RUN_ABORTED,
+                    "recorder stopped by a signal", self.experiment.steps, self.run_id))
                 self.bag.write(contract.RUN_END, contract.stamp_ns(data), data)
             self.close()
         super().on_stop()

@@ -1,7 +1,8 @@
 """``trajectory_node``: streams the reference ``/xy/reference`` in windows of
 ``REFERENCE_POINTS`` steps, up to ``graph.lookahead_steps`` ahead of the plant (it follows
-``/clock``), so that it stays off the critical path. The reference is sampled block by block
-exactly as the offline simulator does.
+``/xy/state``, which carries the run's identity where ``/clock`` cannot), so that it stays
+off the critical path. The reference is sampled block by block exactly as the offline
+simulator does.
 
 Run: ``ros2 run xy_contour_control trajectory_node --ros-args --params-file experiment.yaml``
 """
@@ -25,16 +26,26 @@ class TrajectoryNode(LockstepNode):
         super().__init__("trajectory_node", loader=load_experiment_values, **kwargs)
         self.trajectory = trajectory(self.config)
         self.pub = self.publisher(contract.REFERENCE)
-        self.msg = messages.trajectory(contract.AXES)
+        self.msg = messages.trajectory(contract.AXES, run_id=self.run_id)
         self.new_point = partial(messages.trajectory_point, period_ns=self.experiment.period_ns)
-        self.subscribe(contract.CLOCK, self.on_clock)
+        self.subscribe(contract.STATE, self.on_state)
         self.next_k = 0
         self._chunk_start = -1
         self._chunk: list[Reference] = []
+
+    def before_ready(self) -> None:
         self.publish_until(self.graph.lookahead_steps - 1)
 
-    def on_clock(self, msg: Any) -> None:
-        k = contract.read_clock(msg, self.experiment.period_ns)
+    def on_state(self, msg: Any) -> None:
+        """The plant is at step k: stream the reference ``graph.lookahead_steps`` ahead."""
+        decoded = self.take(contract.STATE, msg,
+                            lambda m: contract.read_state(m, self.experiment.period_ns))
+        if decoded is None or not self.announced:
+            return
+        k = decoded[0]
+        if k < self.progress:
+            self.reject(contract.STATE, f"a step already seen (step {k})")
+            return
         self.progress = k + 1
         self.publish_until(k + self.graph.lookahead_steps)
 

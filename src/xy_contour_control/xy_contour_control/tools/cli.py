@@ -85,6 +85,12 @@ def _add_experiment_options(parser: argparse.ArgumentParser) -> None:
                         help="override one parameter (dotted name), may repeat")
 
 
+def _graph_set(args: argparse.Namespace) -> dict[str, object]:
+    """The ``--set graph.NAME=VALUE`` items (node parameters of a graph run; the experiment's
+    loader checks them, :func:`_config_from`)."""
+    return {k: v for k, v in _parse_set(args.set).items() if k.startswith("graph.")}
+
+
 def _config_from(args: argparse.Namespace, gate: bool = True,
                  **fixed: object) -> ExperimentConfig:
     overrides = _parse_set(args.set)
@@ -177,7 +183,7 @@ def _first_difference(a: Mapping[str, Any], b: Mapping[str, Any]) -> str | None:
 
 
 def cmd_graph(args: argparse.Namespace) -> int:
-    from ..ros.graph import run_multi_process, run_single_process
+    from ..ros.graph import graph_values, run_multi_process, run_single_process
     from .rebuild import trace_from_bag
 
     _check_writable(args.json)
@@ -191,10 +197,11 @@ def cmd_graph(args: argparse.Namespace) -> int:
     print(f"graph: {_label(config)} {config.experiment.trajectory}, {steps} steps, {mode}, "
           f"bag {bag}", file=sys.stderr)
     started = time.perf_counter()
+    graph = graph_values(_graph_set(args))
     if args.single_process:
-        run_single_process(config, bag, args.domain_id)
+        run_single_process(config, bag, args.domain_id, graph=graph)
     else:
-        run_multi_process(config, bag, args.domain_id)
+        run_multi_process(config, bag, args.domain_id, graph=graph)
     wall = time.perf_counter() - started
     print(f"graph: {steps} steps in {wall:.1f} s ({steps / wall:,.0f} steps/s with start-up)",
           file=sys.stderr)
@@ -302,7 +309,14 @@ def cmd_ceam(args: argparse.Namespace) -> int:
 def cmd_config(args: argparse.Namespace) -> int:
     custom = args.config or args.set or any(getattr(args, o) is not None for o in
                                             ("controller", "case", "trajectory", "duration"))
-    values = dict(_config_from(args).values) if custom else PARAMETERS.defaults()
+    values: dict[str, object] = dict(_config_from(args).values) if custom else dict(
+        PARAMETERS.defaults())
+    graph = _graph_set(args)
+    if graph:  # the nodes' own parameters, checked, in the same file
+        from xy_interfaces_py.config import GRAPH_PARAMETERS
+
+        resolved = GRAPH_PARAMETERS.resolve(graph)
+        values.update({name: resolved[name] for name in graph})
     text = dump_params_file(values, PARAMETERS)
     if args.output:
         _check_writable(args.output)
@@ -599,7 +613,9 @@ def build_parser() -> argparse.ArgumentParser:
     graph.add_argument("--single-process", action="store_true",
                        help="every node in this process on one executor")
     graph.add_argument("--domain-id", type=int, metavar="N",
-                       help="ROS_DOMAIN_ID (default: a fresh one per run)")
+                       help="ROS_DOMAIN_ID (refused if in use; default: a free one, locked "
+                       "for the run); --set graph.NAME=VALUE sets the nodes' parameters "
+                       "(graph.timeout_s, graph.startup_timeout_s, graph.run_id, ...)")
     graph.add_argument("--compare-offline", action="store_true",
                        help="also run xyc sim and check the bag's trace equals it exactly")
     graph.set_defaults(func=cmd_graph)

@@ -2,7 +2,10 @@
 
 The configuration comes from the bag's ``/xy/config`` message; every column is read with the
 ``read_*`` function of its topic (:mod:`xy_interfaces_py.contract`), so the wire layout is
-written in one place only.
+written in one place only. The bag is read as the nodes read the wire: only messages of the
+run (``header.frame_id`` = the run id on the config's first line, where it has one), the
+first message of each step, and a message no node could use (off the step grid, before step
+0, wrong field lengths) is rejected and counted (:attr:`BagTrace.rejected`), not fatal.
 """
 
 from __future__ import annotations
@@ -17,12 +20,29 @@ from numpy.typing import NDArray
 
 from xy_interfaces_py import contract
 from xy_interfaces_py.config import ExperimentConfig
-from xy_interfaces_py.errors import BagError
+from xy_interfaces_py.errors import BagError, MessageError
 from xy_interfaces_py.parameters import flatten
 
 from ..core.experiment import load_experiment
 from ..core.trace import Trace, derive_trace
 from .bag_reader import Recorded, read_bag
+
+
+def run_id_of(recorded: Recorded) -> str | None:
+    """The run's identity from its ``/xy/config`` message (None: a bag from before runs had
+    identities, whose messages all count)."""
+    messages = recorded.messages.get(contract.CONFIG)
+    return contract.read_tagged(messages[0])[0] if messages else None
+
+
+def of_run(msg: Any, run: str | None) -> bool:
+    """Whether a decoded message belongs to the run ``run`` (any, if None)."""
+    if run is None:
+        return True
+    try:
+        return contract.run_of(msg) == run
+    except AttributeError:
+        return True  # /clock carries no identity
 
 
 def config_from_bag(recorded: Recorded) -> ExperimentConfig:
@@ -58,24 +78,39 @@ def _split(decoded: tuple[Any, ...]) -> tuple[int, tuple[Any, ...]]:
     return decoded[0], decoded[1:]
 
 
-def per_step(recorded: Recorded, topic: str, steps: int, period_ns: int) -> list[Any]:
-    """The decoded values of ``topic`` by step (the first per step wins; None where
-    missing)."""
+def per_step(recorded: Recorded, topic: str, steps: int, period_ns: int,
+             run: str | None = None, rejected: dict[str, int] | None = None) -> list[Any]:
+    """The decoded values of ``topic`` by step (the first of the run ``run`` per step wins;
+    None where missing); unusable messages are counted in ``rejected``."""
     read = _readers(period_ns)[topic]
     out: list[Any] = [None] * steps
     for msg in recorded.messages.get(topic, []):
-        k, value = read(msg)
+        if not of_run(msg, run):
+            continue
+        try:
+            k, value = read(msg)
+        except (MessageError, AttributeError, TypeError, IndexError):
+            if rejected is not None:
+                rejected[topic] = rejected.get(topic, 0) + 1
+            continue
         if 0 <= k < steps and out[k] is None:
             out[k] = value
     return out
 
 
-def reference_steps(recorded: Recorded, steps: int, period_ns: int
-                    ) -> list[contract.Reference | None]:
+def reference_steps(recorded: Recorded, steps: int, period_ns: int, run: str | None = None,
+                    rejected: dict[str, int] | None = None) -> list[contract.Reference | None]:
     """The reference of every step, from the windowed reference messages."""
     out: list[contract.Reference | None] = [None] * steps
     for msg in recorded.messages.get(contract.REFERENCE, []):
-        first, refs = contract.read_reference(msg, period_ns)
+        if not of_run(msg, run):
+            continue
+        try:
+            first, refs = contract.read_reference(msg, period_ns)
+        except (MessageError, AttributeError, TypeError, IndexError):
+            if rejected is not None:
+                rejected[contract.REFERENCE] = rejected.get(contract.REFERENCE, 0) + 1
+            continue
         for i, ref in enumerate(refs):
             if 0 <= first + i < steps and out[first + i] is None:
                 out[first + i] = ref
@@ -97,6 +132,8 @@ class BagTrace:
     trace: Trace
     steps_expected: int
     missing_topics: list[str]
+    #: Messages of the run no node could use, by topic (not part of the trace).
+    rejected: dict[str, int]
 
 
 #: The topics a trace cannot be scored without.
@@ -108,8 +145,11 @@ def rebuild(recorded: Recorded) -> BagTrace:
     from step 0 on; columns of topics that are missing are NaN (and named)."""
     config = config_from_bag(recorded)
     n_all, period_ns = config.experiment.steps, config.experiment.period_ns
-    ref = reference_steps(recorded, n_all, period_ns)
-    topics = {t: per_step(recorded, t, n_all, period_ns) for t in contract.PER_STEP_TOPICS}
+    run = run_id_of(recorded)
+    rejected: dict[str, int] = {}
+    ref = reference_steps(recorded, n_all, period_ns, run, rejected)
+    topics = {t: per_step(recorded, t, n_all, period_ns, run, rejected)
+              for t in contract.PER_STEP_TOPICS}
     n = min(contiguous(ref), contiguous(topics[contract.STATE]))
     missing = [t for t in (*contract.PER_STEP_TOPICS, contract.RUN_END, contract.CONFIG)
                if not recorded.messages.get(t)]
@@ -146,7 +186,8 @@ def rebuild(recorded: Recorded) -> BagTrace:
             values[:min(d, n)] = 0.0
             raw[f"comp_{axis}_{part}"] = values
     raw["eps_est"] = col(comp, _item(0))
-    return BagTrace(Trace(config=config, data=derive_trace(config, raw)), n_all, missing)
+    return BagTrace(Trace(config=config, data=derive_trace(config, raw)), n_all, missing,
+                    rejected)
 
 
 def _item(*index: int) -> Callable[[Any], float]:

@@ -23,12 +23,12 @@ import numpy as np
 
 from xy_interfaces_py import contract
 from xy_interfaces_py.config import CouplingGains
-from xy_interfaces_py.errors import BagError
+from xy_interfaces_py.errors import BagError, MessageError
 
 from ..core.coupling import CouplingLaw
 from ..core.trace import Trace
 from .bag_reader import Recorded, read_bag
-from .rebuild import BagTrace, rebuild
+from .rebuild import BagTrace, of_run, rebuild, run_id_of
 
 INCOMPLETE_EXIT = 6
 #: Signals that must be finite for a step to be scored.
@@ -46,9 +46,15 @@ class Scored:
 
 
 def run_end_of(recorded: Recorded) -> contract.RunEnd | None:
-    """The run-end marker, if the bag holds one."""
-    markers = recorded.messages.get(contract.RUN_END)
-    return contract.read_run_end(markers[0]) if markers else None
+    """The run's run-end marker, if the bag holds a readable one."""
+    run = run_id_of(recorded)
+    for marker in recorded.messages.get(contract.RUN_END, []):
+        if of_run(marker, run):
+            try:
+                return contract.read_run_end(marker)
+            except (MessageError, AttributeError, TypeError, IndexError):
+                continue
+    return None
 
 
 def score_bag(path: str | Path, window: tuple[float, float] | None = None) -> Scored:
@@ -101,6 +107,10 @@ def score_bag(path: str | Path, window: tuple[float, float] | None = None) -> Sc
             status = "truncated"
     if n < expected:
         reasons.append(f"{n} of {expected} steps scored")
+    if rebuilt.rejected:
+        reasons.append(f"{sum(rebuilt.rejected.values())} unusable message(s) ignored ("
+                       + ", ".join(f"{t}: {c}" for t, c in sorted(rebuilt.rejected.items()))
+                       + ")")
     t_last = float(data["t"][-1])
     if window is None:
         experiment = trace.config.experiment

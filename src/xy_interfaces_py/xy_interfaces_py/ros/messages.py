@@ -22,7 +22,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
+from std_msgs.msg import Header, String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
 from .. import contract
@@ -43,6 +43,7 @@ MESSAGE_TYPES: dict[str, Any] = {
     contract.JOINT_TRAJECTORY: JointTrajectory,
     contract.DIAGNOSTIC_ARRAY: DiagnosticArray,
     contract.STRING: String,
+    contract.HEADER: Header,
 }
 _TOPIC_TYPES = {**contract.RECORDED_TOPICS, **contract.CONTROL_TOPICS}
 
@@ -60,16 +61,20 @@ def clock() -> Clock:
     return Clock()
 
 
-def joint_state(names: Sequence[str]) -> JointState:
-    """A JointState with fixed names (state, truth and command messages)."""
+def joint_state(names: Sequence[str], run_id: str = "") -> JointState:
+    """A JointState of the run ``run_id`` with fixed names (state, truth and command
+    messages)."""
     msg = JointState()
+    msg.header.frame_id = run_id
     msg.name = list(names)
     return msg
 
 
-def trajectory(names: Sequence[str], points: int = 0) -> JointTrajectory:
-    """A JointTrajectory with fixed joint names and ``points`` points."""
+def trajectory(names: Sequence[str], points: int = 0, run_id: str = "") -> JointTrajectory:
+    """A JointTrajectory of the run ``run_id`` with fixed joint names and ``points``
+    points."""
     msg = JointTrajectory()
+    msg.header.frame_id = run_id
     msg.joint_names = list(names)
     for i in range(points):
         msg.points.append(trajectory_point(i, 0))
@@ -83,16 +88,28 @@ def trajectory_point(index: int, period_ns: int) -> JointTrajectoryPoint:
                                                          nanosec=offset % 1_000_000_000))
 
 
-def run_end(step: int, period_ns: int, status: str, reason: str, steps: int) -> DiagnosticArray:
-    """The run-end marker (:func:`xy_interfaces_py.contract.write_run_end`)."""
+def ack(run_id: str = "") -> Header:
+    """The recorder's acknowledgement (:func:`xy_interfaces_py.contract.write_ack`)."""
+    return Header(frame_id=run_id)
+
+
+def run_end(step: int, period_ns: int, status: str, reason: str, steps: int,
+            run_id: str = "") -> DiagnosticArray:
+    """The run-end marker of the run ``run_id``
+    (:func:`xy_interfaces_py.contract.write_run_end`)."""
     def new_status(complete: bool) -> DiagnosticStatus:
         return DiagnosticStatus(level=DiagnosticStatus.OK if complete else
                                 DiagnosticStatus.ERROR)
 
-    return contract.write_run_end(DiagnosticArray(), step, period_ns,
-                                  contract.RunEnd(status, reason, steps), new_status, KeyValue)
+    msg = DiagnosticArray()
+    msg.header.frame_id = run_id
+    return contract.write_run_end(msg, step, period_ns, contract.RunEnd(status, reason, steps),
+                                  new_status, KeyValue)
 
 
-def text(value: str) -> String:
-    """A ``std_msgs/String`` of the contract (config, ready, done)."""
-    return contract.write_text(String(), value)
+def text(value: str, run_id: str | None = None) -> String:
+    """A ``std_msgs/String`` of the contract (config, ready, done), tagged with the run
+    ``run_id`` (:func:`xy_interfaces_py.contract.write_tagged`) unless None."""
+    if run_id is None:
+        return contract.write_text(String(), value)
+    return contract.write_tagged(String(), run_id, value)

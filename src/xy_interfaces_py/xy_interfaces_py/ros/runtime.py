@@ -8,7 +8,17 @@
   subscriptions has a publisher; the plant starts stepping when every expected node did. It
   polls on the steady clock: with ``use_sim_time`` a timer would not fire before ``/clock``;
 * the watchdog: once stepping, a node whose progress stalls for ``graph.timeout_s`` of steady
-  time trips (peers died, sim time stopped) and ends the run as aborted;
+  time trips (peers died, sim time stopped) and ends the run as aborted; before the first
+  step, ``graph.startup_timeout_s`` from the node's start does the same, naming who is
+  missing;
+* integrity (see :meth:`LockstepNode.take`): a message of another run (its
+  ``header.frame_id`` is not ``graph.run_id``) ends the run: before stepping as "the domain is
+  in use by another run", once stepping as a foreign writer; a message this run's protocol
+  cannot use (unreadable, a step already used, a second one for a step, a stamp too far
+  ahead) is rejected, counted and logged, never used, and ends the run past
+  ``graph.max_rejected``; at the handshake, a second writer on a data topic the node reads or
+  writes (graph introspection) makes it refuse to start; a QoS mismatch with a peer
+  (rclpy's incompatible-QoS events) ends the run;
 * the end: a node is finished when the run ended and the recorder closed the bag (or, without a
   recorder, a short grace time after the run end), so that its last messages reach the bag.
 
@@ -26,6 +36,7 @@ from typing import Any
 
 import rclpy
 from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -33,7 +44,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from .. import contract
 from ..config import GRAPH_PARAMETERS, ExperimentConfig, GraphParams, build, load_config
-from ..errors import SafetyTrip, XycError
+from ..errors import MessageError, SafetyTrip, XycError
 from ..parameters import ParamSpec
 from . import messages
 from .environment import ensure_ros_environment
@@ -42,6 +53,8 @@ from .rclpy_adapter import share_time_source
 
 GRACE_S = 0.5
 TICK_S = 0.02
+#: The topics with exactly one writer in a run (the topology's).
+SINGLE_WRITER = (*contract.PER_STEP_TOPICS, contract.REFERENCE)
 
 #: Builds the typed configuration from the declared raw values (checks everything).
 Loader = Callable[[Mapping[str, object]], ExperimentConfig]
@@ -74,8 +87,12 @@ class LockstepNode(Node):
         self.experiment = self.config.experiment
         self.graph = build(GraphParams, local, "graph.")
         self.local = {spec.name: local[spec.name] for spec in extra}
+        self.run_id = self.graph.run_id
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.progress = 0
+        self.rejected: dict[str, int] = {}
+        self._born = time.monotonic()
+        self._outputs: list[str] = []
         self.finished = False
         self.failure: str | None = None
         self.run_status: str | None = None
@@ -99,18 +116,98 @@ class LockstepNode(Node):
                   watched: bool = True) -> Any:
         """Subscribe to a topic of the contract with its type and QoS; ``watched``: the
         handshake waits for a publisher of it."""
+        events = SubscriptionEventCallbacks(
+            incompatible_qos=lambda info: self._incompatible(topic, info))
         sub = self.create_subscription(messages.message_type(topic), topic, callback,
-                                       messages.qos_for(topic), raw=raw)
+                                       messages.qos_for(topic), raw=raw,
+                                       event_callbacks=events)
         return self.watch(sub) if watched else sub
 
     def publisher(self, topic: str) -> Any:
         """A publisher of a topic of the contract with its type and QoS."""
+        if topic in SINGLE_WRITER:
+            self._outputs.append(topic)
+        events = PublisherEventCallbacks(
+            incompatible_qos=lambda info: self._incompatible(topic, info))
         return self.create_publisher(messages.message_type(topic), topic,
-                                     messages.qos_for(topic))
+                                     messages.qos_for(topic), event_callbacks=events)
 
     def handshake_done(self) -> bool:
         """Whether this node may announce itself: every watched input has a publisher."""
         return all(sub.get_publisher_count() > 0 for sub in self._inputs)
+
+    @property
+    def announced(self) -> bool:
+        """Whether this node passed its handshake and announced itself on ``/xy/ready``."""
+        return self._ready_sent
+
+    def before_ready(self) -> None:
+        """Called once the handshake passed, just before the node announces itself (a node
+        that publishes before the first step does it here, never earlier: a node that
+        refuses to start must not have sent anything)."""
+
+    def missing(self) -> str:
+        """What this node still waits for (the start-up deadline's message)."""
+        absent = [sub.topic_name for sub in self._inputs if sub.get_publisher_count() == 0]
+        if absent:
+            return "no writer on " + ", ".join(absent)
+        return "the run's first step never came"
+
+    def writers(self, topic: str) -> str:
+        """The nodes that publish ``topic`` (graph introspection), for a fault's message."""
+        try:
+            infos = self.get_publishers_info_by_topic(topic)
+        except Exception:  # noqa: BLE001 - introspection is best effort in a fault message
+            return "unknown"
+        names = sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos)
+        return ", ".join(names) or "none"
+
+    def take(self, topic: str, msg: Any, read: Callable[[Any], Any]) -> Any:
+        """``read(msg)`` if the message is of this run and readable, else None (rejected,
+        counted; see the module docstring)."""
+        try:
+            run = contract.run_of(msg)
+        except AttributeError:
+            run = self.run_id  # /clock carries no identity
+        if run != self.run_id:
+            if topic in SINGLE_WRITER:
+                self.foreign(topic, run)
+            return None  # another run's control message (ack, ready, end) is not ours
+        try:
+            return read(msg)
+        except MessageError as exc:
+            self.reject(topic, str(exc))
+            return None
+
+    def placed(self, topic: str, verdict: str | None, step: int) -> bool:
+        """Whether a StepJoin took the value (else reject it with the verdict)."""
+        if verdict is None:
+            return True
+        self.reject(topic, f"{verdict} (step {step})")
+        return False
+
+    def foreign(self, topic: str, run: str) -> None:
+        """A message of another run arrived: end this run, naming it."""
+        if self.run_status is not None:
+            return
+        domain = self.context.get_domain_id()
+        if not self.started():
+            self.abort(f"{self.get_name()}: ROS_DOMAIN_ID {domain} is in use by another run "
+                       f"(a message of run '{run}' on {topic}, writers {self.writers(topic)}); "
+                       f"this run ('{self.run_id}') refuses to start")
+        else:
+            self.abort(f"{self.get_name()}: foreign writer on {topic}: a message of run "
+                       f"'{run}', not '{self.run_id}' (writers {self.writers(topic)})")
+
+    def reject(self, topic: str, reason: str) -> None:
+        """Count a message this node cannot use; past ``graph.max_rejected`` end the run."""
+        count = self.rejected[topic] = self.rejected.get(topic, 0) + 1
+        self.get_logger().warning(f"rejected a message on {topic}: {reason}")
+        total = sum(self.rejected.values())
+        if total > self.graph.max_rejected and self.run_status is None:
+            self.abort(f"{self.get_name()}: {total} message(s) rejected (limit "
+                       f"{self.graph.max_rejected}), the last on {topic} ({count} there): "
+                       f"{reason}")
 
     @property
     def ready_name(self) -> str:
@@ -133,15 +230,17 @@ class LockstepNode(Node):
         """Publish the run-end marker (once)."""
         if self.run_status is not None:
             return
-        self.run_end_pub.publish(messages.run_end(step, self.experiment.period_ns, status,
-                                                  reason, self.experiment.steps))
+        self.run_end_pub.publish(messages.run_end(max(step, 0), self.experiment.period_ns,
+                                                  status, reason, self.experiment.steps,
+                                                  self.run_id))
         self.run_status = status
         self._run_end_at = time.monotonic()
 
     def abort(self, reason: str) -> None:
         """End the run as aborted: the safe action of every trip in the simulation is to stop
         stepping (the plant holds no force: it is not advanced any more)."""
-        self.failure = reason
+        if self.failure is None:
+            self.failure = reason
         self.get_logger().error(reason)
         self.end_run(contract.RUN_ABORTED, reason, self.progress)
 
@@ -150,11 +249,38 @@ class LockstepNode(Node):
         return None if self._run_end_at is None else time.monotonic() - self._run_end_at
 
     # --- internals ------------------------------------------------------------------------
+    def _second_writer(self) -> str | None:
+        """A data topic this node reads or writes that has more writers than the run's."""
+        for sub in self._inputs:
+            if sub.topic_name in SINGLE_WRITER and sub.get_publisher_count() > 1:
+                return sub.topic_name
+        for topic in self._outputs:
+            if self.count_publishers(topic) > 1:
+                return topic
+        return None
+
+    def _incompatible(self, topic: str, info: Any) -> None:
+        self.abort(f"{self.get_name()}: incompatible QoS with a peer on {topic} (policy "
+                   f"{getattr(info, 'last_policy_kind', '?')}, writers "
+                   f"{self.writers(topic)})")
+
     def _tick(self) -> None:
         now = time.monotonic()
-        if not self._ready_sent and self.handshake_done():
-            self._ready_sent = True
-            self.ready_pub.publish(messages.text(self.ready_name))
+        if not self._ready_sent and self.run_status is None and self.handshake_done():
+            second = self._second_writer()
+            if second is not None:
+                domain = self.context.get_domain_id()
+                self.abort(f"{self.get_name()}: ROS_DOMAIN_ID {domain} is in use by another "
+                           f"run ({second} already has writers {self.writers(second)}); this "
+                           f"run refuses to start")
+            else:
+                self._ready_sent = True
+                self.before_ready()
+                self.ready_pub.publish(messages.text(self.ready_name, self.run_id))
+        if (self.run_status is None and not self.started()
+                and now - self._born > self.graph.startup_timeout_s):
+            self.abort(f"{self.get_name()}: the run did not start within "
+                       f"{self.graph.startup_timeout_s:g} s (steady clock): {self.missing()}")
         if self.run_status is None and self.started():
             progress, since = self._last_progress
             if self.progress != progress:
@@ -171,12 +297,17 @@ class LockstepNode(Node):
         self.on_tick()
 
     def _on_run_end(self, msg: Any) -> None:
-        if self.run_status is None:
+        if self.run_status is not None or contract.run_of(msg) != self.run_id:
+            return  # another run's end is not this run's
+        try:
             self.run_status = contract.read_run_end(msg).status
-            self._run_end_at = time.monotonic()
+        except MessageError:
+            self.run_status = contract.RUN_ABORTED
+        self._run_end_at = time.monotonic()
 
     def _on_recorder_done(self, msg: Any) -> None:
-        self.finished = True  # the bag is closed: nothing this node sends can be recorded
+        if contract.read_tagged(msg)[0] == self.run_id:
+            self.finished = True  # the bag is closed: nothing this node sends is recorded
 
 
 def spin_nodes(nodes: Sequence[LockstepNode], stop: Callable[[], bool] = lambda: False) -> None:

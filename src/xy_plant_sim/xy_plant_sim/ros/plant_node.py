@@ -36,15 +36,15 @@ class PlantNode(LockstepNode):
         self.ready: set[str] = set()
         self.running = False
         self.recorder_step = -1
-        self.commands = StepJoin(contract.AXES)
+        # a command for step k comes only after the state of k: exactly the next step
+        self.commands = StepJoin(contract.AXES, ahead={axis: 0 for axis in contract.AXES})
         self.clock_pub = self.publisher(contract.CLOCK)
         self.state_pub = self.publisher(contract.STATE)
         self.truth_pub = self.publisher(contract.TRUTH)
+        self.config_pub = self.publisher(contract.CONFIG)
         self.clock_msg = messages.clock()
-        self.state_msg = messages.joint_state(contract.AXES)
-        self.truth_msg = messages.joint_state(contract.TRUTH_NAMES)
-        self.publisher(contract.CONFIG).publish(messages.text(dump_params_file(
-            self.config.values)))
+        self.state_msg = messages.joint_state(contract.AXES, self.run_id)
+        self.truth_msg = messages.joint_state(contract.TRUTH_NAMES, self.run_id)
         for axis in contract.AXES:
             self.subscribe(contract.COMMAND[axis], self._command_callback(axis))
         self.subscribe(contract.READY, self.on_ready, watched=False)
@@ -53,16 +53,29 @@ class PlantNode(LockstepNode):
     def started(self) -> bool:
         return self.running
 
+    def before_ready(self) -> None:
+        self.config_pub.publish(messages.text(dump_params_file(self.config.values),
+                                              self.run_id))
+
+    def missing(self) -> str:
+        absent = sorted(self.expected - self.ready)
+        if absent:
+            return "never ready: " + ", ".join(absent)
+        return super().missing()
+
     def on_ready(self, msg: Any) -> None:
-        self.ready.add(contract.read_text(msg))
-        self.maybe_start()
+        run, name = contract.read_tagged(msg)
+        if run == self.run_id:
+            self.ready.add(name)
+            self.maybe_start()
 
     def on_tick(self) -> None:
         self.maybe_start()
 
     def maybe_start(self) -> None:
         """Start stepping once every expected node is ready and both commands have writers."""
-        if self.running or not (self.expected <= self.ready and self.handshake_done()):
+        if (self.running or self.run_status is not None or not self.announced
+                or not (self.expected <= self.ready and self.handshake_done())):
             return
         self.running = True
         self.get_logger().info(f"{', '.join(sorted(self.expected))} ready: stepping "
@@ -70,16 +83,24 @@ class PlantNode(LockstepNode):
         self.publish_step()
 
     def on_ack(self, msg: Any) -> None:
-        self.recorder_step = contract.read_clock(msg, self.experiment.period_ns)
-        self.advance()
+        step = self.take(contract.RECORDER_ACK, msg,
+                         lambda m: contract.read_ack(m, self.experiment.period_ns))
+        if step is not None:
+            self.recorder_step = max(self.recorder_step, step)
+            self.advance()
 
     def _command_callback(self, axis: str) -> Callable[[Any], None]:
         return lambda msg: self.on_command(axis, msg)
 
     def on_command(self, axis: str, msg: Any) -> None:
-        step, force, _ = contract.read_command(msg, self.experiment.period_ns)
-        self.commands.put(axis, step, force)
-        self.advance()
+        topic = contract.COMMAND[axis]
+        decoded = self.take(topic, msg, lambda m: contract.read_command(
+            m, self.experiment.period_ns))
+        if decoded is None:
+            return
+        step, force, _ = decoded
+        if self.placed(topic, self.commands.put(axis, step, force), step):
+            self.advance()
 
     def advance(self) -> None:
         """Step while both commands of the current step are in (and the recorder keeps up)."""
