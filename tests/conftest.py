@@ -39,8 +39,14 @@ _domains = itertools.count()
 
 @pytest.fixture
 def domain_id() -> int:
-    """A ROS domain id not used by any other test of this session (1-100)."""
-    return 1 + (_DOMAIN_BASE + next(_domains)) % 100
+    """A ROS domain id not used by any other test of this session (1-100), nor by any DDS
+    participant on this machine."""
+    from xy_interfaces_py.domains import in_use
+
+    while True:
+        domain = 1 + (_DOMAIN_BASE + next(_domains)) % 100
+        if not in_use(domain):
+            return domain
 
 
 def have_rclpy() -> bool:

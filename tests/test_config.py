@@ -7,6 +7,9 @@ import math
 from dataclasses import fields, replace
 
 import pytest
+import yaml
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from xy_contour_control.core.experiment import axis_controller, load_experiment
 from xy_contour_control.core.ladrc import LadrcAxisController, LadrcGains
@@ -132,3 +135,76 @@ def test_the_plant_reports_an_axis_field_under_its_axis() -> None:
     with pytest.raises(ConfigError) as err:
         plant(config)
     assert err.value.parameter == "plant.bus_voltage_v"
+
+
+def test_numbers_read_as_numbers_in_every_yaml_spelling(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """`1e-6` and `1.0e12` are numbers to ROS 2 (YAML 1.2); PyYAML's YAML 1.1 reads them as
+    text. The params file, `--set` and the nodes read them alike."""
+    from xy_interfaces_py.config import load_config
+    from xy_interfaces_py.parameters import load_yaml
+
+    assert load_yaml("1e-6") == 1e-6 and load_yaml("1.0e12") == 1e12
+    assert load_yaml("-2E3") == -2000.0 and load_yaml(".5e1") == 5.0
+    assert load_yaml("12") == 12 and load_yaml("r1e5") == "r1e5" and load_yaml("1e5x") == "1e5x"
+    path = tmp_path / "p.yaml"
+    path.write_text("/**:\n  ros__parameters:\n    control:\n      m3:\n        cx: 3.5e5\n"
+                    "    experiment:\n      period_s: 5e-5\n")
+    config = load_config(path)
+    assert config.values["control.m3.cx"] == 350000.0
+    assert config.values["experiment.period_s"] == 5e-5
+
+
+def test_graph_parameters_are_checked_and_left_to_the_nodes(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    import pytest
+
+    from xy_interfaces_py.config import load_config
+    from xy_interfaces_py.errors import ConfigError
+
+    config = load_config(None, {"graph.timeout_s": 20.0, "experiment.case": "1"})
+    assert "graph.timeout_s" not in config.values and config.experiment.case == "1"
+    with pytest.raises(ConfigError, match="graph.timeout_s"):
+        load_config(None, {"graph.timeout_s": "soon"})
+    with pytest.raises(ConfigError, match="graph.timout_s"):
+        load_config(None, {"graph.timout_s": 1.0})
+
+
+def _specs():  # type: ignore[no-untyped-def]
+    from xy_interfaces_py.config import GRAPH_PARAMETERS, PARAMETERS
+
+    return [*PARAMETERS, *GRAPH_PARAMETERS]
+
+
+_values = st.one_of(st.none(), st.booleans(), st.integers(-10**20, 10**20),
+                    st.floats(allow_nan=True, allow_infinity=True), st.text(max_size=12),
+                    st.lists(st.text(max_size=4), max_size=3))
+
+
+@settings(max_examples=2000, deadline=None)
+@given(index=st.integers(0, 10_000), value=_values)
+def test_any_value_for_any_parameter_is_taken_or_refused_in_one_error(index: int,
+                                                                      value: object) -> None:
+    """Every parameter (the experiment's and the nodes' graph.*), random values of every
+    YAML type: through the spec, `--set` (load_config) and a node's command line alike, the
+    value is taken with the spec's type or refused as one ConfigError, nothing else."""
+    from xy_interfaces_py.config import load_config
+    from xy_interfaces_py.errors import ConfigError, XycError
+    from xy_interfaces_py.ros.runtime import check_ros_arguments
+
+    specs = _specs()
+    spec = specs[index % len(specs)]
+    try:
+        checked = spec.check(value)
+    except ConfigError:
+        checked = None
+    else:
+        assert isinstance(checked, spec.kind) or (spec.kind is float and isinstance(checked,
+                                                                                     float))
+    try:
+        load_config(None, {spec.name: value})
+    except XycError:
+        pass
+    text = yaml.safe_dump(value, default_flow_style=True).split("\n")[0]
+    try:
+        check_ros_arguments(["node", "--ros-args", "-p", f"{spec.name}:={text}"])
+    except XycError:
+        pass

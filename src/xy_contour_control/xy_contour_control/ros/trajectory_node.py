@@ -16,6 +16,7 @@ from xy_interfaces_py import contract
 from xy_interfaces_py.contract import Reference
 from xy_interfaces_py.ros import messages
 from xy_interfaces_py.ros.runtime import LockstepNode, console_main
+from xy_interfaces_py.stepping import AHEAD, CONSUMED
 
 from ..core.experiment import load_experiment_values, trajectory
 from ..core.trajectory import REFERENCE_CHUNK, reference_chunk
@@ -43,8 +44,8 @@ class TrajectoryNode(LockstepNode):
         if decoded is None or not self.announced:
             return
         k = decoded[0]
-        if k < self.progress:
-            self.reject(contract.STATE, f"a step already seen (step {k})")
+        if k != self.progress:  # the plant's states come one step after the other
+            self.placed(contract.STATE, CONSUMED if k < self.progress else AHEAD, k)
             return
         self.progress = k + 1
         self.publish_until(k + self.graph.lookahead_steps)

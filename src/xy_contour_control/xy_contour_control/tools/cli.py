@@ -28,7 +28,7 @@ from xy_interfaces_py.config import (
     load_config,
 )
 from xy_interfaces_py.errors import InputError, XycError
-from xy_interfaces_py.parameters import dump_params_file
+from xy_interfaces_py.parameters import dump_params_file, load_yaml
 from xy_interfaces_py.ros.environment import ensure_ros_environment
 
 from ..core.experiment import load_experiment
@@ -71,7 +71,10 @@ def _parse_set(items: Sequence[str]) -> dict[str, object]:
         name, sep, text = item.partition("=")
         if not sep or not name:
             raise InputError(f"--set expects NAME=VALUE, got {item!r}")
-        out[name.strip()] = yaml.safe_load(text) if text.strip() else ""
+        try:
+            out[name.strip()] = load_yaml(text) if text.strip() else ""
+        except yaml.YAMLError:
+            raise InputError(f"--set {name.strip()}: {text!r} is not a YAML value") from None
     return out
 
 

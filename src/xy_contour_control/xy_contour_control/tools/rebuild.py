@@ -21,7 +21,7 @@ from numpy.typing import NDArray
 from xy_interfaces_py import contract
 from xy_interfaces_py.config import ExperimentConfig
 from xy_interfaces_py.errors import BagError, MessageError
-from xy_interfaces_py.parameters import flatten
+from xy_interfaces_py.parameters import flatten, load_yaml
 
 from ..core.experiment import load_experiment
 from ..core.trace import Trace, derive_trace
@@ -54,7 +54,7 @@ def config_from_bag(recorded: Recorded) -> ExperimentConfig:
         raise BagError(f"{recorded.path}: no {contract.CONFIG} message: the run's "
                        "configuration is unknown")
     try:
-        doc = yaml.safe_load(contract.read_text(messages[0]))
+        doc = load_yaml(contract.read_text(messages[0]))
         params = doc["/**"]["ros__parameters"]
     except (yaml.YAMLError, KeyError, TypeError):
         raise BagError(f"{recorded.path}: {contract.CONFIG} is not a params file") from None
@@ -64,7 +64,7 @@ def config_from_bag(recorded: Recorded) -> ExperimentConfig:
 #: How each per-step topic is read: ``message -> (step, value)`` (the contract's readers).
 def _readers(period_ns: int) -> dict[str, Callable[[Any], tuple[int, Any]]]:
     readers: dict[str, Callable[[Any], tuple[int, Any]]] = {
-        contract.CLOCK: lambda m: (contract.read_clock(m, period_ns), None),
+        contract.CLOCK: lambda m: (contract.read_clock(m, period_ns), True),
         contract.STATE: lambda m: contract.read_state(m, period_ns),
         contract.TRUTH: lambda m: _split(contract.read_truth(m, period_ns)),
         contract.COMPENSATION: lambda m: _split(contract.read_compensation(m, period_ns)),
@@ -141,8 +141,8 @@ REQUIRED = (contract.REFERENCE, contract.STATE)
 
 
 def rebuild(recorded: Recorded) -> BagTrace:
-    """The offline simulator's trace from a bag, over the steps every required topic holds
-    from step 0 on; columns of topics that are missing are NaN (and named)."""
+    """The offline simulator's trace from a bag, over the steps every recorded topic holds
+    from step 0 on; columns of topics that are missing altogether are NaN (and named)."""
     config = config_from_bag(recorded)
     n_all, period_ns = config.experiment.steps, config.experiment.period_ns
     run = run_id_of(recorded)
@@ -150,7 +150,11 @@ def rebuild(recorded: Recorded) -> BagTrace:
     ref = reference_steps(recorded, n_all, period_ns, run, rejected)
     topics = {t: per_step(recorded, t, n_all, period_ns, run, rejected)
               for t in contract.PER_STEP_TOPICS}
-    n = min(contiguous(ref), contiguous(topics[contract.STATE]))
+    # the steps every recorded topic holds from step 0 on: a run that ended early (aborted,
+    # truncated) ends on a step some node had not finished, which is not corruption
+    n = min(contiguous(ref), contiguous(topics[contract.STATE]),
+            *(contiguous(values) for t, values in topics.items()
+              if recorded.messages.get(t)))
     missing = [t for t in (*contract.PER_STEP_TOPICS, contract.RUN_END, contract.CONFIG)
                if not recorded.messages.get(t)]
     if n == 0:

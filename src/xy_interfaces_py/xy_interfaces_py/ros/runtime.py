@@ -43,8 +43,15 @@ from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
 from .. import contract
-from ..config import GRAPH_PARAMETERS, ExperimentConfig, GraphParams, build, load_config
-from ..errors import MessageError, SafetyTrip, XycError
+from ..config import (
+    GRAPH_PARAMETERS,
+    PARAMETERS,
+    ExperimentConfig,
+    GraphParams,
+    build,
+    load_config,
+)
+from ..errors import ConfigError, MessageError, SafetyTrip, XycError
 from ..parameters import ParamSpec
 from . import messages
 from .environment import ensure_ros_environment
@@ -289,7 +296,9 @@ class LockstepNode(Node):
                 self.abort(f"{self.get_name()}: no progress for {self.graph.timeout_s:g} s "
                            f"(steady clock) after step {self.progress}")
         if self._run_end_at is not None and not self.finished:
-            if not self.graph.recorder and now - self._run_end_at > GRACE_S:
+            # wait for the bag to close only where a recorder is there to close it
+            recorder = self.graph.recorder and self.count_publishers(contract.RECORDER_DONE)
+            if not recorder and now - self._run_end_at > GRACE_S:
                 self.finished = True
             elif now - self._run_end_at > self.graph.timeout_s:
                 self.get_logger().error("the recorder did not close the bag in time")
@@ -370,11 +379,58 @@ class StopFlag:
         return self.signal is not None
 
 
+def check_ros_arguments(argv: Sequence[str]) -> None:
+    """Check a node's command line the way the CLI checks its options, before rcl reads it:
+    every ``--params-file`` must be a readable params file (YAML, UTF-8, the ``/**`` layout),
+    every ``-p NAME:=VALUE`` well formed, and every value of a known parameter (the
+    experiment's, ``graph.*``) must pass its spec, so that a wrongly typed ``-p`` is refused
+    even where a params file sets the same parameter."""
+    from ..parameters import load_yaml, read_params_file
+
+    values: dict[str, object] = {}
+    args = list(argv)
+    if "--ros-args" not in args:
+        return
+    rest = args[args.index("--ros-args") + 1:]
+    i = 0
+    while i < len(rest):
+        flag = rest[i]
+        if flag in ("--params-file", "-p", "--param"):
+            if i + 1 >= len(rest) or rest[i + 1].startswith("-"):
+                raise ConfigError(flag, "an argument after it", None)
+            arg = rest[i + 1]
+            if flag == "--params-file":
+                values.update(read_params_file(arg))
+            else:
+                name, sep, text = arg.partition(":=")
+                if not sep or not name:
+                    raise ConfigError(flag, "NAME:=VALUE", arg)
+                try:
+                    values[name] = load_yaml(text) if text.strip() else ""
+                except Exception:  # noqa: BLE001 - any unparsable value is one refusal
+                    raise ConfigError(name, "a YAML value", text) from None
+            i += 2
+            continue
+        if flag == "--":
+            break
+        i += 1
+    for name, value in values.items():
+        for table in (PARAMETERS, GRAPH_PARAMETERS):
+            if name in table:
+                table[name].check(value)
+
+
 def main_for(make_nodes: Callable[[], Sequence[LockstepNode]],
              args: Sequence[str] | None = None) -> int:
-    """Console-script body: init rclpy, build the node(s), spin, map errors to one line."""
+    """Console-script body: check the command line, init rclpy, build the node(s), spin, map
+    errors to one line."""
     argv = list(sys.argv if args is None else args)
     ensure_ros_environment()
+    try:
+        check_ros_arguments(argv)
+    except XycError as exc:
+        print(f"{argv[0].rsplit('/', 1)[-1]}: error: {exc}", file=sys.stderr)
+        return exc.exit_code
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopFlag()
     nodes: Sequence[LockstepNode] = ()

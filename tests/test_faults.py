@@ -1,0 +1,285 @@
+"""Faults injected into real runs: foreign and malformed messages, a second run on a domain,
+nodes that never start. Each test starts the real processes, injects the fault and checks the
+exit codes, the bag's status and reason, the time to detect (on the steady clock, against the
+watchdog's 10 s: a fault must be caught by its check, not by the watchdog) and that nothing
+printed a traceback. Every wait has a hard deadline, so a hang fails the test.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from xy_interfaces_py import contract
+
+ROOT = Path(__file__).resolve().parents[1]
+VENV_BIN = Path(sys.executable).parent
+INJECT = Path(__file__).parent / "tools" / "inject.py"
+DEADLINE_S = 120.0
+WATCHDOG_S = 10.0
+
+
+def env_for(domain_id: int) -> dict[str, str]:
+    env = dict(os.environ)
+    env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
+               AMENT_PREFIX_PATH=sys.prefix)
+    return env
+
+
+class Graph:
+    """``xyc graph`` in its own process, its stderr read line by line with the steady time
+    each line came."""
+
+    def __init__(self, bag: Path, domain_id: int, *extra: str, duration: float = 1.0) -> None:
+        self.lines: list[tuple[float, str]] = []
+        self.proc = subprocess.Popen(
+            [str(VENV_BIN / "xyc"), "graph", "--duration", str(duration), "--set",
+             "experiment.window_start_s=0.05", "--bag", str(bag), "--domain-id",
+             str(domain_id), *extra],
+            env=env_for(domain_id), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        assert self.proc.stderr is not None
+        for line in self.proc.stderr:
+            self.lines.append((time.monotonic(), line))
+
+    def wait(self) -> int:
+        try:
+            code = self.proc.wait(timeout=DEADLINE_S)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            raise
+        self._reader.join(timeout=10)
+        return code
+
+    def wait_for(self, words: str, timeout_s: float = 60.0) -> None:
+        """Until a line with ``words`` came (the graph holds its domain from the start, so a
+        foreign participant must come after it: else the graph refuses the busy domain)."""
+        deadline = time.monotonic() + timeout_s
+        while self.first(words) is None:
+            assert time.monotonic() < deadline and self.proc.poll() is None, self.stderr
+            time.sleep(0.05)
+
+    def first(self, words: str) -> float | None:
+        return next((t for t, line in self.lines if words in line), None)
+
+    @property
+    def stderr(self) -> str:
+        return "".join(line for _, line in self.lines)
+
+
+def inject(domain_id: int, *args: str, graph: Graph | None = None) -> tuple[float, str]:
+    done = subprocess.run([sys.executable, str(INJECT), *args], env=env_for(domain_id),
+                          capture_output=True, text=True, timeout=DEADLINE_S)
+    assert done.returncode == 0, done.stdout + done.stderr + (graph.stderr if graph else "")
+    line = next(li for li in done.stdout.splitlines() if li.startswith("injected"))
+    return float(line.split()[1]), done.stderr
+
+
+def score(bag: Path, tmp_path: Path) -> tuple[int, dict[str, object], str]:
+    out = tmp_path / "score.json"
+    done = subprocess.run([str(VENV_BIN / "xyc"), "score", str(bag), "--json", str(out)],
+                          capture_output=True, text=True, timeout=DEADLINE_S)
+    return done.returncode, json.loads(out.read_text()) if out.exists() else {}, done.stderr
+
+
+# (id, injector arguments, words of the fault in the run's reason)
+MESSAGE_FAULTS = [
+    ("foreign-command", [contract.COMMAND["x"], "--values", "1e6,0,0,0"],
+     "foreign writer on /xy/x/command"),
+    ("forged-duplicate-command", [contract.COMMAND["x"], "--run", "own", "--offset", "0",
+                                  "--values", "1e6,0,0,0"], "/xy/x/command"),
+    ("state-ahead", [contract.STATE, "--run", "own", "--offset", "1000",
+                     "--values", "0.001,0.0"], "further ahead than the protocol"),
+    ("state-at-the-last-step", [contract.STATE, "--run", "own", "--at", "9999",
+                                "--values", "0.5,0.5"], "further ahead than the protocol"),
+    ("off-grid-command", [contract.COMMAND["y"], "--run", "own", "--offset", "1",
+                          "--off-grid", "7"], "not on the 100000 ns step grid"),
+    ("empty-effort", [contract.COMMAND["x"], "--run", "own", "--offset", "1", "--values", ""],
+     "effort holds 0 values, not 4"),
+    ("empty-position", [contract.STATE, "--run", "own", "--offset", "1", "--values", ""],
+     "position holds 0 values, not 2"),
+    ("negative-stamp", [contract.STATE, "--run", "own", "--offset", "-10000000",
+                        "--values", "0.001,0.0"], "before step 0"),
+]
+
+
+@pytest.mark.parametrize("mode", ["single", "multi"])
+@pytest.mark.parametrize("case, args, words", MESSAGE_FAULTS, ids=[f[0] for f in MESSAGE_FAULTS])
+def test_a_bad_message_ends_the_run_with_a_named_fault(tmp_path: Path, domain_id: int,
+                                                       mode: str, case: str, args: list[str],
+                                                       words: str) -> None:
+    if mode == "multi" and case not in ("foreign-command", "state-ahead", "empty-position"):
+        pytest.skip("multi-process: three representative faults (each takes ~15 s)")
+    bag = tmp_path / "bag"
+    graph = Graph(bag, domain_id, *(["--single-process"] if mode == "single" else []))
+    graph.wait_for("ready: stepping")
+    injected, _ = inject(domain_id, *args, "--after", "2000", graph=graph)
+    code = graph.wait()
+    assert code == 4, graph.stderr  # the run ended on a fault (SafetyTrip)
+    assert "Traceback" not in graph.stderr
+    detected = graph.first(words)
+    assert detected is not None, graph.stderr
+    print(f"{case} ({mode}): detected {detected - injected:.3f} s after the injection")
+    assert detected - injected < WATCHDOG_S
+    scored, result, err = score(bag, tmp_path)
+    assert "Traceback" not in err
+    assert scored == 6 and result["status"] == "aborted", (scored, result, err)
+    assert words in str(result["reason"])
+    assert 0 < int(result["steps_scored"]) < int(result["steps_expected"])  # type: ignore[call-overload]
+
+
+def test_a_second_run_on_a_named_busy_domain_refuses_to_start(tmp_path: Path,
+                                                              domain_id: int) -> None:
+    """Two `xyc graph` on one domain: the second refuses at once with a line, the first
+    completes with the offline run's exact trace."""
+    first = Graph(tmp_path / "a", domain_id, "--single-process", "--compare-offline",
+                  duration=1.5)
+    first.wait_for("recorder:")
+    second = subprocess.run(
+        [str(VENV_BIN / "xyc"), "graph", "--single-process", "--duration", "1",
+         "--bag", str(tmp_path / "b"), "--domain-id", str(domain_id), "--controller", "M1"],
+        env=env_for(domain_id), capture_output=True, text=True, timeout=DEADLINE_S)
+    assert second.returncode == 3, second.stderr
+    assert f"ROS_DOMAIN_ID {domain_id} is in use" in second.stderr
+    assert "Traceback" not in second.stderr and not (tmp_path / "b").exists()
+    assert first.wait() == 0, first.stderr
+    assert "the bag's trace equals xyc sim's" in first.proc.stdout.read()  # type: ignore[union-attr]
+
+
+def test_runs_without_a_named_domain_get_free_ones(tmp_path: Path) -> None:
+    """Two `xyc graph` started together, no domain named: both complete, each exactly."""
+    runs = [subprocess.Popen(
+        [str(VENV_BIN / "xyc"), "graph", "--single-process", "--duration", "0.5", "--set",
+         "experiment.window_start_s=0.05", "--controller", controller, "--case", case,
+         "--bag", str(tmp_path / controller), "--compare-offline"],
+        env={**os.environ, "AMENT_PREFIX_PATH": sys.prefix}, stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True) for controller, case in (("M3", "0"), ("M1", "2"))]
+    for run in runs:
+        out, err = run.communicate(timeout=DEADLINE_S)
+        assert run.returncode == 0, err
+        assert "the bag's trace equals xyc sim's" in out
+
+
+def test_a_hand_started_second_plant_refuses_and_the_first_run_completes(
+        tmp_path: Path, domain_id: int) -> None:
+    """A plant node started by hand on the domain of a running graph (another run id): it
+    sees the other run's writers at its handshake and refuses; the running graph ignores it
+    and completes exactly."""
+    first = Graph(tmp_path / "a", domain_id, "--single-process", "--compare-offline",
+                  duration=2.0)
+    first.wait_for("recorder:")
+    plant = subprocess.run(
+        [str(VENV_BIN / "python"), "-m", "xy_plant_sim.ros.plant_node", "--ros-args", "-p",
+         "graph.run_id:=intruder", "-p", "graph.startup_timeout_s:=30.0"],
+        env=env_for(domain_id), capture_output=True, text=True, timeout=DEADLINE_S)
+    assert plant.returncode == 4, plant.stderr
+    assert f"ROS_DOMAIN_ID {domain_id} is in use by another run" in plant.stderr
+    assert "Traceback" not in plant.stderr
+    assert first.wait() == 0, first.stderr
+    assert "the bag's trace equals xyc sim's" in first.proc.stdout.read()  # type: ignore[union-attr]
+
+
+def test_a_node_alone_ends_at_its_startup_deadline_naming_who_is_missing(
+        domain_id: int) -> None:
+    started = time.monotonic()
+    plant = subprocess.run(
+        [str(VENV_BIN / "python"), "-m", "xy_plant_sim.ros.plant_node", "--ros-args", "-p",
+         "graph.startup_timeout_s:=2.0", "-p", "graph.run_id:=alone"],
+        env=env_for(domain_id), capture_output=True, text=True, timeout=DEADLINE_S)
+    took = time.monotonic() - started
+    assert plant.returncode == 4, plant.stderr
+    assert "did not start within 2 s" in plant.stderr and "axis_x" in plant.stderr
+    assert "Traceback" not in plant.stderr
+    print(f"a lone plant ended {took:.1f} s after its start (deadline 2 s)")
+
+
+def test_a_recorder_that_cannot_write_ends_the_scripted_run_at_once(tmp_path: Path) -> None:
+    """run_experiment.sh with the bag in a read-only folder: the recorder exits 5 at start;
+    the script stops the other nodes and exits 5 itself, long before any deadline."""
+    locked = tmp_path / "ro"
+    locked.mkdir()
+    locked.chmod(0o500)
+    if os.access(locked, os.W_OK):
+        pytest.skip("running as a user who may write anywhere (root)")
+    started = time.monotonic()
+    done = subprocess.run([str(ROOT / "scripts" / "run_experiment.sh"), "--bag",
+                           str(locked / "bag"), "--duration", "1"],
+                          env={**os.environ, "AMENT_PREFIX_PATH": sys.prefix},
+                          capture_output=True, text=True, timeout=DEADLINE_S)
+    assert done.returncode == 5, done.stderr
+    assert time.monotonic() - started < 60
+
+
+def test_a_killed_node_before_stepping_ends_the_scripted_run(tmp_path: Path) -> None:
+    """SIGKILL of axis_y 0.2 s after the start: the script notices the death, stops the
+    other nodes within a second and exits non-zero; no process is left."""
+    proc = subprocess.Popen([str(ROOT / "scripts" / "run_experiment.sh"), "--bag",
+                             str(tmp_path / "bag"), "--duration", "1"],
+                            env={**os.environ, "AMENT_PREFIX_PATH": sys.prefix},
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    deadline = time.monotonic() + 60
+    victim = None
+    while victim is None and time.monotonic() < deadline:
+        found = subprocess.run(["pgrep", "-s", str(proc.pid), "-f", "__node:=axis_y"],
+                               capture_output=True, text=True)
+        if found.stdout.strip():
+            victim = int(found.stdout.split()[0])
+        time.sleep(0.05)
+    assert victim is not None
+    time.sleep(0.2)
+    os.kill(victim, 9)
+    killed = time.monotonic()
+    _, err = proc.communicate(timeout=DEADLINE_S)
+    assert proc.returncode not in (0, None), err
+    print(f"the script ended {time.monotonic() - killed:.1f} s after the kill")
+    assert time.monotonic() - killed < WATCHDOG_S
+    left = subprocess.run(["pgrep", "-s", str(proc.pid)], capture_output=True, text=True)
+    assert not left.stdout.strip()
+
+
+def node(*args: str, domain_id: int) -> subprocess.CompletedProcess[str]:
+    return subprocess.run([str(VENV_BIN / "python"), "-m", "xy_plant_sim.ros.plant_node",
+                           "--ros-args", *args], env=env_for(domain_id), capture_output=True,
+                          text=True, timeout=DEADLINE_S)
+
+
+def test_a_wrongly_typed_p_is_refused_even_where_the_params_file_sets_it(
+        tmp_path: Path, domain_id: int) -> None:
+    params = tmp_path / "p.yaml"
+    params.write_text("/**:\n  ros__parameters:\n    plant:\n      x:\n        mass_kg: 21.0\n")
+    done = node("--params-file", str(params), "-p", "plant.x.mass_kg:=abc",
+                domain_id=domain_id)
+    assert done.returncode == 2, done.stderr
+    assert "parameter 'plant.x.mass_kg': expected a finite number" in done.stderr
+    assert "'abc'" in done.stderr and "Traceback" not in done.stderr
+
+
+@pytest.mark.parametrize("content, code, words", [
+    (bytes(range(256)) * 4, 3, "is not UTF-8 text"),
+    (b"/**:\n  ros__parameters:\n    plant: [\n", 3, "is not valid YAML"),
+    (b"just text\n", 2, "a mapping of node names"),
+])
+def test_an_unreadable_params_file_is_refused_by_a_node(tmp_path: Path, domain_id: int,
+                                                        content: bytes, code: int,
+                                                        words: str) -> None:
+    params = tmp_path / "p.yaml"
+    params.write_bytes(content)
+    done = node("--params-file", str(params), domain_id=domain_id)
+    assert done.returncode == code, done.stderr
+    assert words in done.stderr and "Traceback" not in done.stderr
+
+
+def test_a_trailing_p_is_refused(domain_id: int) -> None:
+    done = node("-p", domain_id=domain_id)
+    assert done.returncode == 2 and "an argument after it" in done.stderr, done.stderr
