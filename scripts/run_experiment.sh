@@ -94,7 +94,9 @@ while [ ${#live[@]} -gt 0 ]; do
 done
 pids=()
 if [ ! -f "$bag/metadata.yaml" ]; then
-  echo "run_experiment.sh: no bag was written (exit $status)" >&2; exit 1
+  echo "run_experiment.sh: no bag was written (exit $status)" >&2
+  [ "$status" -ne 0 ] && exit "$status"
+  exit 1
 fi
 "$xyc" score "$bag"
 exit "$status"

@@ -208,3 +208,25 @@ def test_any_value_for_any_parameter_is_taken_or_refused_in_one_error(index: int
         check_ros_arguments(["node", "--ros-args", "-p", f"{spec.name}:={text}"])
     except XycError:
         pass
+
+
+def test_node_parameters_travel_in_the_params_file(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """`xyc config --set graph.NAME=V` (what run_experiment.sh writes) reaches the nodes."""
+    import rclpy
+
+    from xy_interfaces_py.parameters import read_params_file
+    from xy_plant_sim.ros.plant_node import PlantNode
+
+    path = tmp_path / "p.yaml"
+    assert main(["config", "--set", "graph.timeout_s=20", "--set",
+                 "graph.startup_timeout_s=5e0", "-o", str(path)]) == 0
+    values = read_params_file(path)
+    assert values["graph.timeout_s"] == 20.0 and values["graph.startup_timeout_s"] == 5.0
+    context = rclpy.Context()
+    rclpy.init(args=["--ros-args", "--params-file", str(path)], context=context, domain_id=98)
+    try:
+        plant = PlantNode(context=context)
+        assert plant.graph.timeout_s == 20.0 and plant.graph.startup_timeout_s == 5.0
+        plant.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)

@@ -110,6 +110,8 @@ MESSAGE_FAULTS = [
      "position holds 0 values, not 2"),
     ("negative-stamp", [contract.STATE, "--run", "own", "--offset", "-10000000",
                         "--values", "0.001,0.0"], "before step 0"),
+    ("incompatible-qos", [contract.COMMAND["x"], "--best-effort"],
+     "incompatible QoS with a peer on /xy/x/command"),
 ]
 
 
@@ -203,21 +205,20 @@ def test_a_node_alone_ends_at_its_startup_deadline_naming_who_is_missing(
     print(f"a lone plant ended {took:.1f} s after its start (deadline 2 s)")
 
 
-def test_a_recorder_that_cannot_write_ends_the_scripted_run_at_once(tmp_path: Path) -> None:
-    """run_experiment.sh with the bag in a read-only folder: the recorder exits 5 at start;
-    the script stops the other nodes and exits 5 itself, long before any deadline."""
-    locked = tmp_path / "ro"
-    locked.mkdir()
-    locked.chmod(0o500)
-    if os.access(locked, os.W_OK):
-        pytest.skip("running as a user who may write anywhere (root)")
+def test_a_recorder_that_cannot_write_ends_the_scripted_run_at_once() -> None:
+    """run_experiment.sh with the bag where nobody may create one (``/proc``, refused even to
+    root): the recorder exits 5 at start; the script stops the other nodes and exits 5
+    itself, long before any deadline."""
     started = time.monotonic()
     done = subprocess.run([str(ROOT / "scripts" / "run_experiment.sh"), "--bag",
-                           str(locked / "bag"), "--duration", "1"],
+                           "/proc/xyc_bag", "--duration", "1"],
                           env={**os.environ, "AMENT_PREFIX_PATH": sys.prefix},
                           capture_output=True, text=True, timeout=DEADLINE_S)
+    took = time.monotonic() - started
     assert done.returncode == 5, done.stderr
-    assert time.monotonic() - started < 60
+    assert "no bag was written (exit 5)" in done.stderr and "Traceback" not in done.stderr
+    print(f"the script ended {took:.1f} s after its start")
+    assert took < 60
 
 
 def test_a_killed_node_before_stepping_ends_the_scripted_run(tmp_path: Path) -> None:

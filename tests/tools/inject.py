@@ -57,8 +57,16 @@ def main() -> int:
         print("inject: the run never reached the step", flush=True)
         return 1
     # the writer appears only now (a writer there before the start makes the run refuse)
+    created = time.monotonic()
     pub = node.create_publisher(messages.message_type(args.topic), args.topic, qos)
-    while pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+    if args.best_effort:  # the fault is the writer itself: its QoS does not match the run's
+        print(f"injected {created:.6f} (an incompatible writer)", flush=True)
+        end = time.monotonic() + 3.0
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.05)
+        return 0
+    while (pub.get_subscription_count() == 0 and not args.best_effort
+           and time.monotonic() < deadline):  # (a best-effort writer never matches)
         rclpy.spin_once(node, timeout_sec=0.01)
     count = len(seen)
     while len(seen) < count + 2 and time.monotonic() < deadline:  # the newest step now
