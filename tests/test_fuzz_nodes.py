@@ -92,7 +92,6 @@ def test_joint_states_into_every_reader(nodes: dict[str, Any], run: str,
     msg = joint_state(run, stamp, position, effort)
     nodes["axis"].on_state(msg)
     nodes["coupling"].on_state(msg)
-    nodes["trajectory"].on_state(msg)
     nodes["plant"].on_command("x", msg)
     nodes["plant"].on_command("y", msg)
     for name in ("axis", "plant"):
@@ -112,6 +111,20 @@ def test_trajectories_into_every_reader(nodes: dict[str, Any], run: str,
     nodes["axis"].on_comp(msg)
     nodes["coupling"].on_ref(msg)
     well_formed(nodes["axis"])
+
+
+@FUZZ
+@given(stamp=stamps)
+def test_clocks_into_the_trajectory(nodes: dict[str, Any], stamp: tuple[int, int]) -> None:
+    """``/clock`` has no identity: any stamp either moves the stream on (its own run's
+    reference, early) or is rejected (off the grid, before 0)."""
+    from rosgraph_msgs.msg import Clock
+
+    msg = Clock()
+    msg.clock.sec, msg.clock.nanosec = stamp
+    node = nodes["trajectory"]
+    node._ready_sent = True  # as after its handshake
+    node.on_clock(msg)
 
 
 @FUZZ

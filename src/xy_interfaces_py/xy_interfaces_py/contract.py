@@ -158,6 +158,21 @@ def frame_id_of(data: bytes | memoryview) -> str | None:
     return bytes(data[16:16 + length - 1]).decode("utf-8", "replace")
 
 
+def frame_id_bytes(run_id: str) -> bytes:
+    """How a little-endian CDR header encodes the frame id ``run_id`` (from byte 12 on), for
+    a fast comparison (:func:`of_run_cdr`)."""
+    text = run_id.encode("utf-8") + b"\0"
+    return struct.pack("<I", len(text)) + text
+
+
+def of_run_cdr(data: bytes | memoryview, encoded: bytes) -> bool:
+    """Whether serialized ``data`` with a header carries the frame id ``encoded``
+    (:func:`frame_id_bytes`): one comparison of bytes in the common, little-endian case."""
+    if isinstance(data, bytes) and len(data) > 1 and data[1] == 1:
+        return data.startswith(encoded, 12)
+    return frame_id_of(data) == encoded[4:-1].decode("utf-8")
+
+
 def write_tagged(msg: Any, run_id: str, text: str) -> Any:
     """A text message of the run ``run_id`` (config, ready, done)."""
     msg.data = f"{RUN_TAG}{run_id}\n{text}"
@@ -176,7 +191,8 @@ def read_tagged(msg: Any) -> tuple[str | None, str]:
 
 def header_step(msg: Any, period_ns: int) -> int:
     """Step index of a message with ``header.stamp`` (or a Clock's ``clock``)."""
-    stamp = msg.clock if hasattr(msg, "clock") else msg.header.stamp
+    header = getattr(msg, "header", None)
+    stamp = header.stamp if header is not None else msg.clock
     return step_of(stamp.sec, stamp.nanosec, period_ns)
 
 
@@ -232,7 +248,9 @@ def write_state(msg: Any, step: int, period_ns: int, position: tuple[float, floa
 
 def read_state(msg: Any, period_ns: int) -> tuple[int, tuple[float, float]]:
     """``(step, (x, y))``: the encoder readings [m]."""
-    p = _length("position", msg.position, 2)
+    p = msg.position
+    if len(p) != 2:
+        _length("position", p, 2)
     return header_step(msg, period_ns), (p[0], p[1])
 
 
@@ -257,8 +275,10 @@ def write_truth(msg: Any, step: int, period_ns: int, x: AxisTruth, y: AxisTruth)
 
 
 def read_truth(msg: Any, period_ns: int) -> tuple[int, AxisTruth, AxisTruth]:
-    p, v, f = (_length(name, getattr(msg, name), 4) for name in ("position", "velocity",
-                                                                  "effort"))
+    p, v, f = msg.position, msg.velocity, msg.effort
+    if not len(p) == len(v) == len(f) == 4:
+        for name, values in (("position", p), ("velocity", v), ("effort", f)):
+            _length(name, values, 4)
     return (header_step(msg, period_ns), AxisTruth(p[0], v[0], f[0], f[2], p[2]),
             AxisTruth(p[1], v[1], f[1], f[3], p[3]))
 
@@ -341,9 +361,14 @@ def write_compensation(msg: Any, step: int, period_ns: int, eps: float, x: Compe
 
 def read_compensation(msg: Any, period_ns: int) -> tuple[int, float, Compensation, Compensation]:
     """``(step, eps [m], compensation of x, compensation of y)``."""
-    p = _length("points", msg.points, 1)[0]
-    pos, vel, acc = (_length(name, getattr(p, name), 3) for name in ("positions", "velocities",
-                                                                    "accelerations"))
+    points = msg.points
+    if len(points) != 1:
+        _length("points", points, 1)
+    p = points[0]
+    pos, vel, acc = p.positions, p.velocities, p.accelerations
+    if not len(pos) == len(vel) == len(acc) == 3:
+        for name, values in (("positions", pos), ("velocities", vel), ("accelerations", acc)):
+            _length(name, values, 3)
     return (header_step(msg, period_ns), pos[2], (pos[0], vel[0], acc[0]),
             (pos[1], vel[1], acc[1]))
 
@@ -364,7 +389,9 @@ def write_command(msg: Any, step: int, period_ns: int, force: float,
 
 def read_command(msg: Any, period_ns: int) -> tuple[int, float, tuple[float, float, float]]:
     """``(step, force command [N], controller state)``."""
-    e = _length("effort", msg.effort, 4)
+    e = msg.effort
+    if len(e) != 4:
+        _length("effort", e, 4)
     return header_step(msg, period_ns), e[0], (e[1], e[2], e[3])
 
 

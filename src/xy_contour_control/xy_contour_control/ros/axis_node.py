@@ -61,8 +61,7 @@ class AxisNode(LockstepNode):
         return f"axis_{self.axis}"
 
     def on_state(self, msg: Any) -> None:
-        decoded = self.take(contract.STATE, msg,
-                            lambda m: contract.read_state(m, self.experiment.period_ns))
+        decoded = self.take(contract.STATE, msg, contract.read_state)
         if decoded is None:
             return
         k, position = decoded
@@ -70,8 +69,7 @@ class AxisNode(LockstepNode):
             self.compute()
 
     def on_ref(self, msg: Any) -> None:
-        decoded = self.take(contract.REFERENCE, msg,
-                            lambda m: contract.read_reference(m, self.experiment.period_ns))
+        decoded = self.take(contract.REFERENCE, msg, contract.read_reference)
         if decoded is None:
             return
         first, refs = decoded
@@ -82,8 +80,7 @@ class AxisNode(LockstepNode):
         self.compute()
 
     def on_comp(self, msg: Any) -> None:
-        decoded = self.take(contract.COMPENSATION, msg, lambda m: contract.read_compensation(
-            m, self.experiment.period_ns))
+        decoded = self.take(contract.COMPENSATION, msg, contract.read_compensation)
         if decoded is None:
             return
         k, _, cx, cy = decoded

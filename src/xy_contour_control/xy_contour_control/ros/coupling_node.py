@@ -34,8 +34,7 @@ class CouplingNode(LockstepNode):
         self.subscribe(contract.STATE, self.on_state)
 
     def on_ref(self, msg: Any) -> None:
-        decoded = self.take(contract.REFERENCE, msg,
-                            lambda m: contract.read_reference(m, self.experiment.period_ns))
+        decoded = self.take(contract.REFERENCE, msg, contract.read_reference)
         if decoded is None:
             return
         first, refs = decoded
@@ -46,8 +45,7 @@ class CouplingNode(LockstepNode):
         self.compute()
 
     def on_state(self, msg: Any) -> None:
-        decoded = self.take(contract.STATE, msg,
-                            lambda m: contract.read_state(m, self.experiment.period_ns))
+        decoded = self.take(contract.STATE, msg, contract.read_state)
         if decoded is None:
             return
         k, position = decoded

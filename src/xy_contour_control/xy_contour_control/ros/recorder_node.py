@@ -51,6 +51,7 @@ class RecorderNode(LockstepNode):
         self.run_end_seen = False
         self.ack_pub = self.publisher(contract.RECORDER_ACK)
         self.ack_msg = messages.ack(self.run_id)
+        self._frame_id = contract.frame_id_bytes(self.run_id)
         self.done_pub = self.publisher(contract.RECORDER_DONE)
         self._acked = -1
         self._started_at = 0.0
@@ -73,15 +74,13 @@ class RecorderNode(LockstepNode):
             if self.config_run(data) == self.run_id:
                 self.bag.write(topic, 0, data)
             return
-        if topic != contract.CLOCK:
+        if topic != contract.CLOCK and not contract.of_run_cdr(data, self._frame_id):
             run = contract.frame_id_of(data)
             if run is None:
                 self.reject(topic, "too short to hold a header")
-                return
-            if run != self.run_id:
-                if topic in SINGLE_WRITER:
-                    self.foreign(topic, run)
-                return  # another run's end marker is not this run's
+            elif topic in SINGLE_WRITER:
+                self.foreign(topic, run)
+            return  # (another run's end marker is not this run's)
         try:
             log_time = contract.stamp_ns(data)
         except MessageError as exc:

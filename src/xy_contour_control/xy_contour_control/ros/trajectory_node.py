@@ -1,7 +1,8 @@
 """``trajectory_node``: streams the reference ``/xy/reference`` in windows of
 ``REFERENCE_POINTS`` steps, up to ``graph.lookahead_steps`` ahead of the plant (it follows
-``/xy/state``, which carries the run's identity where ``/clock`` cannot), so that it stays
-off the critical path. The reference is sampled block by block exactly as the offline
+``/clock``), so that it stays off the critical path. ``/clock`` carries no run identity; what a
+foreign ``/clock`` can do here is harmless: make this node stream its own run's reference
+early. The reference is sampled block by block exactly as the offline
 simulator does.
 
 Run: ``ros2 run xy_contour_control trajectory_node --ros-args --params-file experiment.yaml``
@@ -14,9 +15,9 @@ from typing import Any
 
 from xy_interfaces_py import contract
 from xy_interfaces_py.contract import Reference
+from xy_interfaces_py.errors import MessageError
 from xy_interfaces_py.ros import messages
 from xy_interfaces_py.ros.runtime import LockstepNode, console_main
-from xy_interfaces_py.stepping import AHEAD, CONSUMED
 
 from ..core.experiment import load_experiment_values, trajectory
 from ..core.trajectory import REFERENCE_CHUNK, reference_chunk
@@ -29,7 +30,7 @@ class TrajectoryNode(LockstepNode):
         self.pub = self.publisher(contract.REFERENCE)
         self.msg = messages.trajectory(contract.AXES, run_id=self.run_id)
         self.new_point = partial(messages.trajectory_point, period_ns=self.experiment.period_ns)
-        self.subscribe(contract.STATE, self.on_state)
+        self.subscribe(contract.CLOCK, self.on_clock)
         self.next_k = 0
         self._chunk_start = -1
         self._chunk: list[Reference] = []
@@ -37,17 +38,16 @@ class TrajectoryNode(LockstepNode):
     def before_ready(self) -> None:
         self.publish_until(self.graph.lookahead_steps - 1)
 
-    def on_state(self, msg: Any) -> None:
+    def on_clock(self, msg: Any) -> None:
         """The plant is at step k: stream the reference ``graph.lookahead_steps`` ahead."""
-        decoded = self.take(contract.STATE, msg,
-                            lambda m: contract.read_state(m, self.experiment.period_ns))
-        if decoded is None or not self.announced:
+        if not self.announced:
             return
-        k = decoded[0]
-        if k != self.progress:  # the plant's states come one step after the other
-            self.placed(contract.STATE, CONSUMED if k < self.progress else AHEAD, k)
+        try:
+            k = contract.read_clock(msg, self.experiment.period_ns)
+        except MessageError as exc:
+            self.reject(contract.CLOCK, str(exc))
             return
-        self.progress = k + 1
+        self.progress = max(self.progress, k + 1)
         self.publish_until(k + self.graph.lookahead_steps)
 
     def publish_until(self, last: int) -> None:

@@ -95,6 +95,7 @@ class LockstepNode(Node):
         self.graph = build(GraphParams, local, "graph.")
         self.local = {spec.name: local[spec.name] for spec in extra}
         self.run_id = self.graph.run_id
+        self._period_ns = self.experiment.period_ns
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.progress = 0
         self.rejected: dict[str, int] = {}
@@ -124,7 +125,7 @@ class LockstepNode(Node):
         """Subscribe to a topic of the contract with its type and QoS; ``watched``: the
         handshake waits for a publisher of it."""
         events = SubscriptionEventCallbacks(
-            incompatible_qos=lambda info: self._incompatible(topic, info))
+            incompatible_qos=lambda info: self._incompatible(topic, info), use_default_callbacks=False)
         sub = self.create_subscription(messages.message_type(topic), topic, callback,
                                        messages.qos_for(topic), raw=raw,
                                        event_callbacks=events)
@@ -135,7 +136,7 @@ class LockstepNode(Node):
         if topic in SINGLE_WRITER:
             self._outputs.append(topic)
         events = PublisherEventCallbacks(
-            incompatible_qos=lambda info: self._incompatible(topic, info))
+            incompatible_qos=lambda info: self._incompatible(topic, info), use_default_callbacks=False)
         return self.create_publisher(messages.message_type(topic), topic,
                                      messages.qos_for(topic), event_callbacks=events)
 
@@ -169,19 +170,17 @@ class LockstepNode(Node):
         names = sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos)
         return ", ".join(names) or "none"
 
-    def take(self, topic: str, msg: Any, read: Callable[[Any], Any]) -> Any:
-        """``read(msg)`` if the message is of this run and readable, else None (rejected,
-        counted; see the module docstring)."""
-        try:
-            run = contract.run_of(msg)
-        except AttributeError:
-            run = self.run_id  # /clock carries no identity
+    def take(self, topic: str, msg: Any, read: Callable[[Any, int], Any]) -> Any:
+        """``read(msg, period_ns)`` (a reader of the contract) if the message (one with a
+        header) is of this run and readable, else None (rejected, counted; see the module
+        docstring)."""
+        run = msg.header.frame_id
         if run != self.run_id:
             if topic in SINGLE_WRITER:
                 self.foreign(topic, run)
-            return None  # another run's control message (ack, ready, end) is not ours
+            return None  # another run's control message (ready, end) is not ours
         try:
-            return read(msg)
+            return read(msg, self._period_ns)
         except MessageError as exc:
             self.reject(topic, str(exc))
             return None

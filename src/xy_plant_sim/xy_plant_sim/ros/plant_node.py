@@ -17,6 +17,7 @@ from typing import Any
 
 from xy_interfaces_py import contract
 from xy_interfaces_py.contract import AxisTruth
+from xy_interfaces_py.errors import MessageError
 from xy_interfaces_py.parameters import dump_params_file
 from xy_interfaces_py.ros import messages
 from xy_interfaces_py.ros.runtime import LockstepNode, console_main
@@ -83,19 +84,22 @@ class PlantNode(LockstepNode):
         self.publish_step()
 
     def on_ack(self, msg: Any) -> None:
-        step = self.take(contract.RECORDER_ACK, msg,
-                         lambda m: contract.read_ack(m, self.experiment.period_ns))
-        if step is not None:
-            self.recorder_step = max(self.recorder_step, step)
-            self.advance()
+        if msg.frame_id != self.run_id:
+            return  # another run's recorder
+        try:
+            step = contract.read_ack(msg, self.experiment.period_ns)
+        except MessageError as exc:
+            self.reject(contract.RECORDER_ACK, str(exc))
+            return
+        self.recorder_step = max(self.recorder_step, step)
+        self.advance()
 
     def _command_callback(self, axis: str) -> Callable[[Any], None]:
         return lambda msg: self.on_command(axis, msg)
 
     def on_command(self, axis: str, msg: Any) -> None:
         topic = contract.COMMAND[axis]
-        decoded = self.take(topic, msg, lambda m: contract.read_command(
-            m, self.experiment.period_ns))
+        decoded = self.take(topic, msg, contract.read_command)
         if decoded is None:
             return
         step, force, _ = decoded
