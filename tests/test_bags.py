@@ -233,3 +233,52 @@ def test_a_bag_recorded_before_the_floor_plan_still_scores(monkeypatch) -> None:
     recorded = trace_from_bag(bag)
     for name in TRACE_COLUMNS:
         assert np.array_equal(recorded.data[name], offline.data[name]), name
+
+
+def test_a_bag_cut_anywhere_reads_in_one_line_or_scores(fixtures: dict[str, Path],
+                                                        tmp_path: Path, capsys) -> None:  # type: ignore
+    """30 random cut points and 15 in the last kilobytes (inside the summary and the footer,
+    where a record runs past the end): score, bag info and bag echo either read what
+    survived (exit 0 or 6) or refuse in one line (exit 5; 3 for echo when the topic asked
+    for is not in what survived); never a traceback."""
+    data = mcap_file(fixtures["good"]).read_bytes()
+    rng = random.Random(11)
+    cuts = sorted({rng.randrange(len(MAGIC_AND_HEADER), len(data)) for _ in range(30)}
+                  | {len(data) - rng.randrange(1, 3000) for _ in range(15)})
+    for cut in cuts:
+        path = tmp_path / f"cut_{cut}.mcap"
+        path.write_bytes(data[:cut])
+        for argv in (["score", str(path)], ["bag", "info", str(path)],
+                     ["bag", "echo", str(path), contract.STATE, "--limit", "1"]):
+            code = main(argv)
+            err = capsys.readouterr().err
+            if code == 3:  # bag echo of a topic the cut bag no longer holds: a user's input
+                assert argv[1] == "echo" and "is not in" in err, err
+            else:
+                assert code in (0, 5, INCOMPLETE_EXIT), (cut, argv, err)
+            assert "Traceback" not in err
+            if code == 5:
+                assert len(err.strip().splitlines()) == 1, err
+
+
+MAGIC_AND_HEADER = b"\x89MCAP0\r\n" + b"\0" * 16
+
+
+@pytest.mark.parametrize("files, words", [
+    ("[missing.mcap]", "names 'missing.mcap' as the bag's file"),
+    ("[.]", "names '.' as the bag's file"),
+    ("[7]", "names 7 as the bag's file"),
+    ("oops", "names 'oops' as the bag's file"),
+])
+def test_a_metadata_file_naming_no_file_is_one_line(fixtures: dict[str, Path], tmp_path: Path,
+                                                    files: str, words: str, capsys) -> None:  # type: ignore
+    bag = tmp_path / "bag"
+    shutil.copytree(fixtures["good"], bag)
+    meta = bag / "metadata.yaml"
+    text = meta.read_text()
+    start = text.index("relative_file_paths:")
+    end = text.index("\n", text.index("\n", start) + 1)
+    meta.write_text(text[:start] + f"relative_file_paths: {files}" + text[end:])
+    assert main(["score", str(bag)]) == 5
+    err = capsys.readouterr().err
+    assert words in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err

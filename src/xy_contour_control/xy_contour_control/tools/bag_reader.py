@@ -4,6 +4,7 @@ damage. Generic: it knows rosbag2's layout, not the project's topics."""
 
 from __future__ import annotations
 
+import struct
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,12 +24,18 @@ def mcap_file(path: str | Path) -> Path:
         import yaml
 
         try:
-            info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+            info = yaml.safe_load(meta.read_text(encoding="utf-8"))[
+                "rosbag2_bagfile_information"]
             files = info.get("relative_file_paths") or []
-        except (yaml.YAMLError, KeyError, TypeError):
+        except (yaml.YAMLError, KeyError, TypeError, AttributeError, UnicodeDecodeError,
+                OSError):
             raise BagError(f"{meta} is not a rosbag2 metadata file") from None
         if files:
-            return path / files[0]
+            name = files[0] if isinstance(files, list) else files
+            if not isinstance(name, str) or not (path / name).is_file():
+                raise BagError(f"{meta} names {name!r} as the bag's file, which is not a file "
+                               f"in {path}")
+            return path / name
     found = sorted(path.glob("*.mcap"))
     if not found:
         raise BagError(f"{path} holds no .mcap file: not a bag")
@@ -100,7 +107,7 @@ def read_bag(path: str | Path) -> Recorded:
                     out.log_times.setdefault(channel.topic, []).append(record.log_time)
                 elif isinstance(record, Footer):
                     footer = True
-        except EndOfFile:
+        except (EndOfFile, struct.error):  # (a record that runs past the end: struct.error)
             out.ending, out.problem = "truncated", f"the file ends early ({size} bytes)"
         except CRCValidationError as exc:
             out.ending, out.problem = "corrupt", f"CRC check failed: {exc}"

@@ -124,8 +124,9 @@ class LockstepNode(Node):
                   watched: bool = True) -> Any:
         """Subscribe to a topic of the contract with its type and QoS; ``watched``: the
         handshake waits for a publisher of it."""
-        events = SubscriptionEventCallbacks(
-            incompatible_qos=lambda info: self._incompatible(topic, info), use_default_callbacks=False)
+        events = SubscriptionEventCallbacks(  # only ours: no default warnings beside them
+            incompatible_qos=lambda info: self._incompatible(topic, info),
+            use_default_callbacks=False)
         sub = self.create_subscription(messages.message_type(topic), topic, callback,
                                        messages.qos_for(topic), raw=raw,
                                        event_callbacks=events)
@@ -136,7 +137,8 @@ class LockstepNode(Node):
         if topic in SINGLE_WRITER:
             self._outputs.append(topic)
         events = PublisherEventCallbacks(
-            incompatible_qos=lambda info: self._incompatible(topic, info), use_default_callbacks=False)
+            incompatible_qos=lambda info: self._incompatible(topic, info),
+            use_default_callbacks=False)
         return self.create_publisher(messages.message_type(topic), topic,
                                      messages.qos_for(topic), event_callbacks=events)
 
