@@ -282,3 +282,31 @@ def test_a_metadata_file_naming_no_file_is_one_line(fixtures: dict[str, Path], t
     assert main(["score", str(bag)]) == 5
     err = capsys.readouterr().err
     assert words in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_a_bag_asking_for_a_huge_run_scores_within_the_bag(fixtures: dict[str, Path],
+                                                          tmp_path: Path) -> None:
+    """A bag whose configuration asks for 1e9 s (10^13 steps), as a long `xyc graph` stopped
+    early leaves: scoring allocates by what the bag holds, not by what the config claims."""
+    from rclpy.serialization import deserialize_message, serialize_message
+    from std_msgs.msg import String
+
+    def longer(topic: str, t: int, d: bytes) -> bytes:
+        if topic == contract.CONFIG:
+            msg = deserialize_message(d, String)
+            msg.data = msg.data.replace("duration_s: 0.05", "duration_s: 1.0e9")
+            assert "1.0e9" in msg.data
+            return serialize_message(msg)
+        return d
+
+    bag = rewrite(fixtures["good"], tmp_path / "long.mcap", longer)
+    r = score_bag(bag).result
+    assert r["steps_expected"] == 10**13 and r["steps_scored"] == 500
+    assert r["status"] == "truncated"
+
+
+def test_an_offline_run_too_long_for_memory_is_refused_in_one_line(capsys) -> None:  # type: ignore
+    assert main(["sim", "--duration", "1e9"]) == 3
+    err = capsys.readouterr().err
+    assert "10,000,000,000,000 steps" in err and "GB are available" in err
+    assert len(err.strip().splitlines()) == 1

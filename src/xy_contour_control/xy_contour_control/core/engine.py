@@ -38,7 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from xy_interfaces_py.config import ExperimentConfig
-from xy_interfaces_py.errors import SafetyTrip
+from xy_interfaces_py.errors import InputError, SafetyTrip
 from xy_interfaces_py.kernels import compiled, kernel
 from xy_plant_sim.core.disturbance import sample_loads
 from xy_plant_sim.core.plant import quantise
@@ -264,6 +264,36 @@ def _reference(config: ExperimentConfig) -> tuple[Samples, Array]:
                                                       ref.ay]))
 
 
+#: Bytes a run holds per step: the trace's columns, the reference and what scoring adds (the
+#: fast engine, full or metrics only), and the reference engine's rows of Python floats.
+BYTES_PER_STEP = {"full": 8 * (len(RAW_COLUMNS) + 12 + 6 + 8), "metrics": 8 * (5 + 6 + 3 + 8),
+                  "reference": 1700}
+
+
+def check_memory(config: ExperimentConfig, kind: str) -> None:
+    """Refuse a run whose trace would not fit in the memory this machine has available,
+    with the figure it would need (an InputError, before anything is allocated)."""
+    steps = config.experiment.steps
+    need = steps * BYTES_PER_STEP[kind]
+    available = available_memory_bytes()
+    if available is not None and need > available:
+        raise InputError(f"a {config.experiment.duration_s:g} s run is {steps:,} steps: its "
+                         f"trace needs about {need / 1e9:,.1f} GB and {available / 1e9:,.1f} GB "
+                         "are available; shorten it or raise experiment.period_s")
+
+
+def available_memory_bytes() -> int | None:
+    """``MemAvailable`` of ``/proc/meminfo`` (None where unknown)."""
+    try:
+        with open("/proc/meminfo", encoding="ascii") as stream:
+            for line in stream:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        return None
+    return None
+
+
 def simulate_fast(config: ExperimentConfig,
                   progress: Callable[[int, int], None] | None = None,
                   full: bool = True) -> Trace:
@@ -272,6 +302,7 @@ def simulate_fast(config: ExperimentConfig,
     :data:`METRIC_COLUMNS`): a fifth of the memory, and what ``xyc sim`` keeps unless asked
     for the trace."""
     started = time.perf_counter()
+    check_memory(config, "full" if full else "metrics")
     n = config.experiment.steps
     samples, ref = _reference(config)
     packed = pack(config)

@@ -47,6 +47,9 @@ def simulate(config: ExperimentConfig, progress: Callable[[int, int], None] | No
 def simulate_reference(config: ExperimentConfig,
                        progress: Callable[[int, int], None] | None = None) -> Trace:
     """The experiment, stepped by the core objects in plain Python (the reference)."""
+    from .engine import check_memory
+
+    check_memory(config, "reference")
     started = time.perf_counter()
     n = config.experiment.steps
     dt = config.experiment.period_s

@@ -145,10 +145,15 @@ def rebuild(recorded: Recorded) -> BagTrace:
     from step 0 on; columns of topics that are missing altogether are NaN (and named)."""
     config = config_from_bag(recorded)
     n_all, period_ns = config.experiment.steps, config.experiment.period_ns
+    # memory bounded by the bag, not by the run its configuration asked for: no per-step
+    # topic holds more steps than it has messages
+    bound = min(n_all, max([len(recorded.messages.get(t, [])) for t in contract.PER_STEP_TOPICS]
+                           + [contract.REFERENCE_POINTS * len(recorded.messages.get(
+                               contract.REFERENCE, []))]))
     run = run_id_of(recorded)
     rejected: dict[str, int] = {}
-    ref = reference_steps(recorded, n_all, period_ns, run, rejected)
-    topics = {t: per_step(recorded, t, n_all, period_ns, run, rejected)
+    ref = reference_steps(recorded, bound, period_ns, run, rejected)
+    topics = {t: per_step(recorded, t, bound, period_ns, run, rejected)
               for t in contract.PER_STEP_TOPICS}
     # the steps every recorded topic holds from step 0 on: a run that ended early (aborted,
     # truncated) ends on a step some node had not finished, which is not corruption
