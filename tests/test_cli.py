@@ -95,3 +95,22 @@ def test_table3_format() -> None:
     text = format_table3(rows)
     assert "18.00" in text and "36.1" in text  # paper M1 max and M2 improvement
     assert "33.3" in text  # ours: (3 - 2) / 3
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["graph", "--duration", "1e9"], "GB free; shorten it"),
+    (["sim", "--duration", "0.3", "--trace", "/dev/full"], "cannot write /dev/full"),
+])
+def test_resources_are_refused_in_one_line(argv: list[str], words: str, capsys) -> None:  # type: ignore[no-untyped-def]
+    assert main(argv) == 3
+    err = capsys.readouterr().err
+    errors = [line for line in err.splitlines() if line.startswith("xyc: error:")]
+    assert len(errors) == 1 and words in errors[0] and "Traceback" not in err
+
+
+def test_a_bag_under_a_file_is_refused_in_one_line(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    assert main(["graph", "--duration", "0.3", "--bag", str(afile / "sub")]) == 3
+    err = capsys.readouterr().err
+    assert "cannot create the bag's folder" in err and "Traceback" not in err

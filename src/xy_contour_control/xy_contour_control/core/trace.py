@@ -13,6 +13,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from xy_interfaces_py.config import ExperimentConfig
+from xy_interfaces_py.errors import InputError
 from xy_interfaces_py.kernels import compiled
 from xy_plant_sim.core.pmlsm import friction_samples
 
@@ -80,8 +81,11 @@ class Trace:
         columns = list(TRACE_COLUMNS) + ["eps_true"]
         table = np.column_stack([self.data[c] for c in TRACE_COLUMNS]
                                 + [self.true_contour_error()])
-        np.savetxt(path, table, delimiter=",", header=",".join(columns), comments="",
-                   fmt="%.17g")
+        try:
+            np.savetxt(path, table, delimiter=",", header=",".join(columns), comments="",
+                       fmt="%.17g")
+        except OSError as exc:
+            raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
 
 
 #: What a run records per step, beside the reference; the other columns are derived from these.

@@ -56,6 +56,7 @@ class RecorderNode(LockstepNode):
         self._acked = -1
         self._started_at = 0.0
         self._next_report = max(1, steps // 10)
+        self._report_by = time.monotonic() + 10.0
         for topic in contract.RECORDED_TOPICS:
             self.subscribe(topic, self._raw_callback(topic), raw=True,
                            watched=topic != contract.RUN_END)
@@ -116,17 +117,23 @@ class RecorderNode(LockstepNode):
     def on_state_step(self, step: int) -> None:
         if step == 0:
             self._started_at = time.monotonic()
+            self._report_by = self._started_at + 10.0
         self.progress = step + 1
         steps = self.experiment.steps
         if step - self._acked >= ACK_EVERY:
             self._acked = step
             self.ack_pub.publish(contract.write_ack(self.ack_msg, step,
                                                     self.experiment.period_ns))
-        if self.show_progress and step + 1 >= self._next_report:
-            rate = (step + 1) / max(time.monotonic() - self._started_at, 1e-9)
+        if self.show_progress and (step + 1 >= self._next_report or (
+                step % ACK_EVERY == 0 and time.monotonic() > self._report_by)):
+            # every tenth of the run, and at least every 10 s of a long one
+            now = time.monotonic()
+            rate = (step + 1) / max(now - self._started_at, 1e-9)
             print(f"recorder: {step + 1}/{steps} steps, {rate:,.0f} steps/s",
                   file=sys.stderr, flush=True)
-            self._next_report += max(1, steps // 10)
+            while self._next_report <= step + 1:
+                self._next_report += max(1, steps // 10)
+            self._report_by = now + 10.0
 
     def maybe_close(self) -> None:
         complete = all(s >= self.final_step[t] for t, s in self.last_step.items())

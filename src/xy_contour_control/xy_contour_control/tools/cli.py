@@ -185,6 +185,23 @@ def _first_difference(a: Mapping[str, Any], b: Mapping[str, Any]) -> str | None:
     return None
 
 
+#: Bytes a graph run's bag takes per step (measured: 421 B/step for the default experiment),
+#: with a margin.
+BAG_BYTES_PER_STEP = 500
+
+
+def _check_disk(folder: Path, steps: int) -> None:
+    """Refuse a run whose bag cannot fit on the disk, with the figure it would need."""
+    import shutil
+
+    need = steps * BAG_BYTES_PER_STEP
+    free = shutil.disk_usage(folder).free
+    if need > free:
+        raise InputError(f"a run of {steps:,} steps records a bag of about {need / 1e9:,.1f} "
+                         f"GB and {folder} has {free / 1e9:,.1f} GB free; shorten it or "
+                         "choose another --bag")
+
+
 def cmd_graph(args: argparse.Namespace) -> int:
     from ..ros.graph import graph_values, run_multi_process, run_single_process
     from .rebuild import trace_from_bag
@@ -194,9 +211,14 @@ def cmd_graph(args: argparse.Namespace) -> int:
     bag = Path(args.bag or _default_bag(config))
     if bag.exists():
         raise InputError(f"bag {bag} exists already; choose another --bag")
-    bag.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        bag.parent.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise InputError(f"cannot create the bag's folder {bag.parent}: "
+                         f"{exc.strerror or exc}") from None
     mode = "single process" if args.single_process else "one process per node"
     steps = config.experiment.steps
+    _check_disk(bag.parent, steps)
     print(f"graph: {_label(config)} {config.experiment.trajectory}, {steps} steps, {mode}, "
           f"bag {bag}", file=sys.stderr)
     started = time.perf_counter()
