@@ -40,6 +40,10 @@ class FlippedCoupling(CouplingLaw):
 def line_rms(controller: str, angle: float, coupled: str) -> float:
     params = {"experiment.controller": controller, "experiment.trajectory": "line",
               "trajectory.line.angle_rad": angle, "trajectory.line.speed_mps": 0.05,
+              # a flipped coupling lets the error grow without bound: no limit may stop it
+              **{f"limits.{name}": 1e6 for name in (
+                  "contour_error_m", "following_error_m", "min_following_error_m",
+                  "travel_m", "saturation_s")},
               **MISMATCH[controller]}
     if coupled == "off":
         params.update(ZERO_GAINS[controller])

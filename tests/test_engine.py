@@ -28,6 +28,11 @@ USER_EVENTS = {
     "disturbance.event.shake.value": 3.0, "disturbance.event.shake.frequency_hz": 37.0,
     "disturbance.event.shake.phase_rad": 0.3, "disturbance.event.shake.start_time_s": 0.1}
 VARIANTS = (("M1", "paper"), ("M2", "paper"), ("M3", "paper"), ("M3", "tracking"))
+#: Limits far out of reach (to let a run go on to its input guard).
+_HUGE = sys.float_info.max
+NO_LIMITS = {"limits.following_error_m": _HUGE, "limits.min_following_error_m": _HUGE,
+             "limits.contour_error_m": _HUGE, "limits.travel_m": _HUGE,
+             "limits.saturation_s": 1e6}
 
 
 def both(overrides: dict[str, object]) -> tuple[object, object]:
@@ -83,12 +88,52 @@ def test_a_trip_is_the_same_trip(controller: str) -> None:
     """A Y load ramping to infinity: the state goes non-finite, the guard holds 10 steps and
     trips; both engines raise the same SafetyTrip at the same step with the same values."""
     fast, reference = both({
-        "experiment.controller": controller, "experiment.duration_s": 0.3,
+        "experiment.controller": controller, "experiment.duration_s": 0.3, **NO_LIMITS,
         "disturbance.events": ["boom"], "disturbance.event.boom.kind": "force_ramp",
         "disturbance.event.boom.axis": "y", "disturbance.event.boom.value": 1e308,
         "disturbance.event.boom.start_time_s": 0.1})
     assert isinstance(fast, str) and "non-finite input for 11 consecutive steps" in fast
     assert fast == reference
+
+
+#: (overrides, words of the trip) for each limit
+LIMIT_TRIPS = [
+    ({"limits.min_following_error_m": 1e-5, "limits.following_error_m": 1e-5},
+     "following error"),
+    ({"limits.contour_error_m": 2e-7}, "contour error"),
+    ({"experiment.controller": "M1", "limits.saturation_s": 2e-3, "disturbance.events": ["push"],
+      "disturbance.event.push.kind": "force_step", "disturbance.event.push.axis": "x",
+      "disturbance.event.push.value": 5000.0, "disturbance.event.push.start_time_s": 0.1,
+      "limits.min_following_error_m": 1.0, "limits.following_error_m": 1.0,
+      "limits.contour_error_m": 1.0}, "x force at the peak for 2.1 ms (limit 2.0 ms)"),
+    ({"experiment.trajectory": "line", "trajectory.line.speed_mps": 0.05,
+      "limits.travel_m": 0.0135, "disturbance.events": ["push"],
+      "disturbance.event.push.kind": "force_step", "disturbance.event.push.axis": "x",
+      "disturbance.event.push.value": 300.0, "disturbance.event.push.start_time_s": 0.25,
+      "limits.min_following_error_m": 1.0, "limits.following_error_m": 1.0,
+      "limits.contour_error_m": 1.0, "limits.saturation_s": 1e6},
+     "x position 13504.5 um outside the soft limits +-13500.0 um"),
+]
+
+
+@pytest.mark.parametrize("overrides, words", LIMIT_TRIPS, ids=["following", "contour",
+                                                               "saturation", "travel"])
+def test_a_limit_trips_both_engines_at_the_same_step(overrides: dict[str, object],
+                                                     words: str) -> None:
+    """Every limit trips the fast and the reference engine at the same step with the same
+    line (the run's metrics never cross a limit unseen)."""
+    over = {"experiment.duration_s": 0.3, **overrides}
+    fast, reference = both(over)
+    assert isinstance(fast, str) and "limits tripped at step" in fast and words in fast, fast
+    assert fast == reference
+
+
+def test_a_trajectory_beyond_the_soft_limits_is_refused_when_loaded() -> None:
+    with pytest.raises(ConfigError, match="limits.travel_m.*reach 12.990 mm"):
+        experiment.load_experiment(None, {"experiment.trajectory": "line",
+                                          "trajectory.line.speed_mps": 0.05,
+                                          "experiment.duration_s": 0.3,
+                                          "limits.travel_m": 0.01})
 
 
 def test_an_unknown_engine_is_refused() -> None:

@@ -111,3 +111,33 @@ def test_run_end_marker_says_complete(recorded) -> None:  # type: ignore[no-unty
 def test_the_bag_names_its_configuration(recorded) -> None:  # type: ignore[no-untyped-def]
     bag, config = recorded
     assert trace_from_bag(bag).config.values == config.values  # type: ignore[attr-defined]
+
+
+@pytest.mark.parametrize("overrides", [
+    {"limits.contour_error_m": 2e-7},
+    {"limits.min_following_error_m": 1e-5, "limits.following_error_m": 1e-5},
+], ids=["contour", "following"])
+def test_a_limit_trips_the_graph_at_the_offline_step_with_the_offline_line(
+        tmp_path: Path, domain_id: int, overrides: dict[str, float]) -> None:
+    """The graph trips where `xyc sim` does: the same step, the same line; the bag scores as
+    `tripped` with it, every step before the trip equal to the offline run's."""
+    from xy_contour_control.tools.scoring import score_bag
+    from xy_interfaces_py.errors import SafetyTrip
+
+    config = short_config(0.05, **overrides)
+    with pytest.raises(SafetyTrip) as offline:
+        simulate(config)
+    step = offline.value.step
+    assert step is not None and step > 0
+    bag = tmp_path / "bag"
+    with pytest.raises(SafetyTrip) as graph:
+        run_single_process(config, bag, domain_id, recorder_progress=False)
+    assert str(offline.value) in str(graph.value)
+    scored = score_bag(bag)
+    assert scored.result["status"] == contract.RUN_TRIPPED
+    assert str(offline.value) in scored.result["reason"]
+    assert scored.result["steps_scored"] == step
+    rebuilt = scored.trace.data
+    longer = simulate(short_config(0.05, **{k: v * 1e6 for k, v in overrides.items()})).data
+    for name in TRACE_COLUMNS:
+        assert np.array_equal(rebuilt[name], longer[name][:step]), name

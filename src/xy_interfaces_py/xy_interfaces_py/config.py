@@ -483,6 +483,28 @@ class ControlParams(Section):
         return self.x if name == "x" else self.y
 
 
+@dataclass(frozen=True)
+class LimitsParams(Section):
+    """Safety limits, after LinuxCNC's: a following-error limit per axis that grows with the
+    reference speed, ``max(MIN_FERROR, FERROR |v*| / v_max)``, a limit of the contour error,
+    soft travel limits and a longest time at the force limit. Crossing one trips the run
+    (``xy_contour_control.core.limits``)."""
+
+    following_error_m: float = _positive(0.005, "following-error limit at max_velocity_mps "
+                                         "(LinuxCNC FERROR)", "m")
+    min_following_error_m: float = _positive(0.002, "following-error limit at rest "
+                                             "(MIN_FERROR)", "m")
+    max_velocity_mps: float = _positive(0.1, "the reference speed at which "
+                                        "following_error_m applies", "m/s")
+    contour_error_m: float = _positive(0.001, "limit of the contour error estimate |eps|",
+                                       "m")
+    travel_m: float = _positive(1.0, "soft travel limits: each axis within +-travel_m (a "
+                                "trajectory that leaves them is refused; set your stage's)",
+                                "m")
+    saturation_s: float = _positive(0.05, "longest time a force command may stay at the peak "
+                                    "force", "s")
+
+
 # --- the whole experiment ----------------------------------------------------------------------
 
 @dataclass(frozen=True)
@@ -495,6 +517,7 @@ class ExperimentConfig(Section):
     plant: PlantParams = section(PlantParams)
     disturbance: DisturbanceParams = section(DisturbanceParams)
     control: ControlParams = section(ControlParams)
+    limits: LimitsParams = section(LimitsParams)
     values: Mapping[str, object] = field(default_factory=dict, compare=False, repr=False)
 
     def check(self) -> None:

@@ -28,7 +28,7 @@ nanoseconds. Standard messages only, chosen so that a ROS user reading a topic u
   controller's state names]; effort = [force command [N], state...] (M3: z1 [m], z2 [m/s], z3
   [m/s^2]; M1/M2: filtered velocity [m/s], integrator [N], velocity reference [m/s]).
 * ``/xy/run_end`` (``diagnostic_msgs/msg/DiagnosticArray``): one status, level OK (complete) or
-  ERROR (aborted), message = the reason, values ``status`` and ``steps``.
+  ERROR (aborted, tripped), message = the reason, values ``status`` and ``steps``.
 * ``/xy/config`` (``std_msgs/msg/String``): the run's resolved params file (YAML).
 * ``/xy/ready`` (``std_msgs/msg/String``): start-up handshake, a node's name.
 * ``/xy/recorder/ack`` (``std_msgs/msg/Header``): the last step the recorder holds.
@@ -105,6 +105,8 @@ STATE_NAMES = {
 
 RUN_COMPLETE = "complete"
 RUN_ABORTED = "aborted"
+#: A safety limit ended the run (see ``xy_contour_control.core.limits``).
+RUN_TRIPPED = "tripped"
 RUN_END_NAME = "xy_contour/run"
 
 # --- stamps --------------------------------------------------------------------------------------

@@ -93,3 +93,10 @@
         nominal_mass_kg: 21.0  # X: moving mass the controllers assume (M in the tuning rules, 1/b0 of the LESO) [kg]
       y:
         nominal_mass_kg: 4.0  # Y: moving mass the controllers assume (M in the tuning rules, 1/b0 of the LESO) [kg]
+    limits:
+      following_error_m: 0.005  # following-error limit at max_velocity_mps (LinuxCNC FERROR) [m]
+      min_following_error_m: 0.002  # following-error limit at rest (MIN_FERROR) [m]
+      max_velocity_mps: 0.1  # the reference speed at which following_error_m applies [m/s]
+      contour_error_m: 0.001  # limit of the contour error estimate |eps| [m]
+      travel_m: 1.0  # soft travel limits: each axis within +-travel_m (a trajectory that leaves them is refused; set your stage's) [m]
+      saturation_s: 0.05  # longest time a force command may stay at the peak force [s]

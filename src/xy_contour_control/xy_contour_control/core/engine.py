@@ -44,10 +44,11 @@ from xy_plant_sim.core.disturbance import sample_loads
 from xy_plant_sim.core.plant import quantise
 from xy_plant_sim.core.pmlsm import axis_step
 
-from . import experiment
+from . import experiment, limits
 from .cascade import CascadeAxisController, cascade_law
 from .coupling import coupling_law
 from .ladrc import ladrc_law
+from .limits import CONTOUR, axis_limit, contour_beyond, saturation_steps
 from .trace import RAW_COLUMNS, Trace, derive_trace
 from .trajectory import Samples, reference_table
 
@@ -58,13 +59,18 @@ Array = NDArray[np.float64]
 METRIC_COLUMNS = ("meas_x", "meas_y", "cmd_x", "cmd_y", "eps_est")
 #: Layout of a scenario's scalars.
 SCALARS = ("ladrc", "resolution_m", "delay_steps", "period_s", "max_bad_steps",
-           "kp_x", "kv_x", "ka_x", "kp_y", "kv_y", "ka_y")
+           "kp_x", "kv_x", "ka_x", "kp_y", "kv_y", "ka_y", "min_following_error_m",
+           "following_error_m", "max_velocity_mps", "travel_m", "saturation_steps",
+           "contour_error_m")
 #: Layout of an axis controller's constants: M1/M2 ``(kp, kvp, kvk, alpha, limit)``, M3
 #: ``(kp, kd, b0, l1, l2, l3, T^2/2, limit, tracking)``.
 LAW_SIZE = 9
 #: Guard state per axis: the last good inputs ``(p*, v*, a*, p, dp, dv, da)``, the count of
-#: consecutive bad steps, the inputs that tripped it.
-GUARD_SIZE = 15
+#: consecutive bad steps, the inputs that tripped it, the steps at the force limit.
+GUARD_SIZE = 16
+#: Return codes of :func:`run_steps` for a limit: ``LIMIT + 10 * code + axis``
+#: (:mod:`.limits`; the contour limit's axis is 0).
+LIMIT = 100
 #: An event row that never acts (pads the event tables of a batch to one size).
 NO_EVENT = (0.0, 0.0, 0.0, math.inf, math.nan, math.inf, 0.0, 0.0)
 #: Steps per call of the compiled loop in a single run (progress is reported between calls).
@@ -79,9 +85,11 @@ def run_steps(axes: Array, laws: Array, scalars: Array, events: Array, plant: Ar
     place): ``plant[axis] = (p, v, i, current integral, force)``, ``ctrl[axis]`` (M1/M2:
     filtered velocity, integrator, previous reading, velocity reference; M3: predicted
     ``z1..z3``, corrected ``z1..z3``), ``guard``, ``event_state``, ``coupling = (cos, sin,
-    delay-line head, trip step)``, ``ring`` (the delay line). Writes one row per step into
-    ``out`` (:data:`.trace.RAW_COLUMNS` if ``full``, else :data:`METRIC_COLUMNS`). Returns 0,
-    or ``1 + axis`` when that axis' input guard tripped (at step ``coupling[3]``)."""
+    delay-line head, trip step, value and limit of a limit trip)``, ``ring`` (the delay line).
+    Writes one row per step into ``out`` (:data:`.trace.RAW_COLUMNS` if ``full``, else
+    :data:`METRIC_COLUMNS`). Returns 0, ``1 + axis`` when that axis' input guard tripped, or
+    :data:`LIMIT` ``+ 10 code + axis`` when a limit did (:mod:`.limits`), at step
+    ``coupling[3]``."""
     is_ladrc = scalars[0] != 0.0
     res, delay, dt, max_bad = scalars[1], int(scalars[2]), scalars[3], scalars[4]
     use = np.zeros(6)
@@ -96,6 +104,9 @@ def run_steps(axes: Array, laws: Array, scalars: Array, events: Array, plant: Ar
             scalars[9], scalars[10], rx, ry, rvx, rvy, mx, my)
         coupling[0] = cos_t
         coupling[1] = sin_t
+        if contour_beyond(eps, scalars[16]):
+            coupling[3], coupling[4], coupling[5] = k, eps, scalars[16]
+            return LIMIT + 10 * CONTOUR
         if delay > 0:
             head = int(coupling[2])
             for c in range(6):
@@ -142,6 +153,14 @@ def run_steps(axes: Array, laws: Array, scalars: Array, events: Array, plant: Ar
                                                      dt, st[0], st[1], st[2], rp, meas, cv)
                 st[2] = meas
             force[axis] = f
+            code, g[15], value, bound = axis_limit(ref[k, axis], ref[k, 2 + axis],
+                                                   mx if axis == 0 else my, f, axes[axis, 1],
+                                                   g[15],
+                                                   scalars[11], scalars[12], scalars[13],
+                                                   scalars[14], scalars[15])
+            if code:
+                coupling[3], coupling[4], coupling[5] = k, value, bound
+                return LIMIT + 10 * code + axis
         lx, ly, ax, ay = sample_loads(k * dt, px, py, events, event_state)
         for axis in range(2):
             p = plant[axis]
@@ -212,10 +231,14 @@ def pack(config: ExperimentConfig) -> Packed:
             laws[axis] = (ctrl.kp, ctrl.kd, ctrl.b0, ctrl.l1, ctrl.l2, ctrl.l3, ctrl.half_t2,
                           ctrl.force_limit_n, 1.0 if ctrl.tracking else 0.0)
     delay = config.experiment.coupling_delay_steps
+    lim = config.limits
     scalars = np.array([1.0 if config.experiment.controller == "M3" else 0.0,
                         plant.resolution_m, float(delay), dt,
                         float(config.control.max_bad_input_steps),
-                        *experiment.coupling_law(config).factors()])
+                        *experiment.coupling_law(config).factors(),
+                        lim.min_following_error_m, lim.following_error_m,
+                        lim.max_velocity_mps, lim.travel_m, saturation_steps(config),
+                        lim.contour_error_m])
     table = np.array(plant.schedule.table, dtype=np.float64).reshape(-1, len(NO_EVENT))
     state = np.array(plant.schedule.state, dtype=np.float64).reshape(-1, 2)
     return Packed(np.array([a.constants for a in plant.axes]), laws, scalars, table, state,
@@ -232,7 +255,7 @@ class _State:
         self.plant = np.zeros((count, 2, 5))
         self.ctrl = np.zeros((count, 2, 6))
         self.guard = np.zeros((count, 2, GUARD_SIZE))
-        self.coupling = np.zeros((count, 4))
+        self.coupling = np.zeros((count, 6))
         self.coupling[:, 0] = 1.0  # the held tangent before the first |v*| > 0
         self.rings = np.zeros((count, depth, 6))
         self.events = np.tile(np.array(NO_EVENT), (count, size, 1))
@@ -246,7 +269,12 @@ class _State:
 
 
 def _trip(packed: Packed, state: _State, s: int, code: int) -> SafetyTrip:
-    """The reference path's :class:`SafetyTrip` for a guard that tripped."""
+    """The reference path's :class:`SafetyTrip` for a guard or a limit that tripped."""
+    if code >= LIMIT:
+        kind, axis = divmod(code - LIMIT, 10)
+        c = state.coupling[s]
+        return limits.trip(kind, "" if kind == CONTOUR else "xy"[axis], float(c[4]),
+                           float(c[5]), int(c[3]), float(packed.scalars[3]))
     axis = code - 1
     g = state.guard[s, axis]
     rp, rv, ra, meas, cp, cv, ca = (float(v) for v in g[8:15])

@@ -67,9 +67,12 @@ def plant(config: ExperimentConfig) -> XyPlant:
 
 
 def check_objects(config: ExperimentConfig) -> None:
-    """Build every core object once, so that their own checks run."""
+    """Build every core object once, so that their own checks run (and the trajectory must
+    stay within the soft travel limits)."""
+    from .limits import check_travel
+
     plant(config)
-    trajectory(config)
+    check_travel(config, trajectory(config))
     for axis in AXES:
         axis_controller(config, axis)
     coupling_law(config)

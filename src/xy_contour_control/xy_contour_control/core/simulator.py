@@ -6,7 +6,8 @@ Step ``k`` (time ``t_k = k T``), in the order the node graph runs it:
 2. the coupling law computes ``eps_k`` and the compensation from ``p*_k`` and ``p_k``;
 3. each axis controller steps on ``(p*_k, p_k, compensation_{k-d})`` and returns its force
    command stamped ``k`` (``d`` = ``experiment.coupling_delay_steps``; before step ``d`` the
-   delayed compensation is zero);
+   delayed compensation is zero), each followed by its check of the limits
+   (:mod:`.limits`; the contour limit right after the coupling law);
 4. the plant integrates from ``t_k`` to ``t_{k+1}`` with both commands held.
 
 The run records one row per step (see :data:`.trace.TRACE_COLUMNS`).
@@ -25,7 +26,8 @@ from xy_interfaces_py.config import ENGINES, ExperimentConfig
 from xy_interfaces_py.contract import ZERO, Compensation
 from xy_interfaces_py.errors import ConfigError
 
-from . import experiment
+from . import experiment, limits
+from .limits import saturation_steps
 from .trace import RAW_COLUMNS, Trace, derive_trace
 from .trajectory import reference_table
 
@@ -65,19 +67,34 @@ def simulate_reference(config: ExperimentConfig,
     coupling = experiment.coupling_law(config)
     delay = config.experiment.coupling_delay_steps
     pending: deque[tuple[Compensation, Compensation]] = deque([(ZERO, ZERO)] * delay)
+    lim = config.limits
+    limit_args = (lim.min_following_error_m, lim.following_error_m, lim.max_velocity_mps,
+                  lim.travel_m, saturation_steps(config))
+    peak_x, peak_y = ax_x.params.peak_force_n, ax_y.params.peak_force_n
+    sat_x = sat_y = 0.0
     rows: list[tuple[float, ...]] = []
     append = rows.append
     report_every = max(1, n // 20)
     for k in range(n):
         mx, my = plant.measured()
         eps, comp_x, comp_y = coupling.step(rx[k], ry[k], rvx[k], rvy[k], mx, my)
+        if limits.contour_beyond(eps, lim.contour_error_m):
+            raise limits.trip(limits.CONTOUR, "", eps, lim.contour_error_m, k, dt)
         if delay:
             pending.append((comp_x, comp_y))
             use_x, use_y = pending.popleft()
         else:
             use_x, use_y = comp_x, comp_y
         fx = ctrl_x.step(rx[k], rvx[k], rax[k], mx, use_x[0], use_x[1], use_x[2], dt)
+        code, sat_x, value, bound = limits.axis_limit(rx[k], rvx[k], mx, fx, peak_x, sat_x,
+                                                      *limit_args)
+        if code:
+            raise limits.trip(code, "x", value, bound, k, dt)
         fy = ctrl_y.step(ry[k], rvy[k], ray[k], my, use_y[0], use_y[1], use_y[2], dt)
+        code, sat_y, value, bound = limits.axis_limit(ry[k], rvy[k], my, fy, peak_y, sat_y,
+                                                      *limit_args)
+        if code:
+            raise limits.trip(code, "y", value, bound, k, dt)
         px, vx, py, vy = ax_x.position_m, ax_x.velocity_mps, ax_y.position_m, ax_y.velocity_mps
         plant.step(fx, fy, times[k], dt)
         (load_x, load_y), (mass_x, mass_y) = plant.load_force_n, plant.added_mass_kg

@@ -22,6 +22,7 @@ from xy_interfaces_py.ros import messages
 from xy_interfaces_py.ros.runtime import LockstepNode, console_main
 from xy_interfaces_py.stepping import StepJoin
 
+from ..core import limits
 from ..core.experiment import axis_controller, load_experiment_values
 
 AXIS_PARAMETER = ParamSpec("axis", "x", "the axis this node controls (quote it: YAML reads a "
@@ -47,6 +48,12 @@ class AxisNode(LockstepNode):
         self.delay = self.experiment.coupling_delay_steps
         # the state of k comes only after this axis' command of k - 1: exactly the next step;
         # the compensation of j (used at j + d) no earlier than j = next step
+        self.limits = (self.config.limits.min_following_error_m,
+                       self.config.limits.following_error_m,
+                       self.config.limits.max_velocity_mps, self.config.limits.travel_m,
+                       limits.saturation_steps(self.config))
+        self.peak = self.config.plant.axis(self.axis).peak_force_n
+        self.saturated = 0.0
         self.inputs = StepJoin(("state", "reference", "compensation"),
                                ahead={"state": 0, "reference": None,
                                       "compensation": self.delay})
@@ -97,6 +104,11 @@ class AxisNode(LockstepNode):
                                              comp[2], period_s)
             except SafetyTrip as trip:
                 self.abort(str(trip))
+                return
+            code, self.saturated, value, bound = limits.axis_limit(
+                ref_p, ref_v, meas, force, self.peak, self.saturated, *self.limits)
+            if code:  # the command of a tripping step is not sent: the plant stops there
+                self.trip(str(limits.trip(code, self.axis, value, bound, k, period_s)), k)
                 return
             self.pub.publish(contract.write_command(self.msg, k, self.experiment.period_ns,
                                                     force, self.controller.state()))

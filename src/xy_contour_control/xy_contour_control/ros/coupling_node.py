@@ -17,6 +17,7 @@ from xy_interfaces_py.ros import messages
 from xy_interfaces_py.ros.runtime import LockstepNode, console_main
 from xy_interfaces_py.stepping import StepJoin
 
+from ..core import limits
 from ..core.experiment import coupling_law, load_experiment_values
 
 
@@ -54,9 +55,14 @@ class CouplingNode(LockstepNode):
 
     def compute(self) -> None:
         inputs, period_ns = self.inputs, self.experiment.period_ns
-        while inputs.ready():
+        bound = self.config.limits.contour_error_m
+        while self.run_status is None and inputs.ready():
             k, (r, (mx, my)) = inputs.pop()
             eps, cx, cy = self.law.step(r.x, r.y, r.vx, r.vy, mx, my)
+            if limits.contour_beyond(eps, bound):  # no compensation for a tripping step
+                self.trip(str(limits.trip(limits.CONTOUR, "", eps, bound, k,
+                                          self.experiment.period_s)), k)
+                return
             self.pub.publish(contract.write_compensation(self.msg, k, period_ns, eps, cx, cy))
             self.progress = k + 1
 

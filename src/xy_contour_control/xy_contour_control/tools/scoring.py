@@ -98,7 +98,8 @@ def score_bag(path: str | Path, window: tuple[float, float] | None = None) -> Sc
         reasons.append("topics missing: " + ", ".join(lacking))
     if status == contract.RUN_COMPLETE:
         if marker is not None and marker.status != contract.RUN_COMPLETE:
-            status = contract.RUN_ABORTED
+            status = (marker.status if marker.status == contract.RUN_TRIPPED
+                      else contract.RUN_ABORTED)
             reasons.append(marker.reason)
         elif marker is None:
             status = "truncated"

@@ -252,6 +252,15 @@ class LockstepNode(Node):
         self.get_logger().error(reason)
         self.end_run(contract.RUN_ABORTED, reason, self.progress)
 
+    def trip(self, reason: str, step: int) -> None:
+        """A safety limit tripped at ``step``: latch it, end the run as tripped (the safe
+        action: the plant is not advanced any further)."""
+        if self.run_status is not None:
+            return
+        self.failure = reason
+        self.get_logger().error(reason)
+        self.end_run(contract.RUN_TRIPPED, reason, step)
+
     def run_end_age_s(self) -> float | None:
         """Steady seconds since the run ended (None while it runs)."""
         return None if self._run_end_at is None else time.monotonic() - self._run_end_at
