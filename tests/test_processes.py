@@ -110,6 +110,9 @@ def test_sigint_stops_the_run_and_closes_the_bag(tmp_path: Path, domain_id: int)
     (marker,) = recorded.messages[contract.RUN_END]
     assert {kv.key: kv.value for kv in marker.status[0].values}["status"] == "aborted"
     assert len(recorded.messages[contract.STATE]) > 100
+    # scored as what happened: aborted by the signal (a step left half done is not corruption)
+    scored = score_bag(bag).result
+    assert scored["status"] == "aborted" and "stopped by a signal" in scored["reason"], scored
 
 
 def test_topic_list_and_echo_on_a_live_graph(tmp_path: Path, domain_id: int) -> None:
