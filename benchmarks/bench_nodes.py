@@ -59,7 +59,11 @@ def main() -> int:
         axis, "M3")), k, PERIOD_NS, 1.0, (0.0, 0.0, 0.0)) for k in range(n)]
         for axis in contract.AXES}
     overrides = [Parameter("experiment.duration_s", value=n * 1e-4 + 1.0),
-                 Parameter("graph.recorder", value=False)]
+                 Parameter("graph.recorder", value=False),
+                 # the prepared messages are not a physical run: no limit may end it
+                 *(Parameter(f"limits.{name}", value=1e6) for name in (
+                     "following_error_m", "min_following_error_m", "contour_error_m",
+                     "travel_m", "saturation_s"))]
     def axis_step(node: AxisNode, k: int) -> None:
         if k % period == 0:
             node.on_ref(refs[k // period])

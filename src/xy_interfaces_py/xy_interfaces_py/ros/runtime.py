@@ -175,7 +175,9 @@ class LockstepNode(Node):
     def take(self, topic: str, msg: Any, read: Callable[[Any, int], Any]) -> Any:
         """``read(msg, period_ns)`` (a reader of the contract) if the message (one with a
         header) is of this run and readable, else None (rejected, counted; see the module
-        docstring)."""
+        docstring). Once the run ended nothing is taken (nor judged, nor logged)."""
+        if self.run_status is not None:
+            return None
         run = msg.header.frame_id
         if run != self.run_id:
             if topic in SINGLE_WRITER:
