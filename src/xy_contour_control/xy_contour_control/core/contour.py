@@ -158,8 +158,8 @@ class PathTable:
 
     @classmethod
     def of(cls, trajectory: Trajectory, span_s: float, periodic: bool) -> PathTable:
-        n_dense = max(20_000, int(span_s / 2e-5))
-        tau = np.linspace(0.0, span_s, n_dense, endpoint=not periodic)
+        tau = dense_times(span_s, not periodic)
+        n_dense = len(tau)
         s = trajectory.sample(tau)
         dense = np.ascontiguousarray(np.column_stack([s.x, s.y, s.vx, s.vy, s.ax, s.ay]))
         spacing = float(tau[1] - tau[0])
@@ -201,6 +201,21 @@ class PathTable:
         return cls(dense, spacing, periodic, cKDTree(dense[:, :2]), clearance, exclusion)
 
 
+def dense_times(span_s: float, endpoint: bool) -> Array:
+    """The dense parameter grid of a curve over ``[0, span_s]``: 20 us apart, at least 20,000
+    samples (the end left out for a periodic curve, whose end is its start)."""
+    return np.linspace(0.0, span_s, max(20_000, int(span_s / 2e-5)), endpoint=endpoint)
+
+
+def _span(trajectory: Trajectory, t: Array, horizon_s: float | None) -> float:
+    """How much of the curve a point may lie nearest: ``horizon_s`` if given, else one
+    period, or ``[0, max(t) + 1 s]`` for a curve that does not repeat."""
+    if horizon_s is not None:
+        return horizon_s
+    repeats = trajectory.repeats_after_s
+    return repeats if repeats else float(np.max(t)) + 1.0
+
+
 @lru_cache(maxsize=8)
 def path_table(trajectory: Trajectory, span_s: float, periodic: bool) -> PathTable:
     return PathTable.of(trajectory, span_s, periodic)
@@ -223,11 +238,8 @@ def true_contour_error(trajectory: Trajectory, t: Array, px: Array, py: Array,
     py = np.ascontiguousarray(py, dtype=float)
     if isinstance(trajectory, Line):
         return _line_distance(trajectory, t, px, py)
-    repeats = trajectory.repeats_after_s
-    span = horizon_s if horizon_s is not None else (
-        repeats if repeats else float(np.max(t)) + 1.0)
-    periodic = repeats is not None and horizon_s is None
-    table = path_table(trajectory, float(span), periodic)
+    periodic = trajectory.repeats_after_s is not None and horizon_s is None
+    table = path_table(trajectory, float(_span(trajectory, t, horizon_s)), periodic)
     rows_x, rows_y = np.atleast_2d(px), np.atleast_2d(py)
     out = np.empty_like(rows_x)
     doubtful = np.empty(rows_x.shape, dtype=np.bool_)
@@ -264,12 +276,7 @@ def true_contour_error_newton(trajectory: Trajectory, t: Array, px: Array, py: A
     py = np.asarray(py, dtype=float)
     if isinstance(trajectory, Line):
         return _line_distance(trajectory, t, px, py)
-    repeats = trajectory.repeats_after_s
-    span = repeats if repeats else float(np.max(t)) + 1.0
-    if horizon_s is not None:
-        span = horizon_s
-    n_dense = max(20_000, int(span / 2e-5))
-    tau = np.linspace(0.0, span, n_dense, endpoint=repeats is None)
+    tau = dense_times(_span(trajectory, t, horizon_s), trajectory.repeats_after_s is None)
     dense = trajectory.sample(tau)
     tree = cKDTree(np.column_stack([dense.x, dense.y]))
     _, index = tree.query(np.column_stack([px, py]))

@@ -80,11 +80,9 @@ class AxisNode(LockstepNode):
         if decoded is None:
             return
         first, refs = decoded
-        for j, ref in enumerate(refs):
-            if not self.placed(contract.REFERENCE, self.inputs.put(
-                    "reference", first + j, ref.axis(self.index)), first + j):
-                return
-        self.compute()
+        if self.placed_window(contract.REFERENCE, self.inputs, "reference", first,
+                              [ref.axis(self.index) for ref in refs]):
+            self.compute()
 
     def on_comp(self, msg: Any) -> None:
         decoded = self.take(contract.COMPENSATION, msg, contract.read_compensation)

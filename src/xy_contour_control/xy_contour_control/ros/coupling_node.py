@@ -39,11 +39,8 @@ class CouplingNode(LockstepNode):
         if decoded is None:
             return
         first, refs = decoded
-        for i, ref in enumerate(refs):
-            if not self.placed(contract.REFERENCE, self.inputs.put("reference", first + i,
-                                                                    ref), first + i):
-                return
-        self.compute()
+        if self.placed_window(contract.REFERENCE, self.inputs, "reference", first, refs):
+            self.compute()
 
     def on_state(self, msg: Any) -> None:
         decoded = self.take(contract.STATE, msg, contract.read_state)

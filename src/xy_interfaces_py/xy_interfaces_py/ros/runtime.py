@@ -196,6 +196,15 @@ class LockstepNode(Node):
         self.reject(topic, f"{verdict} (step {step})")
         return False
 
+    def placed_window(self, topic: str, join: Any, name: str, first: int,
+                      values: Sequence[Any]) -> bool:
+        """:meth:`placed` for a window of values of steps ``first ..`` (a reference
+        message): False at the first one refused."""
+        for j, value in enumerate(values):
+            if not self.placed(topic, join.put(name, first + j, value), first + j):
+                return False
+        return True
+
     def foreign(self, topic: str, run: str) -> None:
         """A message of another run arrived: end this run, naming it."""
         if self.run_status is not None:
