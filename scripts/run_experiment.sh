@@ -41,15 +41,22 @@ fi
 export ROS_DOMAIN_ID
 
 pids=()
+killed=0
 work="$(mktemp -d)"
+shm_of() { "$venv/bin/python" -m xy_interfaces_py.domains --shm-of "$@" >> "$work/shm" || true; }
 cleanup() {
   local alive=()
   for pid in "${pids[@]}"; do kill -0 "$pid" 2>/dev/null && alive+=("$pid"); done
   if [ ${#alive[@]} -gt 0 ]; then
     kill -INT "${alive[@]}" 2>/dev/null || true
     sleep 2
-    kill -KILL "${alive[@]}" 2>/dev/null && "$venv/bin/fastdds" shm clean >/dev/null 2>&1 || true
+    shm_of "${alive[@]}"
+    kill -KILL "${alive[@]}" 2>/dev/null && killed=1
   fi
+  # a process killed by a signal leaves Fast DDS shared-memory files: remove this run's
+  touch "$work/shm"
+  [ "$killed" = 0 ] || "$venv/bin/python" -m xy_interfaces_py.domains --clean-shm \
+    "$ROS_DOMAIN_ID" "$work/shm" || true
   rm -rf "$work"
 }
 trap cleanup EXIT
@@ -73,30 +80,55 @@ while read -r name package executable own; do
 done < <("$venv/bin/python" -m xy_interfaces_py.topology)
 [ -n "$recorder" ] || { echo "run_experiment.sh: the graph has no recorder" >&2; exit 1; }
 
-# wait for every node; when one fails, the others get 1 s to record the run end, then SIGINT
+# wait for every node; when one fails, tell the others at once (SIGUSR1: "peer lost", they
+# end the run and the recorder drains and closes the bag; SIGUSR2: the recorder is the one
+# lost); past the bound, SIGINT
 status=0
 failed=0
+bound=0
 live=("${pids[@]}")
 while [ ${#live[@]} -gt 0 ]; do
   next=()
   for pid in "${live[@]}"; do
     if kill -0 "$pid" 2>/dev/null; then next+=("$pid"); continue; fi
     code=0; wait "$pid" || code=$?
-    if [ "$code" -ne 0 ] && [ "$status" -eq 0 ]; then status=$code; failed=1; fi
+    # a node killed by a signal is a lost peer: the run's exit is 4, as for any fault
+    if [ "$code" -gt 128 ]; then killed=1; code=4; fi
+    if [ "$code" -ne 0 ] && [ "$status" -eq 0 ]; then
+      status=$code; failed=1
+      lost=USR1; [ "$pid" = "$recorder" ] && lost=USR2  # USR2: nobody waits for the bag
+    fi
   done
   live=(${next[@]+"${next[@]}"})
   if [ "$failed" = 1 ] && [ ${#live[@]} -gt 0 ]; then
-    sleep 1
-    kill -INT "${live[@]}" 2>/dev/null || true
+    echo "run_experiment.sh: a node exited $status; ending the run" >&2
+    shm_of "${live[@]}"
+    kill "-$lost" "${live[@]}" 2>/dev/null || true
     failed=2
+  fi
+  if [ "$failed" = 2 ] && [ ${#live[@]} -gt 0 ]; then
+    bound=$((bound + 1))
+    # the close timeout (graph.close_timeout_s, 10 s) and the stop's grace, with a margin
+    [ "$bound" -lt 120 ] || { kill -INT "${live[@]}" 2>/dev/null || true; failed=3; }
   fi
   sleep 0.1
 done
 pids=()
 if [ ! -f "$bag/metadata.yaml" ]; then
-  echo "run_experiment.sh: no bag was written (exit $status)" >&2
+  mcap="$bag/$(basename "$bag").mcap"
+  if [ -s "$mcap" ]; then
+    # the recorder died before it closed the bag: score what survived
+    echo "run_experiment.sh: the recorder did not close $bag (exit $status); scoring what" \
+      "survived in $mcap (xyc bag recover $mcap --out DIR writes a complete bag of it)" >&2
+    "$xyc" score "$mcap" || true
+  else
+    echo "run_experiment.sh: no bag was written (exit $status)" >&2
+  fi
   [ "$status" -ne 0 ] && exit "$status"
   exit 1
 fi
-"$xyc" score "$bag"
-exit "$status"
+scored=0
+"$xyc" score "$bag" || scored=$?
+# the run's code (0, 4: tripped/aborted/peer lost, 2/3/5: refused at start), else the score's
+[ "$status" -ne 0 ] && exit "$status"
+exit "$scored"

@@ -10,10 +10,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 from xy_contour_control.core.simulator import simulate
 from xy_contour_control.ros.graph import run_single_process
-from xy_contour_control.tools.bag_reader import mcap_file
+from xy_contour_control.tools.bag_reader import mcap_file, read_bag
 from xy_contour_control.tools.cli import main
 from xy_contour_control.tools.scoring import INCOMPLETE_EXIT, score_bag
 from xy_interfaces_py import contract
@@ -310,3 +312,60 @@ def test_an_offline_run_too_long_for_memory_is_refused_in_one_line(capsys) -> No
     err = capsys.readouterr().err
     assert "10,000,000,000,000 steps" in err and "GB are available" in err
     assert len(err.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("cut", [0.3, 0.6, 0.9, 0.999])
+def test_recover_makes_a_complete_bag_of_a_cut_one(fixtures: dict[str, Path], tmp_path: Path,
+                                                   cut: float, capsys) -> None:  # type: ignore
+    """A bag cut anywhere: `xyc bag recover` writes a complete, indexed bag of what precedes
+    the cut (summary, footer, metadata.yaml) that scores `truncated` (the run end was cut
+    off) or, cut inside the summary, `complete`, its steps equal to the original's; a bag
+    with a bad chunk CRC recovers up to it."""
+    data = mcap_file(fixtures["good"]).read_bytes()
+    cut_file = tmp_path / "cut.mcap"
+    cut_file.write_bytes(data[:int(len(data) * cut)])
+    for source, problem in ((cut_file, "the file ends early"),
+                            (fixtures["crc_damaged"], "CRC check failed")):
+        out = tmp_path / f"rec_{source.stem}"
+        code = main(["bag", "recover", str(source), "--out", str(out)])
+        printed = capsys.readouterr()
+        if code == 5:  # cut before the run's /xy/config: nothing to recover, one line
+            assert "nothing to recover" in printed.err and source == cut_file
+            continue
+        assert code == 0 and problem in printed.out, printed
+        assert read_bag(out).ending == "complete"
+        scored = score_bag(out)
+        original = score_bag(fixtures["good"]).trace.data
+        n = scored.result["steps_scored"]
+        status = scored.result["status"]  # truncated or better: complete when all survived
+        assert n > 0 and (status == "truncated" or (
+            status == "complete" and n == scored.result["steps_expected"])), scored.result
+        np.testing.assert_array_equal(scored.trace.data["meas_x"], original["meas_x"][:n])
+        assert main(["bag", "recover", str(source), "--out", str(out)]) == 3  # exists
+        assert "exists already" in capsys.readouterr().err
+
+
+@settings(max_examples=40, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(flips=st.lists(st.tuples(st.floats(0.0, 1.0, exclude_max=True),
+                                st.integers(0, 7)), min_size=1, max_size=3))
+def test_bit_flips_anywhere_give_one_line_or_a_score(fixtures: dict[str, Path], tmp_path: Path,
+                                                     capsys, flips) -> None:  # type: ignore
+    """1 to 3 flipped bits anywhere in a bag (40 examples): every reader verb scores,
+    prints, recovers or refuses in one line with its documented code; never an exception."""
+    data = bytearray(mcap_file(fixtures["good"]).read_bytes())
+    for where, bit in flips:
+        data[int(where * len(data))] ^= 1 << bit
+    bag = tmp_path / "flipped.mcap"
+    bag.write_bytes(bytes(data))
+    out = tmp_path / "rec"
+    shutil.rmtree(out, ignore_errors=True)
+    for argv, codes in ((["score", str(bag)], {0, 5, 6}), (["bag", "info", str(bag)], {0, 5}),
+                        (["bag", "echo", str(bag), contract.STATE, "--limit", "2"], {0, 3, 5}),
+                        (["bag", "recover", str(bag), "--out", str(out)], {0, 5})):
+        code = main(argv)
+        err = capsys.readouterr().err
+        assert code in codes, (argv, code, err)
+        assert "Traceback" not in err
+        if code not in (0, INCOMPLETE_EXIT):  # a refusal: one line (6 is a score)
+            assert len(err.strip().splitlines()) == 1, (argv, err)

@@ -223,7 +223,7 @@ def test_a_recorder_that_cannot_write_ends_the_scripted_run_at_once() -> None:
 
 def test_a_killed_node_before_stepping_ends_the_scripted_run(tmp_path: Path) -> None:
     """SIGKILL of axis_y 0.2 s after the start: the script notices the death, stops the
-    other nodes within a second and exits non-zero; no process is left."""
+    other nodes (peer lost) and exits 4; no process is left."""
     proc = subprocess.Popen([str(ROOT / "scripts" / "run_experiment.sh"), "--bag",
                              str(tmp_path / "bag"), "--duration", "1"],
                             env={**os.environ, "AMENT_PREFIX_PATH": sys.prefix},
@@ -242,7 +242,7 @@ def test_a_killed_node_before_stepping_ends_the_scripted_run(tmp_path: Path) -> 
     os.kill(victim, 9)
     killed = time.monotonic()
     _, err = proc.communicate(timeout=DEADLINE_S)
-    assert proc.returncode not in (0, None), err
+    assert proc.returncode == 4, err  # a lost peer: 4, as for every fault of a run
     print(f"the script ended {time.monotonic() - killed:.1f} s after the kill")
     assert time.monotonic() - killed < WATCHDOG_S
     left = subprocess.run(["pgrep", "-s", str(proc.pid)], capture_output=True, text=True)

@@ -141,3 +141,37 @@ def test_a_limit_trips_the_graph_at_the_offline_step_with_the_offline_line(
     longer = simulate(short_config(0.05, **{k: v * 1e6 for k, v in overrides.items()})).data
     for name in TRACE_COLUMNS:
         assert np.array_equal(rebuilt[name], longer[name][:step]), name
+
+
+def test_the_ramp_safe_action_brings_the_force_to_zero_after_a_trip(tmp_path: Path,
+                                                                    domain_id: int) -> None:
+    """`limits.safe_action: ramp`: after the trip the plant runs on for `ramp_s` with both
+    force commands ramped linearly from their last values to zero (recorded as truth); the
+    run is still `tripped` at the offline step, and what precedes it is unchanged."""
+    from xy_contour_control.tools.bag_reader import read_bag
+    from xy_contour_control.tools.scoring import score_bag
+    from xy_interfaces_py.errors import SafetyTrip
+
+    config = short_config(0.05, **{"limits.contour_error_m": 2e-7,
+                                   "limits.safe_action": "ramp", "limits.ramp_s": 0.002})
+    with pytest.raises(SafetyTrip) as offline:
+        simulate(config)
+    step = offline.value.step
+    assert step is not None
+    bag = tmp_path / "bag"
+    with pytest.raises(SafetyTrip):
+        run_single_process(config, bag, domain_id, recorder_progress=False)
+    scored = score_bag(bag)
+    assert scored.result["status"] == contract.RUN_TRIPPED
+    assert scored.result["steps_scored"] == step
+    period = config.experiment.period_ns
+    truth = {m.header.stamp.sec * 10**9 + m.header.stamp.nanosec: m
+             for m in read_bag(bag).messages[contract.TRUTH]}
+    ramp = [truth[k * period] for k in range(step, step + 20)]
+    assert (step + 20) * period not in truth  # 20 steps of 0.1 ms, no more
+    last = truth[(step - 1) * period]
+    for axis in range(2):
+        f0 = last.effort[axis]
+        forces = [m.effort[axis] for m in ramp]
+        assert forces == [f0 * (1.0 - (j + 1) / 20) for j in range(20)]
+        assert forces[-1] == 0.0

@@ -107,8 +107,9 @@ def test_sigint_stops_the_run_and_closes_the_bag(tmp_path: Path, domain_id: int)
     assert proc.returncode == 130, err
     assert "stopped by a signal" in err and "Traceback" not in err
     recorded = read_bag(bag)  # closed: the summary is there and every message decodes
-    (marker,) = recorded.messages[contract.RUN_END]
-    assert {kv.key: kv.value for kv in marker.status[0].values}["status"] == "aborted"
+    markers = recorded.messages[contract.RUN_END]  # each node's, drained before the close
+    assert markers and all({kv.key: kv.value for kv in m.status[0].values}["status"]
+                           == "aborted" for m in markers)
     assert len(recorded.messages[contract.STATE]) > 100
     # scored as what happened: aborted by the signal (a step left half done is not corruption)
     scored = score_bag(bag).result
@@ -202,7 +203,7 @@ def test_a_dead_peer_trips_the_watchdog_and_the_bag_says_aborted(tmp_path: Path,
         for label, proc in procs.items():
             if label != "axis_y":
                 proc.wait(timeout=60)
-                assert proc.returncode in (0, 4), (label, proc.returncode)
+                assert proc.returncode == 4, (label, proc.returncode)  # every node alike
         scored = score_bag(bag).result
         assert scored["status"] == "aborted"
         assert "no progress for 2 s" in scored["reason"]

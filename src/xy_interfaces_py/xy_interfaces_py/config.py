@@ -483,6 +483,10 @@ class ControlParams(Section):
         return self.x if name == "x" else self.y
 
 
+#: What the stage does when a limit trips (``limits.safe_action``).
+SAFE_ACTIONS = ("stop", "ramp")
+
+
 @dataclass(frozen=True)
 class LimitsParams(Section):
     """Safety limits, after LinuxCNC's: a following-error limit per axis that grows with the
@@ -503,6 +507,12 @@ class LimitsParams(Section):
                                 "m")
     saturation_s: float = _positive(0.05, "longest time a force command may stay at the peak "
                                     "force", "s")
+    safe_action: str = param("stop", "what the stage does on a trip: stop (the run ends at "
+                             "the tripping step, the stage held where it is) or ramp (the "
+                             "plant runs on with both force commands ramped from their last "
+                             "values to zero over ramp_s, as a drive's quick-stop ramp; "
+                             "recorded in the bag)", choices=SAFE_ACTIONS)
+    ramp_s: float = _positive(0.01, "duration of the force ramp of safe_action ramp", "s")
 
 
 # --- the whole experiment ----------------------------------------------------------------------
@@ -553,6 +563,17 @@ class ExperimentConfig(Section):
 
 PARAMETERS = ParameterTable(parameter_specs(ExperimentConfig))
 
+#: The parameters a user may change while a graph runs (``ros2 param set``, a
+#: ``set_parameters`` call): each axis' own controller gains and the coupling gains. Each is
+#: owned by the one node that uses it (an axis node its axis' gains of its controller, the
+#: coupling node the CCC/APC gains of its controller); everything else is read-only once the
+#: run started (its core objects are built once).
+RUNTIME_WRITABLE = frozenset(
+    spec.name for spec in PARAMETERS
+    if spec.name.startswith(("control.ladrc.x.", "control.ladrc.y.",
+                             "control.cascade.x.", "control.cascade.y.",
+                             "control.m2.", "control.m3.")))
+
 
 def resolve_values(path: str | Path | None = None,
                    overrides: Mapping[str, object] | None = None) -> dict[str, object]:
@@ -592,6 +613,10 @@ class GraphParams(Section):
     startup_timeout_s: float = param(60.0, "steady time from a node's start to the run's "
                                      "first step before it ends the run, naming who is "
                                      "missing", "s", 0.0, exclusive_minimum=True)
+    close_timeout_s: float = param(10.0, "steady time a node waits, once the run ended, "
+                                   "for the recorder to close the bag before it exits (its "
+                                   "writers keep what a slow recorder has yet to receive)",
+                                   "s", 0.0, exclusive_minimum=True)
     run_id: str = param("", "the run's identity: every message of the run carries it "
                         "(header.frame_id, the text topics' first line); a node uses only "
                         "messages of its own run (the launchers draw one per run)")

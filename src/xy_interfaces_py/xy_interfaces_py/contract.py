@@ -60,6 +60,7 @@ COMPENSATION = "/xy/compensation"
 COMMAND = {"x": "/xy/x/command", "y": "/xy/y/command"}
 RUN_END = "/xy/run_end"
 CONFIG = "/xy/config"
+PARAMETER_CHANGES = "/xy/parameter_changes"
 READY = "/xy/ready"
 RECORDER_ACK = "/xy/recorder/ack"
 RECORDER_DONE = "/xy/recorder/done"
@@ -82,12 +83,13 @@ RECORDED_TOPICS: dict[str, str] = {
     COMMAND["y"]: JOINT_STATE,
     RUN_END: DIAGNOSTIC_ARRAY,
     CONFIG: STRING,
+    PARAMETER_CHANGES: DIAGNOSTIC_ARRAY,
 }
 #: The topics of the graph that are not recorded (handshake and flow control).
 CONTROL_TOPICS: dict[str, str] = {READY: STRING, RECORDER_ACK: HEADER,
                                   RECORDER_DONE: STRING}
 #: Topics whose few messages must reach a reader that matches late.
-LATCHED_TOPICS = (CONFIG, READY, RUN_END, RECORDER_DONE)
+LATCHED_TOPICS = (CONFIG, READY, RUN_END, RECORDER_DONE, PARAMETER_CHANGES)
 
 #: Topics carrying one message per step (stamped k for k = 0 .. steps - 1).
 PER_STEP_TOPICS = (CLOCK, STATE, TRUTH, COMPENSATION, COMMAND["x"], COMMAND["y"])
@@ -400,11 +402,14 @@ def read_command(msg: Any, period_ns: int) -> tuple[int, float, tuple[float, flo
 # --- /xy/run_end ---------------------------------------------------------------------------------
 
 class RunEnd(NamedTuple):
-    """The run-end marker: ``status`` (complete or aborted), the reason and the run's steps."""
+    """The run-end marker: ``status`` (complete, aborted or tripped), the reason, the run's
+    steps and the node that ended the run (``hardware_id``; the recorder knows from the
+    plant's marker how far the plant got)."""
 
     status: str
     reason: str
     steps: int
+    node: str = ""
 
 
 def write_run_end(msg: Any, step: int, period_ns: int, end: RunEnd,
@@ -413,7 +418,7 @@ def write_run_end(msg: Any, step: int, period_ns: int, end: RunEnd,
     ``new_status(complete)`` makes the status with its level, ``new_value()`` a key-value."""
     _stamp(msg, max(step, 0), period_ns)
     status = new_status(end.status == RUN_COMPLETE)
-    status.name, status.message, status.hardware_id = RUN_END_NAME, end.reason, "xy_plant_sim"
+    status.name, status.message, status.hardware_id = RUN_END_NAME, end.reason, end.node
     values = []
     for key, value in (("status", end.status), ("steps", str(end.steps))):
         kv = new_value()
@@ -429,7 +434,47 @@ def read_run_end(msg: Any) -> RunEnd:
     values = {kv.key: kv.value for kv in status.values}
     steps = values.get("steps", "0")
     return RunEnd(values.get("status", RUN_ABORTED), status.message,
-                  int(steps) if steps.isdigit() else 0)
+                  int(steps) if steps.isdigit() else 0,
+                  str(getattr(status, "hardware_id", "")))
+
+
+# --- /xy/parameter_changes -----------------------------------------------------------------------
+
+PARAMETER_CHANGE_NAME = "xy_contour/parameters"
+
+
+class ParameterChange(NamedTuple):
+    """Parameters a node changed while the run went: its outputs from ``step`` on use
+    ``values`` (dotted name -> the value as YAML text)."""
+
+    step: int
+    node: str
+    values: dict[str, str]
+
+
+def write_parameter_change(msg: Any, period_ns: int, change: ParameterChange,
+                           new_status: Callable[[bool], Any],
+                           new_value: Callable[[], Any]) -> Any:
+    """Fill a DiagnosticArray stamped at the change's step: one status (level OK) named
+    :data:`PARAMETER_CHANGE_NAME`, ``hardware_id`` the node, a key-value per parameter."""
+    _stamp(msg, change.step, period_ns)
+    status = new_status(True)
+    status.name, status.hardware_id = PARAMETER_CHANGE_NAME, change.node
+    status.message = ", ".join(f"{k}={v}" for k, v in change.values.items())
+    values = []
+    for key, value in change.values.items():
+        kv = new_value()
+        kv.key, kv.value = key, value
+        values.append(kv)
+    status.values = values
+    msg.status = [status]
+    return msg
+
+
+def read_parameter_change(msg: Any, period_ns: int) -> ParameterChange:
+    status = _length("status", msg.status, 1)[0]
+    return ParameterChange(header_step(msg, period_ns), str(status.hardware_id),
+                           {str(kv.key): str(kv.value) for kv in status.values})
 
 
 # --- /xy/config, /xy/ready, /xy/recorder/done (std_msgs/String) ---------------------------------

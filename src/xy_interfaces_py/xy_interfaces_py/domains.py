@@ -9,6 +9,15 @@ per domain (``<tmp>/xy-contour-domains/<d>.lock``, ``flock``), held for the whol
 ``python -m xy_interfaces_py.domains [DOMAIN]`` prints the domains free by their ports, in a
 random order (the shell launcher takes the first whose lock it gets), or, given a domain,
 exits 3 with a line when it is in use.
+
+A Fast DDS process killed by SIGKILL leaves its shared-memory files in ``/dev/shm``
+(``fastrtps_<id>``, ``fastrtps_<id>_el``, ``sem.fastrtps_<id>_mutex``). :func:`clean_shm`
+removes those of one run only: the segments the run's processes mapped (read from
+``/proc/<pid>/maps`` of those alive when the fault is seen: every participant maps its peers'
+segments, so the live ones name the dead one's too) and the port files of the run's domain,
+each only when no live process maps it any more; ``fastdds shm clean`` instead removes every
+unused segment of the machine. From a shell: ``python -m xy_interfaces_py.domains --shm-of
+PID...`` prints the segments, ``--clean-shm DOMAIN FILE`` removes those listed in ``FILE``.
 """
 
 from __future__ import annotations
@@ -104,8 +113,76 @@ def lease(domain: int | None = None) -> DomainLease:
                      "machine")
 
 
+SHM_DIR = Path("/dev/shm")
+_PREFIX = "fastrtps_"
+
+
+def mapped_shm(pids: Iterable[int | str] | None = None, proc: Path = Path("/proc")
+               ) -> set[str]:
+    """The names of the ``/dev/shm`` files that the processes ``pids`` (default: every live
+    process whose maps are readable) map."""
+    maps = (proc.glob("[0-9]*/maps") if pids is None
+            else (proc / str(pid) / "maps" for pid in pids))
+    names: set[str] = set()
+    for path in maps:
+        try:
+            text = path.read_text()
+        except OSError:
+            continue
+        for line in text.splitlines():
+            at = line.find(str(SHM_DIR) + "/")
+            if at >= 0:
+                names.add(line[at + len(str(SHM_DIR)) + 1:].removesuffix(" (deleted)"))
+    return names
+
+
+def _segment(name: str) -> str | None:
+    """The Fast DDS segment a ``/dev/shm`` file belongs to (``fastrtps_<id>``), or None."""
+    if name.startswith("sem." + _PREFIX) and name.endswith("_mutex"):
+        return name[len("sem."):-len("_mutex")]
+    if name.startswith(_PREFIX):
+        return name.removesuffix("_el")
+    return None
+
+
+def clean_shm(domain: int, segments: Iterable[str], shm: Path = SHM_DIR,
+              mapped: set[str] | None = None) -> list[str]:
+    """Remove the shared-memory files a killed run on ``domain`` left: those of
+    ``segments`` (what its processes mapped, :func:`mapped_shm`) and the domain's port
+    files, unless a live process maps them (``mapped``: default, read now). Returns the
+    names removed."""
+    ours = {s for s in map(_segment, segments) if s is not None}
+    ours |= {f"{_PREFIX}port{p}" for p in ports_of(domain)}
+    busy = {_segment(n) for n in (mapped_shm() if mapped is None else mapped)}
+    removed: list[str] = []
+    try:
+        entries = list(shm.iterdir())
+    except OSError:
+        return removed
+    for entry in entries:
+        segment = _segment(entry.name)
+        if segment in ours and segment not in busy:
+            try:
+                entry.unlink()
+            except OSError:
+                continue
+            removed.append(entry.name)
+    return sorted(removed)
+
+
 def main(argv: list[str] | None = None) -> int:
     args = sys.argv[1:] if argv is None else argv
+    if args and args[0] == "--shm-of":
+        print("\n".join(sorted(mapped_shm(a for a in args[1:] if a.isdigit()))))
+        return 0
+    if args and args[0] == "--clean-shm":
+        try:
+            domain, listed = int(args[1]), Path(args[2]).read_text().split()
+        except (IndexError, ValueError, OSError):
+            print("domains: usage: --clean-shm DOMAIN FILE", file=sys.stderr)
+            return 2
+        clean_shm(domain, listed)
+        return 0
     ports = bound_udp_ports()
     if args:
         try:

@@ -100,3 +100,5 @@
       contour_error_m: 0.001  # limit of the contour error estimate |eps| [m]
       travel_m: 1.0  # soft travel limits: each axis within +-travel_m (a trajectory that leaves them is refused; set your stage's) [m]
       saturation_s: 0.05  # longest time a force command may stay at the peak force [s]
+      safe_action: stop  # what the stage does on a trip: stop (the run ends at the tripping step, the stage held where it is) or ramp (the plant runs on with both force commands ramped from their last values to zero over ramp_s, as a drive's quick-stop ramp; recorded in the bag)
+      ramp_s: 0.01  # duration of the force ramp of safe_action ramp [s]

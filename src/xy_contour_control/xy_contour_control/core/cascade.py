@@ -98,6 +98,14 @@ class CascadeAxisController:
         """``(filtered velocity [m/s], integrator [N], velocity reference [m/s])``."""
         return self.velocity_mps, self.integral_n, self.velocity_ref_mps
 
+    def take_state(self, other: CascadeAxisController) -> None:
+        """Continue from ``other``'s filter, integrator and input-guard state (a run-time
+        change of the gains: the integrator keeps its value, bumpless as far as the new
+        proportional gains allow)."""
+        self.velocity_mps, self.integral_n = other.velocity_mps, other.integral_n
+        self.velocity_ref_mps, self.previous_p = other.velocity_ref_mps, other.previous_p
+        self.guard = other.guard
+
     def alpha(self, dt: float) -> float:
         """The velocity filter's pole ``exp(-T / tau_v)`` at the step ``dt``."""
         if dt != self._alpha_dt:

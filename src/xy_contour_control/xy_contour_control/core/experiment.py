@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from pathlib import Path
 
-from xy_interfaces_py.config import AXES, ExperimentConfig, load_config
+from xy_interfaces_py.config import AXES, RUNTIME_WRITABLE, ExperimentConfig, load_config
 from xy_interfaces_py.errors import reported_as
 from xy_plant_sim.core.plant import XyPlant
 
@@ -54,6 +54,27 @@ def axis_controller(config: ExperimentConfig, axis: str) -> AxisController:
     gains = cascade_gains(config, axis)
     with reported_as(f"control.cascade.{axis}.", common):
         return CascadeAxisController(axis, gains, force_limit, max_bad)
+
+
+def retuned(old: AxisController, config: ExperimentConfig, axis: str) -> AxisController:
+    """``axis``' controller for a changed ``config`` (its gains), continuing from ``old``'s
+    state: what a run-time parameter change does at a step boundary."""
+    new = axis_controller(config, axis)
+    new.take_state(old)  # type: ignore[arg-type]  # (same controller kind: same config)
+    return new
+
+
+def owned_gains(config: ExperimentConfig, owner: str) -> frozenset[str]:
+    """The run-time writable parameters (``RUNTIME_WRITABLE``) that ``owner`` uses: an axis
+    (``"x"``, ``"y"``) its controller's own gains, ``"coupling"`` the coupling gains of the
+    configured controller (none for M1)."""
+    controller = config.experiment.controller
+    if owner == "coupling":
+        prefix = {"M2": "control.m2.", "M3": "control.m3."}.get(controller)
+    else:
+        prefix = (f"control.ladrc.{owner}." if controller == "M3"
+                  else f"control.cascade.{owner}.")
+    return frozenset(n for n in RUNTIME_WRITABLE if prefix and n.startswith(prefix))
 
 
 def coupling_law(config: ExperimentConfig) -> CouplingLaw:

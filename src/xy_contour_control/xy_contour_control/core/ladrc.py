@@ -126,6 +126,12 @@ class LadrcAxisController:
         """The corrected observer estimate ``(z1 [m], z2 [m/s], z3 [m/s^2])`` of the last step."""
         return self.estimate
 
+    def take_state(self, other: LadrcAxisController) -> None:
+        """Continue from ``other``'s observer and input-guard state (a run-time change of
+        the gains: the observer keeps its estimate, only the gains change)."""
+        self.z1, self.z2, self.z3, self.estimate = other.z1, other.z2, other.z3, other.estimate
+        self.guard = other.guard
+
     def step(self, ref_p: float, ref_v: float, ref_a: float, meas_p: float,
              comp_p: float, comp_v: float, comp_a: float, dt: float) -> float:
         """One period: reference ``(p*, v*, a*)``, encoder reading [m], compensation

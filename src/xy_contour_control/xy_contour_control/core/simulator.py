@@ -17,13 +17,13 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
 from xy_interfaces_py.config import ENGINES, ExperimentConfig
-from xy_interfaces_py.contract import ZERO, Compensation
+from xy_interfaces_py.contract import ZERO, Compensation, ParameterChange
 from xy_interfaces_py.errors import ConfigError
 
 from . import experiment, limits
@@ -33,10 +33,15 @@ from .trajectory import reference_table
 
 
 def simulate(config: ExperimentConfig, progress: Callable[[int, int], None] | None = None,
-             engine: str = "fast", full: bool = True) -> Trace:
+             engine: str = "fast", full: bool = True,
+             changes: Sequence[ParameterChange] = ()) -> Trace:
     """Run the experiment offline and return its trace (both engines give the same bits).
     ``full`` False: the fast engine keeps only what the metrics need (see
-    :func:`.engine.simulate_fast`); the reference always keeps everything."""
+    :func:`.engine.simulate_fast`); the reference always keeps everything. ``changes``:
+    run-time parameter changes as a graph's bag records them (the reference engine runs
+    them)."""
+    if changes:
+        return simulate_reference(config, progress, changes)
     if engine == "fast":
         from .engine import simulate_fast
 
@@ -47,8 +52,12 @@ def simulate(config: ExperimentConfig, progress: Callable[[int, int], None] | No
 
 
 def simulate_reference(config: ExperimentConfig,
-                       progress: Callable[[int, int], None] | None = None) -> Trace:
-    """The experiment, stepped by the core objects in plain Python (the reference)."""
+                       progress: Callable[[int, int], None] | None = None,
+                       changes: Sequence[ParameterChange] = ()) -> Trace:
+    """The experiment, stepped by the core objects in plain Python (the reference).
+    ``changes`` (run-time parameter changes, :class:`~xy_interfaces_py.contract.
+    ParameterChange`): from each change's step on, the controllers and the coupling law run
+    with its values, each continuing from its state, as the nodes do."""
     from .engine import check_memory
 
     check_memory(config, "reference")
@@ -75,7 +84,14 @@ def simulate_reference(config: ExperimentConfig,
     rows: list[tuple[float, ...]] = []
     append = rows.append
     report_every = max(1, n // 20)
+    schedule = change_schedule(changes)
+    start = config
     for k in range(n):
+        if k in schedule:
+            config = experiment.load_experiment(None, {**config.values, **schedule[k]})
+            ctrl_x = experiment.retuned(ctrl_x, config, "x")
+            ctrl_y = experiment.retuned(ctrl_y, config, "y")
+            coupling = experiment.coupling_law(config)
         mx, my = plant.measured()
         eps, comp_x, comp_y = coupling.step(rx[k], ry[k], rvx[k], rvy[k], mx, my)
         if limits.contour_beyond(eps, lim.contour_error_m):
@@ -109,5 +125,16 @@ def simulate_reference(config: ExperimentConfig,
         "ref_ax": ref.ax, "ref_ay": ref.ay}
     for index, name in enumerate(RAW_COLUMNS):
         raw[name] = table[:, index]
-    data = derive_trace(config, raw)
-    return Trace(config=config, data=data, wall_s=time.perf_counter() - started)
+    data = derive_trace(start, raw)
+    return Trace(config=start, data=data, wall_s=time.perf_counter() - started)
+
+
+def change_schedule(changes: Sequence[ParameterChange]) -> dict[int, dict[str, object]]:
+    """The values that change at each step (YAML text read as ROS reads it), in order."""
+    from xy_interfaces_py.parameters import load_yaml
+
+    schedule: dict[int, dict[str, object]] = {}
+    for change in sorted(changes, key=lambda c: c.step):
+        values = schedule.setdefault(change.step, {})
+        values.update({k: load_yaml(v) for k, v in change.values.items()})
+    return schedule

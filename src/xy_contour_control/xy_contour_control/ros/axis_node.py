@@ -23,7 +23,7 @@ from xy_interfaces_py.ros.runtime import LockstepNode, console_main
 from xy_interfaces_py.stepping import StepJoin
 
 from ..core import limits
-from ..core.experiment import axis_controller, load_experiment_values
+from ..core.experiment import axis_controller, load_experiment_values, owned_gains, retuned
 
 AXIS_PARAMETER = ParamSpec("axis", "x", "the axis this node controls (quote it: YAML reads a "
                            "bare y as true; -p axis:=\"'y'\")", choices=contract.AXES)
@@ -67,6 +67,14 @@ class AxisNode(LockstepNode):
     def ready_name(self) -> str:
         return f"axis_{self.axis}"
 
+    def writable(self) -> frozenset[str]:
+        """This axis' gains of its controller (``control.ladrc.<axis>.*`` for M3,
+        ``control.cascade.<axis>.*`` for M1/M2)."""
+        return owned_gains(self.config, str(self.get_parameter("axis").value))
+
+    def retune(self, config: Any) -> None:
+        self.controller = retuned(self.controller, config, self.axis)
+
     def on_state(self, msg: Any) -> None:
         decoded = self.take(contract.STATE, msg, contract.read_state)
         if decoded is None:
@@ -97,6 +105,8 @@ class AxisNode(LockstepNode):
         inputs, period_s = self.inputs, self.experiment.period_s
         while self.run_status is None and inputs.ready():
             k, (meas, (ref_p, ref_v, ref_a), comp) = inputs.pop()
+            if self.pending_change is not None:
+                self.apply_changes(k)
             try:
                 force = self.controller.step(ref_p, ref_v, ref_a, meas, comp[0], comp[1],
                                              comp[2], period_s)

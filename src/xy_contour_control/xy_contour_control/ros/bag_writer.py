@@ -12,6 +12,7 @@ metadata ``offered_qos_profiles`` and ``topic_type_hash`` as rosbag2 writes them
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -43,7 +44,37 @@ def _qos(reliable: bool, transient: bool, depth: int) -> Any:
                forever, forever, QosLiveliness.AUTOMATIC, forever, False)
 
 
-CHUNK_BYTES = 128 * 1024
+CHUNK_BYTES = 64 * 1024
+
+
+class WriteThrough:
+    """A file the MCAP writer writes straight into (no buffer in this process): a record
+    the writer finished (a chunk, its indexes) is in the file when ``write`` returns, so a
+    SIGKILLed recorder loses at most the chunk it was filling. (A raw file object would
+    not do: the writer wraps one in a BufferedWriter it never flushes.)"""
+
+    def __init__(self, path: Path) -> None:
+        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        self._offset = 0
+
+    def write(self, data: bytes | bytearray | memoryview) -> int:
+        view = memoryview(data)
+        while view:
+            done = os.write(self._fd, view)
+            view = view[done:]
+            self._offset += done
+        return len(data)
+
+    def tell(self) -> int:
+        return self._offset
+
+    def flush(self) -> None:
+        """Nothing held: every write is in the file already."""
+
+    def close(self) -> None:
+        if self._fd >= 0:
+            os.close(self._fd)
+            self._fd = -1
 
 
 class McapStorage:
@@ -55,8 +86,9 @@ class McapStorage:
         from mcap.writer import CompressionType, Writer
 
         self.path = path / f"{path.name}.mcap"
-        self._stream = self.path.open("xb")
-        self._writer = Writer(self._stream, chunk_size=CHUNK_BYTES,
+        self._stream = WriteThrough(self.path)
+        self._writer = Writer(self._stream,  # type: ignore[arg-type]  # (write, tell: enough)
+                              chunk_size=CHUNK_BYTES,
                               compression=CompressionType.LZ4)
         self._writer.start(profile="ros2", library=f"xy_contour recorder, mcap "
                                                    f"{version('mcap')}")

@@ -18,7 +18,7 @@ from xy_interfaces_py.ros.runtime import LockstepNode, console_main
 from xy_interfaces_py.stepping import StepJoin
 
 from ..core import limits
-from ..core.experiment import coupling_law, load_experiment_values
+from ..core.experiment import coupling_law, load_experiment_values, owned_gains
 
 
 class CouplingNode(LockstepNode):
@@ -33,6 +33,14 @@ class CouplingNode(LockstepNode):
             "reference": None, "state": self.experiment.coupling_delay_steps})
         self.subscribe(contract.REFERENCE, self.on_ref)
         self.subscribe(contract.STATE, self.on_state)
+
+    def writable(self) -> frozenset[str]:
+        """The coupling gains of the configured controller (``control.m2.*``,
+        ``control.m3.*``; none for M1)."""
+        return owned_gains(self.config, "coupling")
+
+    def retune(self, config: Any) -> None:
+        self.law = coupling_law(config)
 
     def on_ref(self, msg: Any) -> None:
         decoded = self.take(contract.REFERENCE, msg, contract.read_reference)
@@ -55,6 +63,8 @@ class CouplingNode(LockstepNode):
         bound = self.config.limits.contour_error_m
         while self.run_status is None and inputs.ready():
             k, (r, (mx, my)) = inputs.pop()
+            if self.pending_change is not None:
+                self.apply_changes(k)
             eps, cx, cy = self.law.step(r.x, r.y, r.vx, r.vy, mx, my)
             if limits.contour_beyond(eps, bound):  # no compensation for a tripping step
                 self.trip(str(limits.trip(limits.CONTOUR, "", eps, bound, k,

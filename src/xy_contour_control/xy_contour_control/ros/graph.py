@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from xy_interfaces_py.config import GRAPH_PARAMETERS, ExperimentConfig
-from xy_interfaces_py.domains import DomainLease, lease
+from xy_interfaces_py.domains import DomainLease, clean_shm, lease, mapped_shm
 from xy_interfaces_py.errors import InputError, Interrupted, SafetyTrip
 from xy_interfaces_py.parameters import dump_params_file
 from xy_interfaces_py.ros.environment import ros_environment
@@ -156,12 +156,14 @@ def run_multi_process(config: ExperimentConfig, bag: str | Path, domain_id: int 
                       ) -> Path:
     """One process per node, each started the way ``ros2 run`` would start it, with the
     run's params file (the experiment and ``graph``'s values)."""
+    segments: set[str] = set()
     domain: DomainLease = lease(domain_id)
     env = ros_environment(domain.domain)
     workdir = Path(tempfile.mkdtemp(prefix="xyc_graph_"))
     params = workdir / "experiment.yaml"
     params.write_text(dump_params_file({**config.values, **graph_values(graph)}))
     procs: list[tuple[str, subprocess.Popen[bytes]]] = []
+    first: tuple[str, int] | None = None
 
     def terminate(signum: int, frame: Any) -> None:
         raise KeyboardInterrupt
@@ -173,23 +175,29 @@ def run_multi_process(config: ExperimentConfig, bag: str | Path, domain_id: int 
                                                       env=env)))
         deadline = time.monotonic() + timeout_s
         try:
-            while [p.poll() for _, p in procs].count(None):
-                if time.monotonic() > deadline:
-                    raise SafetyTrip("graph", f"the run did not end within {timeout_s:g} s")
-                if any(p.returncode not in (None, 0) for _, p in procs):
-                    time.sleep(1.0)  # let the others record the run end
-                    break
-                time.sleep(0.05)
+            first = _wait_first_failure(procs, deadline)
+            if first is not None:
+                segments = mapped_shm(p.pid for _, p in procs if p.poll() is None)
+                _peer_lost(procs, first, bag_bound_s(graph))
         except KeyboardInterrupt:
             _stop(procs, signal.SIGINT)
             raise Interrupted(f"stopped by a signal; bag {bag} closed with an aborted "
                               "run-end marker") from None
         _stop(procs, signal.SIGINT)
-        exits = [f"{name} exited {p.returncode}" for name, p in procs if p.returncode != 0]
-        if exits:
-            raise SafetyTrip("graph", ", ".join(exits))
+        if first is not None:
+            name, code = first
+            exits = [f"{n} exited {_code(p.returncode)}" for n, p in procs]
+            unclosed = Path(bag) / f"{Path(bag).name}.mcap"
+            if unclosed.is_file() and not (Path(bag) / "metadata.yaml").exists():
+                exits.append(f"the recorder did not close its bag: `xyc score {unclosed}` "
+                             f"scores what survived, `xyc bag recover {unclosed} --out DIR` "
+                             "writes a complete bag of it")
+            raise failure_error(name, code, exits)
     finally:
+        segments |= mapped_shm(p.pid for _, p in procs if p.poll() is None)
         _stop(procs, signal.SIGKILL)
+        if any((p.returncode or 0) < 0 for _, p in procs):
+            clean_shm(domain.domain, segments)  # a killed process's files, this run's only
         shutil.rmtree(workdir, ignore_errors=True)
         domain.release()
         if previous is not None:
@@ -197,9 +205,68 @@ def run_multi_process(config: ExperimentConfig, bag: str | Path, domain_id: int 
     return Path(bag)
 
 
+def _code(returncode: int | None) -> int:
+    """A process's exit code as a shell reports it (killed by signal N: 128 + N)."""
+    if returncode is None:
+        return 0
+    return 128 - returncode if returncode < 0 else returncode
+
+
+def bag_bound_s(graph: Mapping[str, object] | None) -> float:
+    """How long the others of a run may take, once one process failed, to end the run, drain
+    the bag and exit: the close timeout and the stop's grace time, plus a second."""
+    values = GRAPH_PARAMETERS.resolve(dict(graph or {}))
+    return float(values["graph.close_timeout_s"]) + 1.5  # type: ignore[arg-type]
+
+
+def _wait_first_failure(procs: Sequence[tuple[str, subprocess.Popen[bytes]]],
+                        deadline: float) -> tuple[str, int] | None:
+    """Wait until every process ended (None) or one failed: its name and exit code."""
+    while [p.poll() for _, p in procs].count(None):
+        if time.monotonic() > deadline:
+            raise SafetyTrip("graph", "the run did not end in time")
+        for name, p in procs:
+            if p.returncode not in (None, 0):
+                return name, _code(p.returncode)
+        time.sleep(0.02)
+    return next(((n, _code(p.returncode)) for n, p in procs if p.returncode != 0), None)
+
+
+def _peer_lost(procs: Sequence[tuple[str, subprocess.Popen[bytes]]], first: tuple[str, int],
+               bound_s: float) -> None:
+    """One process of the run failed: tell the others (:data:`PEER_LOST_SIGNAL`: they end
+    the run as aborted, "peer lost", unless it ended already, and the recorder drains and
+    closes the bag; :data:`RECORDER_LOST_SIGNAL` when it was the recorder: nobody waits for
+    the bag) and give them ``bound_s`` to exit."""
+    from xy_interfaces_py.ros.runtime import PEER_LOST_SIGNAL, RECORDER_LOST_SIGNAL
+
+    print(f"graph: {first[0]} exited {first[1]}; ending the run", file=sys.stderr)
+    sig = RECORDER_LOST_SIGNAL if first[0] == RECORDER else PEER_LOST_SIGNAL
+    for _, p in procs:
+        if p.poll() is None:
+            p.send_signal(sig)
+    until = time.monotonic() + bound_s
+    while time.monotonic() < until and [p.poll() for _, p in procs].count(None):
+        time.sleep(0.02)
+
+
+def failure_error(name: str, code: int, exits: Sequence[str]) -> Exception:
+    """The error of a run whose process ``name`` failed first with ``code``: a refusal at
+    start (2 config, 3 input, 5 bag) keeps its code, anything else is 4 (the run ended
+    tripped, aborted or with a lost peer)."""
+    from xy_interfaces_py.errors import BagError, XycError
+
+    text = f"{name} exited {code} first ({', '.join(exits)})"
+    classes: dict[int, type[XycError]] = {2: XycError, 3: InputError, 5: BagError}
+    if code in classes:
+        error = classes[code](text)
+        error.exit_code = code
+        return error
+    return SafetyTrip("graph", text)
+
+
 def _stop(procs: Sequence[tuple[str, subprocess.Popen[bytes]]], sig: int) -> None:
-    """Send ``sig`` to the processes still running and wait for them (SIGKILL: clean the
-    shared-memory files a killed Fast DDS process leaves)."""
+    """Send ``sig`` to the processes still running and wait for them."""
     alive = [p for _, p in procs if p.poll() is None]
     for p in alive:
         p.send_signal(sig)
@@ -209,6 +276,3 @@ def _stop(procs: Sequence[tuple[str, subprocess.Popen[bytes]]], sig: int) -> Non
         except subprocess.TimeoutExpired:
             p.kill()
             p.wait()
-    if sig == signal.SIGKILL and alive:
-        fastdds = shutil.which("fastdds") or str(Path(sys.prefix) / "bin" / "fastdds")
-        subprocess.run([fastdds, "shm", "clean"], capture_output=True, check=False)

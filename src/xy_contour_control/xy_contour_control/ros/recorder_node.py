@@ -3,9 +3,15 @@ rosbag2-style MCAP bag (see :mod:`.bag_writer`), from the serialized bytes rclpy
 
 It acknowledges its progress on ``/xy/recorder/ack`` so that the plant never outruns it by
 more than ``graph.recorder_window_steps`` (nothing is dropped), closes the bag when the run
-ended and every per-step topic reached the last step (or after ``graph.timeout_s``), and
-announces the closed bag on ``/xy/recorder/done``. On SIGINT/SIGTERM it records an
-"aborted" run-end marker and closes the bag cleanly.
+ended and every per-step topic reached the last step, and announces the closed bag on
+``/xy/recorder/done``. A run that ended otherwise (aborted, tripped) is drained first: the bag
+closes once nothing came for :data:`QUIET_TICKS` (what the peers sent before they stopped is
+recorded, a recorder that was frozen included) and every step the run-end markers say was
+published is in (the peers keep their writers, and with them what a frozen recorder has yet
+to receive, as long: Fast DDS resends it at its next heartbeat), at the latest
+``graph.close_timeout_s`` (counted in ticks) after the run end. On SIGINT/SIGTERM (or the
+launcher's peer-lost signal) it records an "aborted" run-end marker, drains what arrives
+within the stop's grace time and closes the bag cleanly.
 
 Run: ``ros2 run xy_contour_control recorder --ros-args --params-file experiment.yaml
 -p bag.path:=runs/my_run``
@@ -24,8 +30,8 @@ from xy_interfaces_py import contract
 from xy_interfaces_py.errors import MessageError
 from xy_interfaces_py.parameters import ParamSpec, dump_params_file
 from xy_interfaces_py.ros import messages
-from xy_interfaces_py.ros.runtime import SINGLE_WRITER, LockstepNode, console_main
-from xy_interfaces_py.topology import RECORDER
+from xy_interfaces_py.ros.runtime import SINGLE_WRITER, TICK_S, LockstepNode, console_main
+from xy_interfaces_py.topology import PLANT, RECORDER
 
 from ..core.experiment import load_experiment_values
 from .bag_writer import BagWriter
@@ -33,6 +39,17 @@ from .bag_writer import BagWriter
 BAG_PARAMETER = ParamSpec("bag.path", "", "directory of the new bag (default: "
                           "xyc_<date>_<time> in the working directory)")
 ACK_EVERY = 50
+#: What a node's run-end marker at progress ``P`` tells was published: topic -> ``P +``
+#: offset (an axis at ``P`` sent its commands to ``P - 1`` and had the state of ``P - 1``).
+PUBLISHED = {
+    PLANT: {contract.TRUTH: -1, contract.STATE: 0, contract.CLOCK: 0},
+    **{f"axis_{a}": {contract.COMMAND[a]: -1, contract.STATE: -1} for a in contract.AXES},
+    "coupling_node": {contract.COMPENSATION: -1, contract.STATE: -1},
+}
+#: Once an incomplete run ended, the bag closes after this many ticks (20 ms of steady time
+#: each) in a row with no message between them: counted in ticks, not read off the clock,
+#: so that a recorder that was frozen (SIGSTOP) drains its queue before it calls it quiet.
+QUIET_TICKS = 13
 
 
 class RecorderNode(LockstepNode):
@@ -54,12 +71,17 @@ class RecorderNode(LockstepNode):
         self._frame_id = contract.frame_id_bytes(self.run_id)
         self.done_pub = self.publisher(contract.RECORDER_DONE)
         self._acked = -1
+        self._quiet_ticks = 0
+        self._peer_lost_ticks: int | None = None
+        self.expected_steps: dict[str, int] = {}
+        self._ended_ticks = 0
         self._started_at = 0.0
         self._next_report = max(1, steps // 10)
         self._report_by = time.monotonic() + 10.0
         for topic in contract.RECORDED_TOPICS:
             self.subscribe(topic, self._raw_callback(topic), raw=True,
-                           watched=topic != contract.RUN_END)
+                           watched=topic not in (contract.RUN_END,
+                                                 contract.PARAMETER_CHANGES))
 
     def _raw_callback(self, topic: str) -> Callable[[bytes], None]:
         return lambda data: self.on_message(topic, data)
@@ -71,6 +93,7 @@ class RecorderNode(LockstepNode):
         which MCAP cannot hold: rejected here."""
         if self.bag.closed:
             return
+        self._quiet_ticks = 0
         if topic == contract.CONFIG:
             if self.config_run(data) == self.run_id:
                 self.bag.write(topic, 0, data)
@@ -93,8 +116,9 @@ class RecorderNode(LockstepNode):
         self.bag.write(topic, log_time, data)
         if topic == contract.RUN_END:
             self.run_end_seen = True
+            self.note_end(data)
             self.maybe_close()
-        else:
+        elif topic in self.last_step:
             step = log_time // self.experiment.period_ns
             if step > self.last_step[topic]:
                 self.last_step[topic] = step
@@ -102,6 +126,28 @@ class RecorderNode(LockstepNode):
                 self.on_state_step(step)
             if self.run_end_seen:
                 self.maybe_close()
+
+    def note_end(self, data: bytes) -> None:
+        """From a node's run-end marker (stamped at its progress ``P``: steps ``0 .. P - 1``
+        done), the steps known to have been published (:data:`PUBLISHED`); an incomplete
+        run's bag is not called drained before they are in."""
+        from rclpy.serialization import deserialize_message
+
+        try:
+            end = contract.read_run_end(deserialize_message(
+                data, messages.message_type(contract.RUN_END)))
+        except Exception:  # noqa: BLE001 - an unreadable marker tells nothing more
+            return
+        progress = contract.stamp_ns(data) // self.experiment.period_ns
+        last = self.experiment.steps - 1
+        for topic, offset in PUBLISHED.get(end.node, {}).items():
+            step = min(progress + offset, last)
+            if step > self.expected_steps.get(topic, -1):
+                self.expected_steps[topic] = step
+
+    def drained(self) -> bool:
+        """Whether every step the run-end markers say was published is in."""
+        return all(self.last_step.get(t, -1) >= s for t, s in self.expected_steps.items())
 
     @staticmethod
     def config_run(data: bytes) -> str | None:
@@ -136,13 +182,27 @@ class RecorderNode(LockstepNode):
             self._report_by = now + 10.0
 
     def maybe_close(self) -> None:
-        complete = all(s >= self.final_step[t] for t, s in self.last_step.items())
-        if self.run_end_seen and (complete or self.run_status == contract.RUN_ABORTED):
+        """Close a complete run's bag as soon as every per-step topic reached its last step
+        (an incomplete run's is drained, see :meth:`on_tick`)."""
+        if self.run_end_seen and all(s >= self.final_step[t]
+                                     for t, s in self.last_step.items()):
             self.close()
 
     def on_tick(self) -> None:
-        age = self.run_end_age_s()
-        if age is not None and not self.bag.closed and age > self.graph.timeout_s:
+        self._quiet_ticks += 1
+        if self._peer_lost_ticks is not None:
+            self._peer_lost_ticks += 1
+            if self._peer_lost_ticks > QUIET_TICKS:
+                self.record_own_end("peer lost: another process of the run ended (its "
+                                    "launcher said so)")
+        if self.run_end_age_s() is None or self.bag.closed or not self.run_end_seen:
+            return
+        # ticks, not the clock: a recorder that was frozen has its whole time to drain
+        self._ended_ticks += 1
+        if (self.run_status != contract.RUN_COMPLETE and self._quiet_ticks >= QUIET_TICKS
+                and self.drained()):
+            self.close()
+        elif self._ended_ticks * TICK_S > self.graph.close_timeout_s:
             self.get_logger().error("run ended but some per-step topics are incomplete: "
                                     f"{self.last_step}")
             self.close()
@@ -154,16 +214,33 @@ class RecorderNode(LockstepNode):
         self.done_pub.publish(messages.text(str(self.bag.path), self.run_id))
         self.finished = True
 
-    def on_stop(self) -> None:
-        if not self.bag.closed:
-            if not self.run_end_seen:
-                step = max(self.last_step.values())
-                data = serialize_message(messages.run_end(
-                    max(step, 0), self.experiment.period_ns, contract.RUN_ABORTED,
-                    "recorder stopped by a signal", self.experiment.steps, self.run_id))
-                self.bag.write(contract.RUN_END, contract.stamp_ns(data), data)
-            self.close()
-        super().on_stop()
+    def on_stop(self, peer_lost: bool = False) -> None:
+        """Record an aborted run-end marker unless one came (a lost peer: unless a peer's
+        comes within :data:`QUIET_TICKS`, a peer that saw the loss first names it better); keep
+        recording what still arrives until the bag closes (:meth:`destroy_node` at the
+        latest)."""
+        if peer_lost:
+            self._peer_lost_ticks = 0
+        else:
+            self.record_own_end("stopped by a signal")
+
+    def record_own_end(self, why: str) -> None:
+        """Write this recorder's aborted run-end marker (none came from the run)."""
+        if self.bag.closed or self.run_end_seen:
+            return
+        step = max(self.last_step.values())
+        data = serialize_message(messages.run_end(
+            max(step, 0), self.experiment.period_ns, contract.RUN_ABORTED,
+            f"recorder: {why} at step {step + 1}", self.experiment.steps, self.run_id))
+        self.bag.write(contract.RUN_END, contract.stamp_ns(data), data)
+        self.run_end_seen = True
+        if self.run_status is None:
+            self.run_status = contract.RUN_ABORTED
+            self._run_end_at = time.monotonic()
+
+    def destroy_node(self) -> None:
+        self.close()
+        super().destroy_node()
 
 
 main = console_main(RecorderNode)

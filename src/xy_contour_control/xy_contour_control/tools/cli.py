@@ -18,6 +18,7 @@ from typing import Any
 
 import yaml
 
+from xy_interfaces_py import contract
 from xy_interfaces_py.config import (
     CASES,
     CONTROLLERS,
@@ -235,8 +236,11 @@ def cmd_graph(args: argparse.Namespace) -> int:
     print(format_metrics(result))
     if args.compare_offline:
         from ..core.simulator import simulate
+        from .bag_reader import read_bag
+        from .rebuild import rebuild
 
-        difference = _first_difference(trace.data, simulate(config).data)
+        changes = rebuild(read_bag(bag)).changes  # run-time changes: offline at their steps
+        difference = _first_difference(trace.data, simulate(config, changes=changes).data)
         if difference:
             print(f"offline comparison: DIFFERENT, first at {difference}")
             return 1
@@ -257,6 +261,10 @@ def cmd_score(args: argparse.Namespace) -> int:
     print(format_config(result["config"]))
     reason = f": {result['reason']}" if result["reason"] else ""
     print(f"status: {result['status']}{reason}")
+    for change in result.get("parameter_changes", []):
+        values = ", ".join(f"{k} = {v}" for k, v in change["values"].items())
+        print(f"changed at step {change['step']} ({change['t_s']:.4f} s) by "
+              f"{change['node']}: {values}")
     print(format_metrics(result))
     if args.json:
         _write_json(args.json, result)
@@ -295,6 +303,15 @@ def cmd_bag(args: argparse.Namespace) -> int:
 
     if args.bag_command == "info":
         bag_info(args.bag)
+    elif args.bag_command == "recover":
+        from .recover import recover
+
+        done = recover(args.bag, args.out)
+        total = sum(done.counts.values())
+        steps = done.counts.get(contract.STATE, 0)
+        print(f"recovered {total} messages ({steps} steps of {contract.STATE}) into "
+              f"{done.bag}; reading stopped at: {done.problem}")
+        print(f"score it: xyc score {done.bag}")
     else:
         if args.limit is not None and not (args.limit >= 1):
             raise InputError(f"--limit must be >= 1, got {args.limit}")
@@ -668,6 +685,11 @@ def build_parser() -> argparse.ArgumentParser:
     echo.add_argument("topic", metavar="TOPIC")
     echo.add_argument("--limit", type=int, metavar="N")
     echo.add_argument("--csv", action="store_true", help="CSV, one row per message")
+    recover = bag_sub.add_parser("recover", help="a complete, indexed bag of what survived "
+                                 "of a damaged one (a killed recorder, a full disk)")
+    recover.add_argument("bag", metavar="BAG")
+    recover.add_argument("--out", required=True, metavar="DIR", help="the new bag (must not "
+                         "exist)")
     bag.set_defaults(func=cmd_bag)
     topic = sub.add_parser("topic", help="inspect a live graph (this ROS_DOMAIN_ID)")
     topic_sub = topic.add_subparsers(dest="topic_command", required=True)
@@ -764,6 +786,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("xyc: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader of our output went away (`| head`): not an error
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
 
 
 if __name__ == "__main__":

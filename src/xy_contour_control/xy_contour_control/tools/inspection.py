@@ -109,6 +109,9 @@ def bag_echo(path: str | Path, topic: str, limit: int | None, as_csv: bool,
     recorded = read_bag(path)
     if topic not in recorded.messages:
         known = ", ".join(sorted(recorded.messages)) or "none"
+        if recorded.ending != "complete":  # the damage may have taken it: the bag's fault
+            raise BagError(f"topic {topic} is not in what survived of {path} "
+                           f"({recorded.problem}; topics: {known})")
         raise InputError(f"topic {topic} is not in {path} (topics: {known})")
     messages = recorded.messages[topic][:limit] if limit is not None else \
         recorded.messages[topic]

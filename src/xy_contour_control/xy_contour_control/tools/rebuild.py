@@ -11,7 +11,7 @@ first message of each step, and a message no node could use (off the step grid, 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -134,6 +134,8 @@ class BagTrace:
     missing_topics: list[str]
     #: Messages of the run no node could use, by topic (not part of the trace).
     rejected: dict[str, int]
+    #: Run-time parameter changes the nodes applied (``/xy/parameter_changes``).
+    changes: list[contract.ParameterChange] = field(default_factory=list)
 
 
 #: The topics a trace cannot be scored without.
@@ -196,7 +198,25 @@ def rebuild(recorded: Recorded) -> BagTrace:
             raw[f"comp_{axis}_{part}"] = values
     raw["eps_est"] = col(comp, _item(0))
     return BagTrace(Trace(config=config, data=derive_trace(config, raw)), n_all, missing,
-                    rejected)
+                    rejected, parameter_changes(recorded, period_ns, run, rejected))
+
+
+def parameter_changes(recorded: Recorded, period_ns: int, run: str | None = None,
+                      rejected: dict[str, int] | None = None
+                      ) -> list[contract.ParameterChange]:
+    """The run's parameter changes, in step order (unreadable ones counted in
+    ``rejected``)."""
+    out = []
+    for msg in recorded.messages.get(contract.PARAMETER_CHANGES, []):
+        if not of_run(msg, run):
+            continue
+        try:
+            out.append(contract.read_parameter_change(msg, period_ns))
+        except (MessageError, AttributeError, TypeError, IndexError):
+            if rejected is not None:
+                rejected[contract.PARAMETER_CHANGES] = rejected.get(
+                    contract.PARAMETER_CHANGES, 0) + 1
+    return sorted(out, key=lambda c: c.step)
 
 
 def _item(*index: int) -> Callable[[Any], float]:

@@ -124,4 +124,9 @@ def score_bag(path: str | Path, window: tuple[float, float] | None = None) -> Sc
     result.update(status=status, reason="; ".join(r for r in reasons if r),
                   steps_scored=n, steps_expected=expected, bag=str(path),
                   config=dict(trace.config.values))
+    if rebuilt.changes:  # the config is the run's at its start; these came after
+        period = trace.config.experiment.period_s
+        result["parameter_changes"] = [
+            {"step": c.step, "t_s": c.step * period, "node": c.node, "values": c.values}
+            for c in rebuilt.changes]
     return Scored(result, trace, recorded, rebuilt)

@@ -93,8 +93,18 @@ def ack(run_id: str = "") -> Header:
     return Header(frame_id=run_id)
 
 
+def parameter_change(period_ns: int, change: contract.ParameterChange,
+                     run_id: str = "") -> DiagnosticArray:
+    """A ``/xy/parameter_changes`` message (:func:`contract.write_parameter_change`)."""
+    msg = DiagnosticArray()
+    msg.header.frame_id = run_id
+    return contract.write_parameter_change(
+        msg, period_ns, change, lambda ok: DiagnosticStatus(level=DiagnosticStatus.OK),
+        KeyValue)
+
+
 def run_end(step: int, period_ns: int, status: str, reason: str, steps: int,
-            run_id: str = "") -> DiagnosticArray:
+            run_id: str = "", node: str = "") -> DiagnosticArray:
     """The run-end marker of the run ``run_id``
     (:func:`xy_interfaces_py.contract.write_run_end`)."""
     def new_status(complete: bool) -> DiagnosticStatus:
@@ -103,7 +113,8 @@ def run_end(step: int, period_ns: int, status: str, reason: str, steps: int,
 
     msg = DiagnosticArray()
     msg.header.frame_id = run_id
-    return contract.write_run_end(msg, step, period_ns, contract.RunEnd(status, reason, steps),
+    return contract.write_run_end(msg, step, period_ns, contract.RunEnd(status, reason, steps,
+                                                                   node),
                                   new_status, KeyValue)
 
 

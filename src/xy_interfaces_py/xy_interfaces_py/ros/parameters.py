@@ -1,7 +1,8 @@
 """The experiment's parameters as ROS parameters (imports rclpy).
 
 Every parameter of :data:`xy_interfaces_py.config.PARAMETERS` is declared with a descriptor
-(description, unit, range; read-only: a node builds its core objects once), and checked
+(description, unit, range; read-only, as a node builds its core objects once, except the
+gains of :data:`~xy_interfaces_py.config.RUNTIME_WRITABLE`), and checked
 exactly as the offline simulator checks it: through the same specs and the same typed
 configuration. A parameter nobody declares is
 refused, and so is a value rclpy itself refuses (range, type): as one ConfigError.
@@ -17,7 +18,7 @@ from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ..config import EVENT_PREFIX, PARAMETERS, DisturbanceEvent
+from ..config import EVENT_PREFIX, PARAMETERS, RUNTIME_WRITABLE, DisturbanceEvent
 from ..errors import ConfigError
 from ..parameters import ParamSpec
 from .rclpy_adapter import parameter_overrides
@@ -29,7 +30,8 @@ def descriptor(spec: ParamSpec) -> ParameterDescriptor:
     """A ROS parameter descriptor from a spec (types are checked by the spec, so dynamic)."""
     unit = f" [{spec.unit}]" if spec.unit else ""
     desc = ParameterDescriptor(name=spec.name, description=spec.description + unit,
-                               additional_constraints=spec.expected(), read_only=True,
+                               additional_constraints=spec.expected(),
+                               read_only=spec.name not in RUNTIME_WRITABLE,
                                dynamic_typing=True)
     if spec.kind is float and (spec.minimum is not None or spec.maximum is not None):
         low = -_INF if spec.minimum is None else float(spec.minimum)

@@ -19,6 +19,14 @@
   ``graph.max_rejected``; at the handshake, a second writer on a data topic the node reads or
   writes (graph introspection) makes it refuse to start; a QoS mismatch with a peer
   (rclpy's incompatible-QoS events) ends the run;
+* run-time changes: the gains a node owns (:meth:`LockstepNode.writable`, a part of
+  :data:`~xy_interfaces_py.config.RUNTIME_WRITABLE`) may be set while the run goes
+  (``set_parameters``, ``set_parameters_atomically``); a call is checked as a whole, as the
+  configuration is at load (types, ranges, the core objects' checks, the CEAM stability gate
+  of the whole configuration), and refused with the reason, or accepted and applied at the
+  node's next step (:meth:`LockstepNode.apply_changes`): the outputs of that step on use the
+  new values, and the change is published on ``/xy/parameter_changes`` stamped at that step
+  (recorded; every other node of the run updates its copy of the configuration from it);
 * the end: a node is finished when the run ended and the recorder closed the bag (or, without a
   recorder, a short grace time after the run end), so that its last messages reach the bag.
 
@@ -51,7 +59,7 @@ from ..config import (
     build,
     load_config,
 )
-from ..errors import ConfigError, MessageError, SafetyTrip, XycError
+from ..errors import ConfigError, InputError, MessageError, SafetyTrip, XycError
 from ..parameters import ParamSpec
 from . import messages
 from .environment import ensure_ros_environment
@@ -59,6 +67,13 @@ from .parameters import declare_experiment, declare_local, refuse_undeclared
 from .rclpy_adapter import share_time_source
 
 GRACE_S = 0.5
+#: The signal a launcher sends the processes of a run when one of them ended unexpectedly
+#: (a crash, SIGKILL): they end the run as aborted, "peer lost", and exit 4 once the
+#: recorder closed the bag.
+PEER_LOST_SIGNAL = signal.SIGUSR1
+#: The same when the one that ended is the recorder: nobody waits for the bag to close.
+RECORDER_LOST_SIGNAL = signal.SIGUSR2
+LOST_SIGNALS = (PEER_LOST_SIGNAL, RECORDER_LOST_SIGNAL)
 TICK_S = 0.02
 #: The topics with exactly one writer in a run (the topology's).
 SINGLE_WRITER = (*contract.PER_STEP_TOPICS, contract.REFERENCE)
@@ -104,12 +119,23 @@ class LockstepNode(Node):
         self.finished = False
         self.failure: str | None = None
         self.run_status: str | None = None
+        #: the launcher said the recorder is gone (:data:`RECORDER_LOST_SIGNAL`)
+        self.recorder_lost = False
         self._ready_sent = False
         self._run_end_at: float | None = None
         self._last_progress = (0, time.monotonic())
         self._inputs: list[Any] = []
         self.ready_pub = self.publisher(contract.READY)
         self.run_end_pub = self.publisher(contract.RUN_END)
+        self._loader = loader
+        #: a change accepted and not applied yet: the new configuration, the values set
+        self.pending_change: tuple[ExperimentConfig, dict[str, object]] | None = None
+        #: the changes this node applied (:class:`~xy_interfaces_py.contract.ParameterChange`)
+        self.changes: list[contract.ParameterChange] = []
+        if self.writable():
+            self.change_pub = self.publisher(contract.PARAMETER_CHANGES)
+            self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.subscribe(contract.PARAMETER_CHANGES, self._on_parameter_change, watched=False)
         self.subscribe(contract.RUN_END, self._on_run_end, watched=False)
         self.subscribe(contract.RECORDER_DONE, self._on_recorder_done, watched=False)
         self.create_timer(TICK_S, self._tick, clock=self.steady)
@@ -141,6 +167,70 @@ class LockstepNode(Node):
             use_default_callbacks=False)
         return self.create_publisher(messages.message_type(topic), topic,
                                      messages.qos_for(topic), event_callbacks=events)
+
+    def writable(self) -> frozenset[str]:
+        """The parameters this node owns and lets a user change while the run goes (none by
+        default); a node that has some overrides :meth:`retune` too."""
+        return frozenset()
+
+    def retune(self, config: ExperimentConfig) -> None:
+        """Rebuild this node's core objects for a changed ``config``, keeping their state."""
+
+    def apply_changes(self, step: int) -> None:
+        """Apply the accepted change (if any) before computing ``step`` (a step boundary):
+        retune, record it on ``/xy/parameter_changes`` stamped ``step``, log it."""
+        if self.pending_change is None:
+            return
+        config, values = self.pending_change
+        self.pending_change = None
+        self.config = config
+        self.retune(config)
+        change = contract.ParameterChange(step, self.get_name(),
+                                          {k: repr(v) for k, v in values.items()})
+        self.changes.append(change)
+        self.change_pub.publish(messages.parameter_change(self._period_ns, change,
+                                                          self.run_id))
+        self.get_logger().info(f"from step {step} on: " + ", ".join(
+            f"{k} = {v}" for k, v in change.values.items()))
+
+    def _on_set_parameters(self, params: Sequence[Parameter]) -> Any:
+        """Check a ``set_parameters`` call as a whole; accept it for the next step or refuse
+        it with the reason (see the module docstring)."""
+        from rcl_interfaces.msg import SetParametersResult
+
+        owned = self.writable()
+        changes: dict[str, object] = {}
+        try:
+            for param in params:
+                if param.name not in owned:
+                    raise ConfigError(param.name, f"one of the gains {self.get_name()} may "
+                                      f"change while the run goes ({', '.join(sorted(owned))})",
+                                      param.value)
+                changes[param.name] = PARAMETERS[param.name].check(param.value)
+            if self.run_status is not None:
+                raise InputError("the run has ended: nothing changes any more")
+            earlier = self.pending_change[1] if self.pending_change else {}
+            merged = {**earlier, **changes}
+            config = self._loader({**self.config.values, **merged})
+        except XycError as exc:
+            self.get_logger().warning(f"refused a parameter change: {exc}")
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.pending_change = (config, merged)
+        return SetParametersResult(successful=True)
+
+    def _on_parameter_change(self, msg: Any) -> None:
+        """Another node of the run applied a change: keep this node's configuration the
+        run's (the next check of a change of this node's judges the whole of it)."""
+        change = self.take(contract.PARAMETER_CHANGES, msg, contract.read_parameter_change)
+        if change is None or change.node == self.get_name():
+            return
+        from ..parameters import load_yaml
+
+        try:
+            values = {k: load_yaml(v) for k, v in change.values.items()}
+            self.config = self._loader({**self.config.values, **values})
+        except Exception as exc:  # noqa: BLE001 - a bad message must not stop the node
+            self.reject(contract.PARAMETER_CHANGES, f"unusable parameter change: {exc}")
 
     def handshake_done(self) -> bool:
         """Whether this node may announce itself: every watched input has a publisher."""
@@ -240,9 +330,19 @@ class LockstepNode(Node):
     def on_tick(self) -> None:
         """Called every 20 ms of steady time, after the handshake and watchdog checks."""
 
-    def on_stop(self) -> None:
-        """A signal asked the process to stop: end the run as aborted."""
-        self.abort(f"{self.get_name()}: stopped by a signal at step {self.progress}")
+    def on_stop(self, peer_lost: bool = False) -> None:
+        """A signal asked the process to stop: end the run as aborted (``peer_lost``: the
+        launcher saw another process of the run end, :data:`PEER_LOST_SIGNAL`). A run that
+        ended already keeps its status and reason. A lost peer ends the run as any fault
+        does (the node waits for the bag to close, ``graph.close_timeout_s`` at most); a
+        stop by the user ends it now."""
+        if peer_lost:
+            if self.run_status is None:
+                self.abort(f"{self.get_name()}: peer lost: another process of the run ended "
+                           f"(its launcher said so) at step {self.progress}")
+            return
+        if self.run_status is None:
+            self.abort(f"{self.get_name()}: stopped by a signal at step {self.progress}")
         self.finished = True
 
     def end_run(self, status: str, reason: str, step: int) -> None:
@@ -251,7 +351,7 @@ class LockstepNode(Node):
             return
         self.run_end_pub.publish(messages.run_end(max(step, 0), self.experiment.period_ns,
                                                   status, reason, self.experiment.steps,
-                                                  self.run_id))
+                                                  self.run_id, self.get_name()))
         self.run_status = status
         self._run_end_at = time.monotonic()
 
@@ -314,26 +414,35 @@ class LockstepNode(Node):
             if self.progress != progress:
                 self._last_progress = (self.progress, now)
             elif now - since > self.graph.timeout_s:
-                self.abort(f"{self.get_name()}: no progress for {self.graph.timeout_s:g} s "
-                           f"(steady clock) after step {self.progress}")
+                self.abort(f"{self.get_name()}: peer lost: no progress for "
+                           f"{self.graph.timeout_s:g} s (steady clock) after step "
+                           f"{self.progress}")
         if self._run_end_at is not None and not self.finished:
-            # wait for the bag to close only where a recorder is there to close it
-            recorder = self.graph.recorder and self.count_publishers(contract.RECORDER_DONE)
+            # wait for the bag to close only where a recorder is there to close it, and not
+            # longer than graph.close_timeout_s (a dead recorder closes nothing)
+            recorder = (self.graph.recorder and not self.recorder_lost
+                        and self.count_publishers(contract.RECORDER_DONE))
             if not recorder and now - self._run_end_at > GRACE_S:
                 self.finished = True
-            elif now - self._run_end_at > self.graph.timeout_s:
-                self.get_logger().error("the recorder did not close the bag in time")
+            elif now - self._run_end_at > self.graph.close_timeout_s:
+                self.get_logger().error(f"the recorder did not close the bag within "
+                                        f"{self.graph.close_timeout_s:g} s of the run end")
                 self.finished = True
         self.on_tick()
+
+    def run_ended(self, end: contract.RunEnd) -> None:
+        """Called once when another node's run-end marker ended the run (a hook)."""
 
     def _on_run_end(self, msg: Any) -> None:
         if self.run_status is not None or contract.run_of(msg) != self.run_id:
             return  # another run's end is not this run's
         try:
-            self.run_status = contract.read_run_end(msg).status
+            end = contract.read_run_end(msg)
         except MessageError:
-            self.run_status = contract.RUN_ABORTED
+            end = contract.RunEnd(contract.RUN_ABORTED, "unreadable run-end marker", 0)
+        self.run_status = end.status
         self._run_end_at = time.monotonic()
+        self.run_ended(end)
 
     def _on_recorder_done(self, msg: Any) -> None:
         if contract.read_tagged(msg)[0] == self.run_id:
@@ -363,9 +472,14 @@ def spin_nodes(nodes: Sequence[LockstepNode], stop: Callable[[], bool] = lambda:
         if all(node.finished for node in nodes):
             done.set_result(True)
         elif not deadline and stop():
+            sig = getattr(stop, "signal", None)
+            peer_lost = sig in LOST_SIGNALS
             for node in nodes:
-                node.on_stop()
-            deadline.append(time.monotonic() + GRACE_S)
+                node.recorder_lost = sig == RECORDER_LOST_SIGNAL
+                node.on_stop(peer_lost)
+            # a lost peer: the nodes finish as after any run end; a user's stop: a grace time
+            deadline.append(time.monotonic() + (
+                nodes[0].graph.close_timeout_s + GRACE_S if peer_lost else GRACE_S))
         elif deadline and time.monotonic() > deadline[0]:
             done.set_result(False)
 
@@ -381,12 +495,13 @@ def spin_nodes(nodes: Sequence[LockstepNode], stop: Callable[[], bool] = lambda:
 
 
 class StopFlag:
-    """SIGINT/SIGTERM set a flag instead of raising inside a callback."""
+    """SIGINT/SIGTERM (and :data:`LOST_SIGNALS`) set a flag instead of raising inside a
+    callback."""
 
     def __init__(self) -> None:
         self.signal: int | None = None
         self._previous = {sig: signal.signal(sig, self._handle)
-                          for sig in (signal.SIGINT, signal.SIGTERM)}
+                          for sig in (signal.SIGINT, signal.SIGTERM, *LOST_SIGNALS)}
 
     def restore(self) -> None:
         """Put the previous handlers back."""
@@ -459,9 +574,7 @@ def main_for(make_nodes: Callable[[], Sequence[LockstepNode]],
     try:
         nodes = make_nodes()
         spin_nodes(nodes, stop)
-        failures = [n.failure for n in nodes if n.failure]
-        if failures and not stop():
-            code = SafetyTrip.exit_code
+        code = run_exit_code(nodes, stop.signal)
     except XycError as exc:
         print(f"{argv[0].rsplit('/', 1)[-1]}: error: {exc}", file=sys.stderr)
         code = exc.exit_code
@@ -471,9 +584,19 @@ def main_for(make_nodes: Callable[[], Sequence[LockstepNode]],
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
-    if stop() and code == 0:
-        code = 128 + (stop.signal or 0)
     return code
+
+
+def run_exit_code(nodes: Sequence[LockstepNode], stopped_by: int | None) -> int:
+    """The exit code of a process of the run, the same for every node whoever detected the
+    fault: 0 for a complete run, 128 + the signal when SIGINT/SIGTERM stopped it, else 4 (the
+    run ended tripped or aborted: a fault, a lost peer)."""
+    if stopped_by is not None and stopped_by not in LOST_SIGNALS:
+        return 128 + stopped_by
+    if stopped_by is not None or any(n.failure for n in nodes) or any(
+            n.run_status not in (None, contract.RUN_COMPLETE) for n in nodes):
+        return SafetyTrip.exit_code
+    return 0
 
 
 def console_main(node_class: Callable[..., LockstepNode]) -> Callable[..., int]:

@@ -37,6 +37,7 @@ class PlantNode(LockstepNode):
         self.ready: set[str] = set()
         self.running = False
         self.recorder_step = -1
+        self.last_command = (0.0, 0.0)
         # a command for step k comes only after the state of k: exactly the next step
         self.commands = StepJoin(contract.AXES, ahead={axis: 0 for axis in contract.AXES})
         self.clock_pub = self.publisher(contract.CLOCK)
@@ -109,7 +110,6 @@ class PlantNode(LockstepNode):
     def advance(self) -> None:
         """Step while both commands of the current step are in (and the recorder keeps up)."""
         commands, experiment = self.commands, self.experiment
-        period_s, period_ns = experiment.period_s, experiment.period_ns
         while (self.running and self.run_status is None and commands.ready()
                and (not self.graph.recorder
                     or commands.next_step - self.recorder_step
@@ -118,18 +118,42 @@ class PlantNode(LockstepNode):
             if not (math.isfinite(fx) and math.isfinite(fy)):
                 self.abort(f"plant: non-finite command at step {k}: x {fx!r}, y {fy!r}")
                 return
-            ax, ay = self.plant.axes
-            px, py, vx, vy = ax.position_m, ay.position_m, ax.velocity_mps, ay.velocity_mps
-            self.plant.step(fx, fy, k * period_s, period_s)
-            (lx, ly), (mx, my) = self.plant.load_force_n, self.plant.added_mass_kg
-            self.truth_pub.publish(contract.write_truth(
-                self.truth_msg, k, period_ns, AxisTruth(px, vx, ax.force_n, lx, mx),
-                AxisTruth(py, vy, ay.force_n, ly, my)))
+            self.step_plant(k, fx, fy)
+            self.last_command = (fx, fy)
             self.progress = k + 1
             if self.progress == experiment.steps:
                 self.end_run(contract.RUN_COMPLETE, f"all {experiment.steps} steps done", k)
                 return
             self.publish_step()
+
+    def step_plant(self, k: int, fx: float, fy: float) -> None:
+        """Integrate step ``k`` with the forces held and publish its truth."""
+        period_s = self.experiment.period_s
+        ax, ay = self.plant.axes
+        px, py, vx, vy = ax.position_m, ay.position_m, ax.velocity_mps, ay.velocity_mps
+        self.plant.step(fx, fy, k * period_s, period_s)
+        (lx, ly), (mx, my) = self.plant.load_force_n, self.plant.added_mass_kg
+        self.truth_pub.publish(contract.write_truth(
+            self.truth_msg, k, self.experiment.period_ns, AxisTruth(px, vx, ax.force_n, lx, mx),
+            AxisTruth(py, vy, ay.force_n, ly, my)))
+
+    def run_ended(self, end: contract.RunEnd) -> None:
+        """A limit tripped elsewhere: with ``limits.safe_action: ramp`` the stage is brought
+        down as a drive's quick-stop ramp would: from the step the trip held back, both
+        force commands go linearly from their last values to zero over ``limits.ramp_s``
+        (the controllers are not consulted any more), each step's truth recorded; with
+        ``stop`` nothing more is stepped."""
+        if end.status != contract.RUN_TRIPPED or self.config.limits.safe_action != "ramp":
+            return
+        steps = max(1, round(self.config.limits.ramp_s / self.experiment.period_s))
+        fx, fy = self.last_command
+        first = self.progress
+        last = min(first + steps, self.experiment.steps)
+        for k in range(first, last):
+            scale = 1.0 - (k - first + 1) / steps
+            self.step_plant(k, fx * scale, fy * scale)
+        self.get_logger().info(f"safe action: force ramped to zero over steps {first}-"
+                               f"{last - 1} (from x {fx:.3f} N, y {fy:.3f} N)")
 
     def publish_step(self) -> None:
         k, period_ns = self.commands.next_step, self.experiment.period_ns
