@@ -228,7 +228,7 @@ def _wait_first_failure(procs: Sequence[tuple[str, subprocess.Popen[bytes]]],
         for name, p in procs:
             if p.returncode not in (None, 0):
                 return name, _code(p.returncode)
-        time.sleep(0.02)
+        time.sleep(0.05)
     return next(((n, _code(p.returncode)) for n, p in procs if p.returncode != 0), None)
 
 

@@ -38,6 +38,7 @@ class PlantNode(LockstepNode):
         self.running = False
         self.recorder_step = -1
         self.last_command = (0.0, 0.0)
+        self.period_s, self.period_ns = self.experiment.period_s, self.experiment.period_ns
         # a command for step k comes only after the state of k: exactly the next step
         self.commands = StepJoin(contract.AXES, ahead={axis: 0 for axis in contract.AXES})
         self.clock_pub = self.publisher(contract.CLOCK)
@@ -109,7 +110,7 @@ class PlantNode(LockstepNode):
 
     def advance(self) -> None:
         """Step while both commands of the current step are in (and the recorder keeps up)."""
-        commands, experiment = self.commands, self.experiment
+        commands, experiment, step_plant = self.commands, self.experiment, self.step_plant
         while (self.running and self.run_status is None and commands.ready()
                and (not self.graph.recorder
                     or commands.next_step - self.recorder_step
@@ -118,8 +119,7 @@ class PlantNode(LockstepNode):
             if not (math.isfinite(fx) and math.isfinite(fy)):
                 self.abort(f"plant: non-finite command at step {k}: x {fx!r}, y {fy!r}")
                 return
-            self.step_plant(k, fx, fy)
-            self.last_command = (fx, fy)
+            step_plant(k, fx, fy)
             self.progress = k + 1
             if self.progress == experiment.steps:
                 self.end_run(contract.RUN_COMPLETE, f"all {experiment.steps} steps done", k)
@@ -128,13 +128,14 @@ class PlantNode(LockstepNode):
 
     def step_plant(self, k: int, fx: float, fy: float) -> None:
         """Integrate step ``k`` with the forces held and publish its truth."""
-        period_s = self.experiment.period_s
+        period_s = self.period_s
+        self.last_command = (fx, fy)
         ax, ay = self.plant.axes
         px, py, vx, vy = ax.position_m, ay.position_m, ax.velocity_mps, ay.velocity_mps
         self.plant.step(fx, fy, k * period_s, period_s)
         (lx, ly), (mx, my) = self.plant.load_force_n, self.plant.added_mass_kg
         self.truth_pub.publish(contract.write_truth(
-            self.truth_msg, k, self.experiment.period_ns, AxisTruth(px, vx, ax.force_n, lx, mx),
+            self.truth_msg, k, self.period_ns, AxisTruth(px, vx, ax.force_n, lx, mx),
             AxisTruth(py, vy, ay.force_n, ly, my)))
 
     def run_ended(self, end: contract.RunEnd) -> None:
