@@ -25,8 +25,9 @@ from xy_interfaces_py.domains import clean_shm, ports_of
 from .test_faults import DEADLINE_S, VENV_BIN, Graph, env_for, score
 
 SET_PARAM = Path(__file__).parent / "tools" / "set_param.py"
-#: graph.timeout_s in these tests (the watchdog), and the default close timeout
-WATCHDOG_S = 2.0
+#: graph.timeout_s of the frozen-recorder test (the watchdog: above a cold start's first
+#: step), and the default close timeout
+WATCHDOG_S = 5.0
 CLOSE_S = 10.0
 
 
@@ -61,8 +62,7 @@ def test_a_killed_coupling_node_ends_every_process_as_peer_lost(tmp_path: Path,
     tells the others (peer lost); every other process exits 4 within a second or two, the
     bag is closed and scores `aborted` with "peer lost", and the killed process's
     shared-memory files of this domain are gone."""
-    graph = Graph(tmp_path / "bag", domain_id, "--set", f"graph.timeout_s={WATCHDOG_S}",
-                  duration=3.0)
+    graph = Graph(tmp_path / "bag", domain_id, duration=3.0)  # the default 10 s watchdog
     wait_progress(graph)
     os.kill(victim("coupling_node --ros-args", graph), signal.SIGKILL)
     killed = time.monotonic()
@@ -73,7 +73,7 @@ def test_a_killed_coupling_node_ends_every_process_as_peer_lost(tmp_path: Path,
     codes = exits(graph.stderr)
     assert codes.pop("coupling_node") == 137
     assert codes and set(codes.values()) == {4}, graph.stderr
-    assert took < WATCHDOG_S + CLOSE_S  # the launcher's signal, not a timeout, ended it
+    assert took < 10.0  # the launcher's signal ended it, not the nodes' 10 s watchdog
     assert "Traceback" not in graph.stderr
     rc, result, _ = score(tmp_path / "bag", tmp_path)
     assert rc == 6 and result["status"] == "aborted", result
