@@ -114,17 +114,21 @@ def test_trajectories_into_every_reader(nodes: dict[str, Any], run: str,
 
 
 @FUZZ
-@given(stamp=stamps)
-def test_clocks_into_the_trajectory(nodes: dict[str, Any], stamp: tuple[int, int]) -> None:
+@given(stamp=stamps, junk=st.binary(max_size=20))
+def test_clocks_into_the_trajectory(nodes: dict[str, Any], stamp: tuple[int, int],
+                                    junk: bytes) -> None:
     """``/clock`` has no identity: any stamp either moves the stream on (its own run's
-    reference, early) or is rejected (off the grid, before 0)."""
+    reference, early) or is rejected (off the grid, before 0); bytes too short to be a clock
+    are rejected (its subscription is raw)."""
+    from rclpy.serialization import serialize_message
     from rosgraph_msgs.msg import Clock
 
     msg = Clock()
     msg.clock.sec, msg.clock.nanosec = stamp
     node = nodes["trajectory"]
     node._ready_sent = True  # as after its handshake
-    node.on_clock(msg)
+    node.on_clock(serialize_message(msg))
+    node.on_clock(junk)
 
 
 @FUZZ

@@ -231,6 +231,11 @@ def read_clock(msg: Any, period_ns: int) -> int:
     return step_of(msg.clock.sec, msg.clock.nanosec, period_ns)
 
 
+def read_clock_cdr(data: bytes | memoryview, period_ns: int) -> int:
+    """:func:`read_clock` of a serialized ``/clock`` (a raw subscription: no message object)."""
+    return step_of(0, stamp_ns(data), period_ns)
+
+
 def write_ack(msg: Any, step: int, period_ns: int) -> Any:
     """``/xy/recorder/ack``: a Header stamped with the last step the recorder holds."""
     msg.stamp.sec, msg.stamp.nanosec = stamp_of(step, period_ns)

@@ -80,6 +80,7 @@ class AxisNode(LockstepNode):
         if decoded is None:
             return
         k, position = decoded
+        self.set_sim_time(k * self.experiment.period_ns)
         if self.placed(contract.STATE, self.inputs.put("state", k, position[self.index]), k):
             self.compute()
 

@@ -55,6 +55,7 @@ class CouplingNode(LockstepNode):
         if decoded is None:
             return
         k, position = decoded
+        self.set_sim_time(k * self.experiment.period_ns)
         if self.placed(contract.STATE, self.inputs.put("state", k, position), k):
             self.compute()
 

@@ -124,6 +124,8 @@ class RecorderNode(LockstepNode):
                 self.last_step[topic] = step
             if topic == contract.STATE:
                 self.on_state_step(step)
+            elif topic == contract.CLOCK:
+                self.set_sim_time(log_time)
             if self.run_end_seen:
                 self.maybe_close()
 

@@ -30,7 +30,7 @@ class TrajectoryNode(LockstepNode):
         self.pub = self.publisher(contract.REFERENCE)
         self.msg = messages.trajectory(contract.AXES, run_id=self.run_id)
         self.new_point = partial(messages.trajectory_point, period_ns=self.experiment.period_ns)
-        self.subscribe(contract.CLOCK, self.on_clock)
+        self.subscribe(contract.CLOCK, self.on_clock, raw=True)  # bytes: no message object
         self.next_k = 0
         self._chunk_start = -1
         self._chunk: list[Reference] = []
@@ -38,15 +38,16 @@ class TrajectoryNode(LockstepNode):
     def before_ready(self) -> None:
         self.publish_until(self.graph.lookahead_steps - 1)
 
-    def on_clock(self, msg: Any) -> None:
+    def on_clock(self, data: bytes) -> None:
         """The plant is at step k: stream the reference ``graph.lookahead_steps`` ahead."""
         if not self.announced:
             return
         try:
-            k = contract.read_clock(msg, self.experiment.period_ns)
+            k = contract.read_clock_cdr(data, self.experiment.period_ns)
         except MessageError as exc:
             self.reject(contract.CLOCK, str(exc))
             return
+        self.set_sim_time(k * self.experiment.period_ns)
         self.progress = max(self.progress, k + 1)
         self.publish_until(k + self.graph.lookahead_steps)
 

@@ -4,7 +4,7 @@ functions degrade as documented instead of failing."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable
 from typing import Any
 
 
@@ -16,17 +16,26 @@ def parameter_overrides(node: Any) -> dict[str, Any]:
     return dict(overrides) if isinstance(overrides, dict) else {}
 
 
-def share_time_source(nodes: Sequence[Any]) -> None:
-    """Nodes in one process need one ``/clock`` subscription, not one each: detach the time
-    sources of all but the first node and drive every node's clock from the first one. Each
-    node keeps ``use_sim_time: true`` and a sim-time clock. (rclpy 7.1's per-node
-    ``Node._time_source``; without it the nodes simply keep their own subscriptions.)"""
-    source = getattr(nodes[0], "_time_source", None) if nodes else None
-    if source is None or not source.ros_time_is_active:
-        return
-    for node in nodes[1:]:
-        own = getattr(node, "_time_source", None)
-        if own is None or not own.ros_time_is_active:
-            continue
-        own.detach_node()
-        source.attach_clock(node.get_clock())
+def clock_from_stamps(node: Any) -> Callable[[int], None]:
+    """Let a ``use_sim_time`` node keep its sim-time clock without a ``/clock`` subscription
+    of its own: detach its time source's subscription (rclpy 7.1's ``Node._time_source``) and
+    return a function that sets the clock to a stamp (integer nanoseconds) the node read off a
+    message it receives anyway. Every node of the lockstep knows the step from its inputs, so
+    ``/clock`` needs to reach only the nodes that use it (the recorder; the trajectory node)
+    instead of waking every process every step. Without the private attribute, or without
+    ``use_sim_time``, the node keeps its subscription and the function does nothing."""
+    from rclpy.clock import ROSClock
+    from rclpy.time import Time
+
+    source = getattr(node, "_time_source", None)
+    clock = node.get_clock()
+    if (source is None or not source.ros_time_is_active or not isinstance(clock, ROSClock)
+            or not hasattr(source, "detach_node")):
+        return lambda ns: None
+    source.detach_node()
+    override = clock.set_ros_time_override
+
+    def set_ns(ns: int) -> None:
+        override(Time(nanoseconds=ns))
+
+    return set_ns

@@ -64,7 +64,7 @@ from ..parameters import ParamSpec
 from . import messages
 from .environment import ensure_ros_environment
 from .parameters import declare_experiment, declare_local, refuse_undeclared
-from .rclpy_adapter import share_time_source
+from .rclpy_adapter import clock_from_stamps
 
 GRACE_S = 0.5
 #: The signal a launcher sends the processes of a run when one of them ended unexpectedly
@@ -112,6 +112,9 @@ class LockstepNode(Node):
         self.run_id = self.graph.run_id
         self._period_ns = self.experiment.period_ns
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
+        #: sets this node's sim-time clock to a stamp [ns] read off an input (no ``/clock``
+        #: subscription per node: see :func:`.rclpy_adapter.clock_from_stamps`)
+        self.set_sim_time = clock_from_stamps(self)
         self.progress = 0
         self.rejected: dict[str, int] = {}
         self._born = time.monotonic()
@@ -459,7 +462,6 @@ def spin_nodes(nodes: Sequence[LockstepNode], stop: Callable[[], bool] = lambda:
     from rclpy.experimental import EventsExecutor
     from rclpy.task import Future
 
-    share_time_source(nodes)
     executor = EventsExecutor(context=nodes[0].context)
     for node in nodes:
         executor.add_node(node)

@@ -158,6 +158,7 @@ class PlantNode(LockstepNode):
 
     def publish_step(self) -> None:
         k, period_ns = self.commands.next_step, self.experiment.period_ns
+        self.set_sim_time(k * period_ns)
         self.clock_pub.publish(contract.write_clock(self.clock_msg, k, period_ns))
         self.state_pub.publish(contract.write_state(self.state_msg, k, period_ns,
                                                     self.plant.measured()))
