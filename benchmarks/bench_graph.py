@@ -3,7 +3,8 @@
 Run on purpose, not as a test:  .venv/bin/python benchmarks/bench_graph.py [--duration S]
 For each mode it runs ``xyc graph`` on the default experiment (M3, clover) for ``--duration``
 simulated seconds (0.5 s = 5,000 steps) and prints the recorder's steps/s from the first to
-the last step (start-up excluded), plus each node process's peak RSS (multi-process mode).
+the last step (start-up excluded), plus each node process's peak RSS and CPU time per step
+(multi-process mode: where the time goes; start-up excluded).
 Targets: multi-process >= 1,000 steps/s, single-process >= 3,000 steps/s, <= 100 MB a node.
 """
 
@@ -30,24 +31,31 @@ def children(pid: int) -> list[int]:
     return [int(p) for p in text.split()]
 
 
-def rss_mb(pid: int) -> tuple[str, float] | None:
+TICKS = os.sysconf("SC_CLK_TCK")
+
+
+def sample(pid: int) -> tuple[str, float, float] | None:
+    """A process's name, RSS [MB] and CPU time (user + system) [s]."""
     try:
         status = Path(f"/proc/{pid}/status").read_text()
+        stat = Path(f"/proc/{pid}/stat").read_text()
         cmd = Path(f"/proc/{pid}/cmdline").read_bytes().split(b"\0")
     except OSError:
         return None
     match = re.search(r"VmRSS:\s+(\d+) kB", status)
-    if not match:
+    if not match or len(cmd) < 2:  # (an exiting process has no command line any more)
         return None
-    name = Path(cmd[1].decode()).name if len(cmd) > 1 else "?"
+    name = Path(cmd[1].decode()).name
     if b"axis:='y'" in cmd:
         name += " (y)"
     elif b"axis:='x'" in cmd:
         name += " (x)"
-    return name, int(match.group(1)) / 1024.0
+    fields = stat.rsplit(")", 1)[1].split()
+    return name, int(match.group(1)) / 1024.0, (int(fields[11]) + int(fields[12])) / TICKS
 
 
-def run(mode: str, duration: float) -> tuple[float, dict[str, float]]:
+def run(mode: str, duration: float) -> tuple[float, dict[str, float], dict[str, float]]:
+    """The recorder's rate, each process's peak RSS and its CPU from the first step on."""
     bag = Path(tempfile.mkdtemp(prefix="xyc_bench_")) / "bag"
     args = [str(XYC), "graph", "--duration", str(duration), "--bag", str(bag),
             "--domain-id", str(random.randint(1, 100)),
@@ -59,18 +67,25 @@ def run(mode: str, duration: float) -> tuple[float, dict[str, float]]:
         proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=err,
                                 env=dict(os.environ))
         peaks: dict[str, float] = {}
+        cpu: dict[str, float] = {}
+        at_start: dict[str, float] = {}
         while proc.poll() is None:
+            stepping = "ready: stepping" in log.read_text()
             for pid in [proc.pid] + children(proc.pid):
-                sample = rss_mb(pid)
-                if sample:
-                    peaks[sample[0]] = max(peaks.get(sample[0], 0.0), sample[1])
-            time.sleep(0.1)
+                got = sample(pid)
+                if got:
+                    name, mb, seconds = got
+                    peaks[name] = max(peaks.get(name, 0.0), mb)
+                    cpu[name] = seconds
+                    if not stepping:  # start-up: not counted
+                        at_start[name] = seconds
+            time.sleep(0.05)
     lines = log.read_text().splitlines()
     if proc.returncode != 0:
         raise SystemExit(f"{mode}: xyc graph failed:\n" + "\n".join(lines[-10:]))
     rates = [float(m.group(1).replace(",", "")) for line in lines
              if (m := re.search(r"recorder: \d+/\d+ steps, ([\d,]+) steps/s", line))]
-    return rates[-1], peaks
+    return rates[-1], peaks, {n: cpu[n] - at_start.get(n, 0.0) for n in cpu}
 
 
 def main() -> int:
@@ -79,15 +94,21 @@ def main() -> int:
     args = parser.parse_args()
     print(f"{os.cpu_count()} cores; {args.duration:g} s of sim time "
           f"({round(args.duration / 1e-4):,} steps), recorder and /clock on")
+    steps = round(args.duration / 1e-4)
     for mode in ("multi", "single"):
-        rate, peaks = run(mode, args.duration)
-        print(f"{mode}-process: {rate:,.0f} steps/s")
+        rate, peaks, cpu = run(mode, args.duration)
+        print(f"{mode}-process: {rate:,.0f} steps/s; CPU per step from the first step on "
+              f"(the last samples miss each process's final 50 ms)")
         if mode == "multi":
             for name, mb in sorted(peaks.items()):
                 if name != "xyc":
-                    print(f"  {name:24} peak RSS {mb:6.1f} MB")
+                    print(f"  {name:24} peak RSS {mb:6.1f} MB  CPU {1e6 * cpu[name] / steps:6.0f}"
+                          " us/step")
+            total = sum(v for n, v in cpu.items() if n != "xyc")
+            print(f"  {'all nodes':24} {'':17} CPU {1e6 * total / steps:6.0f} us/step")
         else:
-            print(f"  whole process            peak RSS {max(peaks.values()):6.1f} MB")
+            print(f"  whole process            peak RSS {max(peaks.values()):6.1f} MB  CPU "
+                  f"{1e6 * max(cpu.values()) / steps:6.0f} us/step")
     return 0
 
 

@@ -1,9 +1,12 @@
 """``trajectory_node``: streams the reference ``/xy/reference`` in windows of
-``REFERENCE_POINTS`` steps, up to ``graph.lookahead_steps`` ahead of the plant (it follows
-``/clock``), so that it stays off the critical path. ``/clock`` carries no run identity; what a
-foreign ``/clock`` can do here is harmless: make this node stream its own run's reference
-early. The reference is sampled block by block exactly as the offline
-simulator does.
+``REFERENCE_POINTS`` steps ahead of the plant, so that it stays off the critical path. With a
+recorder in the graph it follows the recorder's acknowledgements (one every 50 steps): the
+plant is never more than ``graph.recorder_window_steps`` past the last one, so the node streams
+that far plus ``graph.lookahead_steps`` ahead of it and is woken once in 50 steps instead of
+every step; without a recorder it follows ``/clock`` (raw), ``graph.lookahead_steps`` ahead.
+``/clock`` carries no run identity; what a foreign ``/clock`` can do here is harmless: make this
+node stream its own run's reference early. The reference is sampled block by block exactly as
+the offline simulator does.
 
 Run: ``ros2 run xy_contour_control trajectory_node --ros-args --params-file experiment.yaml``
 """
@@ -30,13 +33,31 @@ class TrajectoryNode(LockstepNode):
         self.pub = self.publisher(contract.REFERENCE)
         self.msg = messages.trajectory(contract.AXES, run_id=self.run_id)
         self.new_point = partial(messages.trajectory_point, period_ns=self.experiment.period_ns)
-        self.subscribe(contract.CLOCK, self.on_clock, raw=True)  # bytes: no message object
+        if self.graph.recorder:
+            self.ahead = self.graph.recorder_window_steps + self.graph.lookahead_steps
+            self.subscribe(contract.RECORDER_ACK, self.on_ack, watched=False)
+        else:
+            self.ahead = self.graph.lookahead_steps
+            self.subscribe(contract.CLOCK, self.on_clock, raw=True)  # bytes: no message
         self.next_k = 0
         self._chunk_start = -1
         self._chunk: list[Reference] = []
 
     def before_ready(self) -> None:
-        self.publish_until(self.graph.lookahead_steps - 1)
+        self.publish_until(self.ahead - 1)
+
+    def on_ack(self, msg: Any) -> None:
+        """The recorder holds step a: the plant is at most ``recorder_window_steps`` past."""
+        if not self.announced or msg.frame_id != self.run_id:
+            return  # (another run's recorder)
+        try:
+            a = contract.read_ack(msg, self.experiment.period_ns)
+        except MessageError as exc:
+            self.reject(contract.RECORDER_ACK, str(exc))
+            return
+        self.set_sim_time(a * self.experiment.period_ns)
+        self.progress = max(self.progress, a + 1)
+        self.publish_until(a + self.ahead)
 
     def on_clock(self, data: bytes) -> None:
         """The plant is at step k: stream the reference ``graph.lookahead_steps`` ahead."""
@@ -49,7 +70,7 @@ class TrajectoryNode(LockstepNode):
             return
         self.set_sim_time(k * self.experiment.period_ns)
         self.progress = max(self.progress, k + 1)
-        self.publish_until(k + self.graph.lookahead_steps)
+        self.publish_until(k + self.ahead)
 
     def publish_until(self, last: int) -> None:
         """Publish every window whose first step is at most ``last``."""
