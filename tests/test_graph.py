@@ -3,6 +3,7 @@ executor, stepped in lockstep over topics), and its bag is a valid rosbag2 MCAP 
 
 from __future__ import annotations
 
+import uuid
 from pathlib import Path
 
 import numpy as np
@@ -175,3 +176,41 @@ def test_the_ramp_safe_action_brings_the_force_to_zero_after_a_trip(tmp_path: Pa
         forces = [m.effort[axis] for m in ramp]
         assert forces == [f0 * (1.0 - (j + 1) / 20) for j in range(20)]
         assert forces[-1] == 0.0
+
+
+def test_nodes_keep_sim_time_without_a_clock_subscription() -> None:
+    """Every node runs with use_sim_time, its clock set from the stamps it reads: an axis
+    node's clock reads the stamp of the last state it took, and no node but the recorder
+    (and the trajectory node without a recorder) subscribes to /clock."""
+    import rclpy
+    from rclpy.parameter import Parameter
+    from sensor_msgs.msg import JointState
+
+    from xy_contour_control.ros.axis_node import AxisNode
+    from xy_contour_control.ros.recorder_node import RecorderNode
+    from xy_contour_control.ros.trajectory_node import TrajectoryNode
+
+    context = rclpy.Context()
+    rclpy.init(args=[], context=context, domain_id=98)
+    common = {"context": context, "parameter_overrides": [Parameter("graph.run_id", value="rt")]}
+    axis = AxisNode(axis="x", **common)
+    trajectory = TrajectoryNode(**common)
+    alone = TrajectoryNode(context=context, node_name="alone", parameter_overrides=[
+        Parameter("graph.run_id", value="rt"), Parameter("graph.recorder", value=False)])
+    recorder = RecorderNode(bag_path=f"/tmp/xyc_clock_test_{uuid.uuid4().hex}", progress=False,
+                            **common)
+    try:
+        assert axis.get_parameter("use_sim_time").value is True
+        msg = JointState()
+        msg.header.frame_id = "rt"
+        msg.header.stamp.sec, msg.header.stamp.nanosec = 0, 700_000
+        msg.position = [0.0, 0.0]
+        axis.on_state(msg)
+        assert axis.get_clock().now().nanoseconds == 700_000
+        clock_readers = {n.get_name() for n in (axis, trajectory, alone, recorder)
+                         if any(s.topic_name == contract.CLOCK for s in n.subscriptions)}
+        assert clock_readers == {"recorder", "alone"}
+    finally:
+        for node in (axis, trajectory, alone, recorder):
+            node.destroy_node()
+        rclpy.try_shutdown(context=context)
