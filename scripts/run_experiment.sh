@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Run the whole node graph as separate processes (one per node, each started as `ros2 run`
 # would), record a bag, wait for the run end, stop everything cleanly and score the bag.
-#   scripts/run_experiment.sh [--bag DIR] [xyc experiment options: --config FILE --controller M3
+#   scripts/run_experiment.sh [--bag DIR] [--realtime-rate HZ]
+#                             [xyc experiment options: --config FILE --controller M3
 #                              --case 0 --trajectory clover --duration 4 --set NAME=VALUE ...]
 # The domain: ROS_DOMAIN_ID if set (refused when in use), else a free one; either is locked
 # for the run (xy_interfaces_py.domains). Node parameters: --set graph.NAME=VALUE.
@@ -15,6 +16,7 @@ options=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --bag) bag="$2"; shift 2 ;;
+    --realtime-rate) options+=(--set "graph.realtime_rate_hz=$2"); shift 2 ;;
     *) options+=("$1"); shift ;;
   esac
 done

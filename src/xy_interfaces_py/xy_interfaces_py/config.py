@@ -630,6 +630,11 @@ class GraphParams(Section):
                                  1, 1000)
     recorder_window_steps: int = param(1000, "steps the plant may run ahead of the recorder",
                                        "", 10, 3000)
+    realtime_rate_hz: float = param(0.0, "0: lockstep; else the plant steps on a steady "
+                                    "wall-clock timer at this many steps per second and never "
+                                    "waits, applying the newest command it holds for each axis "
+                                    "(1 / experiment.period_s is true real time)", "1/s", 0.0,
+                                    100000.0)
 
 
 GRAPH_PREFIX = "graph."

@@ -55,6 +55,8 @@ from .errors import MessageError
 CLOCK = "/clock"
 STATE = "/xy/state"
 TRUTH = "/xy/plant/truth"
+#: Real-time mode only: which command the plant applied at each step.
+APPLIED = "/xy/plant/applied"
 REFERENCE = "/xy/reference"
 COMPENSATION = "/xy/compensation"
 COMMAND = {"x": "/xy/x/command", "y": "/xy/y/command"}
@@ -84,6 +86,7 @@ RECORDED_TOPICS: dict[str, str] = {
     RUN_END: DIAGNOSTIC_ARRAY,
     CONFIG: STRING,
     PARAMETER_CHANGES: DIAGNOSTIC_ARRAY,
+    APPLIED: JOINT_STATE,
 }
 #: The topics of the graph that are not recorded (handshake and flow control).
 CONTROL_TOPICS: dict[str, str] = {READY: STRING, RECORDER_ACK: HEADER,
@@ -292,6 +295,39 @@ def read_truth(msg: Any, period_ns: int) -> tuple[int, AxisTruth, AxisTruth]:
             AxisTruth(p[1], v[1], f[1], f[3], p[3]))
 
 
+# --- /xy/plant/applied (real-time mode) ----------------------------------------------------------
+
+class Applied(NamedTuple):
+    """What the free-running plant did at one step: the step of the command it applied per
+    axis (-1: none had come yet, the force was zero), the applied force commands [N], how
+    late the step ran after its deadline on the steady clock [s] and its wall time since the
+    first step [s]."""
+
+    command_step: tuple[int, int]
+    force_n: tuple[float, float]
+    late_s: float
+    wall_s: float
+
+
+def write_applied(msg: Any, step: int, period_ns: int, applied: Applied) -> Any:
+    """``msg.name`` must be :data:`AXES`: position = the applied command steps, effort = the
+    applied forces, velocity = ``(late_s, wall_s)``."""
+    _stamp(msg, step, period_ns)
+    msg.position = (float(applied.command_step[0]), float(applied.command_step[1]))
+    msg.effort = applied.force_n
+    msg.velocity = (applied.late_s, applied.wall_s)
+    return msg
+
+
+def read_applied(msg: Any, period_ns: int) -> tuple[int, Applied]:
+    p, v, f = msg.position, msg.velocity, msg.effort
+    if not len(p) == len(v) == len(f) == 2:
+        for name, values in (("position", p), ("velocity", v), ("effort", f)):
+            _length(name, values, 2)
+    return header_step(msg, period_ns), Applied((int(p[0]), int(p[1])), (f[0], f[1]),
+                                                v[0], v[1])
+
+
 # --- /xy/reference -------------------------------------------------------------------------------
 
 class Reference(NamedTuple):
@@ -415,6 +451,8 @@ class RunEnd(NamedTuple):
     reason: str
     steps: int
     node: str = ""
+    #: further key-values (the real-time plant's rate and deadline misses)
+    values: tuple[tuple[str, str], ...] = ()
 
 
 def write_run_end(msg: Any, step: int, period_ns: int, end: RunEnd,
@@ -425,7 +463,7 @@ def write_run_end(msg: Any, step: int, period_ns: int, end: RunEnd,
     status = new_status(end.status == RUN_COMPLETE)
     status.name, status.message, status.hardware_id = RUN_END_NAME, end.reason, end.node
     values = []
-    for key, value in (("status", end.status), ("steps", str(end.steps))):
+    for key, value in (("status", end.status), ("steps", str(end.steps)), *end.values):
         kv = new_value()
         kv.key, kv.value = key, value
         values.append(kv)
@@ -438,9 +476,10 @@ def read_run_end(msg: Any) -> RunEnd:
     status = _length("status", msg.status, 1)[0]
     values = {kv.key: kv.value for kv in status.values}
     steps = values.get("steps", "0")
+    extra = tuple((k, v) for k, v in values.items() if k not in ("status", "steps"))
     return RunEnd(values.get("status", RUN_ABORTED), status.message,
                   int(steps) if steps.isdigit() else 0,
-                  str(getattr(status, "hardware_id", "")))
+                  str(getattr(status, "hardware_id", "")), extra)
 
 
 # --- /xy/parameter_changes -----------------------------------------------------------------------

@@ -54,9 +54,10 @@ class AxisNode(LockstepNode):
                        limits.saturation_steps(self.config))
         self.peak = self.config.plant.axis(self.axis).peak_force_n
         self.saturated = 0.0
+        free = self.graph.realtime_rate_hz > 0.0  # real time: the plant does not wait
         self.inputs = StepJoin(("state", "reference", "compensation"),
-                               ahead={"state": 0, "reference": None,
-                                      "compensation": self.delay})
+                               ahead={"state": None if free else 0, "reference": None,
+                                      "compensation": None if free else self.delay})
         for k in range(self.delay):  # the compensation used before step d is zero
             self.inputs.put("compensation", k, ZERO)
         self.subscribe(contract.STATE, self.on_state)

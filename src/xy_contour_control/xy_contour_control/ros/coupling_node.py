@@ -29,8 +29,9 @@ class CouplingNode(LockstepNode):
         self.msg = messages.trajectory(contract.COMPENSATION_NAMES, points=1,
                                        run_id=self.run_id)
         # the plant may be up to d steps ahead of this node (the axes use k - d)
+        free = self.graph.realtime_rate_hz > 0.0  # real time: the plant does not wait
         self.inputs = StepJoin(("reference", "state"), ahead={
-            "reference": None, "state": self.experiment.coupling_delay_steps})
+            "reference": None, "state": None if free else self.experiment.coupling_delay_steps})
         self.subscribe(contract.REFERENCE, self.on_ref)
         self.subscribe(contract.STATE, self.on_state)
 

@@ -46,6 +46,9 @@ PUBLISHED = {
     **{f"axis_{a}": {contract.COMMAND[a]: -1, contract.STATE: -1} for a in contract.AXES},
     "coupling_node": {contract.COMPENSATION: -1, contract.STATE: -1},
 }
+#: Recorded topics the handshake does not wait for: written only when something happens
+#: (the run end, a gain change) or only in real-time mode (what the plant applied).
+UNWATCHED = (contract.RUN_END, contract.PARAMETER_CHANGES, contract.APPLIED)
 #: Once an incomplete run ended, the bag closes after this many ticks (20 ms of steady time
 #: each) in a row with no message between them: counted in ticks, not read off the clock,
 #: so that a recorder that was frozen (SIGSTOP) drains its queue before it calls it quiet.
@@ -80,8 +83,7 @@ class RecorderNode(LockstepNode):
         self._report_by = time.monotonic() + 10.0
         for topic in contract.RECORDED_TOPICS:
             self.subscribe(topic, self._raw_callback(topic), raw=True,
-                           watched=topic not in (contract.RUN_END,
-                                                 contract.PARAMETER_CHANGES))
+                           watched=topic not in UNWATCHED)
 
     def _raw_callback(self, topic: str) -> Callable[[bytes], None]:
         return lambda data: self.on_message(topic, data)
@@ -201,8 +203,9 @@ class RecorderNode(LockstepNode):
             return
         # ticks, not the clock: a recorder that was frozen has its whole time to drain
         self._ended_ticks += 1
-        if (self.run_status != contract.RUN_COMPLETE and self._quiet_ticks >= QUIET_TICKS
-                and self.drained()):
+        # (a real-time run ends complete with the controllers' last steps never sent)
+        if ((self.run_status != contract.RUN_COMPLETE or self.graph.realtime_rate_hz)
+                and self._quiet_ticks >= QUIET_TICKS and self.drained()):
             self.close()
         elif self._ended_ticks * TICK_S > self.graph.close_timeout_s:
             self.get_logger().error("run ended but some per-step topics are incomplete: "

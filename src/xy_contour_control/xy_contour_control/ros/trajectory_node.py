@@ -3,7 +3,8 @@
 recorder in the graph it follows the recorder's acknowledgements (one every 50 steps): the
 plant is never more than ``graph.recorder_window_steps`` past the last one, so the node streams
 that far plus ``graph.lookahead_steps`` ahead of it and is woken once in 50 steps instead of
-every step; without a recorder it follows ``/clock`` (raw), ``graph.lookahead_steps`` ahead.
+every step; without a recorder, or in real-time mode (where the plant does not wait for the
+recorder), it follows ``/clock`` (raw), ``graph.lookahead_steps`` ahead.
 ``/clock`` carries no run identity; what a foreign ``/clock`` can do here is harmless: make this
 node stream its own run's reference early. The reference is sampled block by block exactly as
 the offline simulator does.
@@ -33,7 +34,7 @@ class TrajectoryNode(LockstepNode):
         self.pub = self.publisher(contract.REFERENCE)
         self.msg = messages.trajectory(contract.AXES, run_id=self.run_id)
         self.new_point = partial(messages.trajectory_point, period_ns=self.experiment.period_ns)
-        if self.graph.recorder:
+        if self.graph.recorder and not self.graph.realtime_rate_hz:
             self.ahead = self.graph.recorder_window_steps + self.graph.lookahead_steps
             self.subscribe(contract.RECORDER_ACK, self.on_ack, watched=False)
         else:

@@ -91,8 +91,22 @@ def _add_experiment_options(parser: argparse.ArgumentParser) -> None:
 
 def _graph_set(args: argparse.Namespace) -> dict[str, object]:
     """The ``--set graph.NAME=VALUE`` items (node parameters of a graph run; the experiment's
-    loader checks them, :func:`_config_from`)."""
-    return {k: v for k, v in _parse_set(args.set).items() if k.startswith("graph.")}
+    loader checks them, :func:`_config_from`), and ``--realtime-rate``."""
+    values = {k: v for k, v in _parse_set(args.set).items() if k.startswith("graph.")}
+    if getattr(args, "realtime_rate", None) is not None:
+        values["graph.realtime_rate_hz"] = args.realtime_rate
+    return values
+
+
+def format_realtime(result: Mapping[str, Any]) -> str:
+    """The ``realtime`` section of a free-running run's metrics, in lines."""
+    rt = result["realtime"]
+    ages = rt["command_age_steps"]
+    return (f"real time: {rt['rate_hz']:,.0f} steps/s asked, {rt['achieved_hz']:,.0f} "
+            f"achieved, wall {rt['wall_s']:.2f} s, {rt['deadline_misses']} deadline misses\n"
+            + "\n".join(f"  {axis}: {rt['late_steps'][axis]} late steps, command age "
+                        f"[steps] mean {a['mean']:.3f} p99 {a['p99']:g} max {a['max']}"
+                        for axis, a in ages.items()))
 
 
 def _config_from(args: argparse.Namespace, gate: bool = True,
@@ -231,8 +245,15 @@ def cmd_graph(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - started
     print(f"graph: {steps} steps in {wall:.1f} s ({steps / wall:,.0f} steps/s with start-up)",
           file=sys.stderr)
-    trace = trace_from_bag(bag)
-    result = trace.metrics()
+    if graph.get("graph.realtime_rate_hz"):
+        from .scoring import score_bag
+
+        scored = score_bag(bag)  # (a free run's controllers may not finish their last steps)
+        trace, result = scored.trace, scored.result
+        print(format_realtime(result))
+    else:
+        trace = trace_from_bag(bag)
+        result = trace.metrics()
     print(format_metrics(result))
     if args.compare_offline:
         from ..core.simulator import simulate
@@ -261,6 +282,8 @@ def cmd_score(args: argparse.Namespace) -> int:
     print(format_config(result["config"]))
     reason = f": {result['reason']}" if result["reason"] else ""
     print(f"status: {result['status']}{reason}")
+    if "realtime" in result:
+        print(format_realtime(result))
     for change in result.get("parameter_changes", []):
         values = ", ".join(f"{k} = {v}" for k, v in change["values"].items())
         print(f"changed at step {change['step']} ({change['t_s']:.4f} s) by "
@@ -288,13 +311,20 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from .plots import plot_runs
     from .scoring import score_bag
 
-    traces = [score_bag(bag).trace for bag in args.bags]
+    scored = [score_bag(bag) for bag in args.bags]
+    traces = [s.trace for s in scored]
     try:
         Path(args.out).mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise InputError(f"cannot create {args.out}: {exc.strerror or exc}") from None
     for path in plot_runs(traces, args.out):
         print(path)
+    free = [(str(bag), s.rebuilt.applied, s.trace.config.experiment.period_s)
+            for bag, s in zip(args.bags, scored) if s.rebuilt.applied]
+    if free:  # real-time runs: the command age over time and its histogram
+        from .plots import plot_command_age
+
+        print(plot_command_age(free, args.out))
     return 0
 
 
@@ -660,6 +690,10 @@ def build_parser() -> argparse.ArgumentParser:
                        "(graph.timeout_s, graph.startup_timeout_s, graph.run_id, ...)")
     graph.add_argument("--compare-offline", action="store_true",
                        help="also run xyc sim and check the bag's trace equals it exactly")
+    graph.add_argument("--realtime-rate", type=float, metavar="HZ",
+                       help="free-running: the plant steps on a wall-clock timer at HZ steps/s "
+                       "and never waits (1 / experiment.period_s is true real time); the "
+                       "metrics gain a 'realtime' section (graph.realtime_rate_hz)")
     graph.set_defaults(func=cmd_graph)
     score = sub.add_parser("score", help="score a recorded bag (directory or .mcap); exit 0 "
                            "complete, 6 scored but not complete, 5 unscorable")

@@ -309,3 +309,41 @@ def _plot_presets(document: dict[str, Any], out: Path,
     fig.savefig(path, dpi=130)
     plt.close(fig)
     return path
+
+
+def plot_command_age(runs: Sequence[tuple[str, Sequence[Any], float]], out: str | Path
+                     ) -> Path:
+    """``command_age.png`` of free-running runs (label, the plant's applied records
+    (:class:`~xy_interfaces_py.contract.Applied`), period [s]): per axis the age of the
+    command applied at each step over simulated time, and its histogram."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .scoring import command_ages
+
+    fig, axes = plt.subplots(2, 2, figsize=(12, 6), gridspec_kw={"width_ratios": [3, 1]})
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for i, (label, applied, period_s) in enumerate(runs):
+        ages = command_ages(list(applied))
+        t = np.arange(len(applied)) * period_s
+        for row, (axis, age) in enumerate(ages.items()):
+            color = colors[i % len(colors)]
+            axes[row, 0].step(t, age, where="post", lw=0.7, color=color, label=label)
+            top = int(age.max()) if len(age) else 0
+            axes[row, 1].hist(age, bins=np.arange(-0.5, top + 1.5), color=color, alpha=0.6,
+                              label=label, log=True)
+            axes[row, 0].set(ylabel=f"{axis}: command age [steps]")
+            axes[row, 1].set(xlabel=f"{axis}: command age [steps]", ylabel="steps")
+    axes[1, 0].set(xlabel="t [s] (simulated)")
+    axes[0, 0].legend(fontsize=8)
+    for ax in axes.flat:
+        ax.grid(alpha=0.3)
+    fig.suptitle("Real time: how old the command the plant applied was (0: the step's own)",
+                 fontsize=10)
+    fig.tight_layout()
+    path = Path(out) / "command_age.png"
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+    return path

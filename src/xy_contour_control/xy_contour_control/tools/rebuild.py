@@ -71,6 +71,7 @@ def _readers(period_ns: int) -> dict[str, Callable[[Any], tuple[int, Any]]]:
     }
     for axis in contract.AXES:
         readers[contract.COMMAND[axis]] = lambda m: _split(contract.read_command(m, period_ns))
+    readers[contract.APPLIED] = lambda m: contract.read_applied(m, period_ns)
     return readers
 
 
@@ -136,6 +137,8 @@ class BagTrace:
     rejected: dict[str, int]
     #: Run-time parameter changes the nodes applied (``/xy/parameter_changes``).
     changes: list[contract.ParameterChange] = field(default_factory=list)
+    #: Real-time mode: what the plant applied at each scored step (else None).
+    applied: list[contract.Applied] | None = None
 
 
 #: The topics a trace cannot be scored without.
@@ -159,9 +162,14 @@ def rebuild(recorded: Recorded) -> BagTrace:
               for t in contract.PER_STEP_TOPICS}
     # the steps every recorded topic holds from step 0 on: a run that ended early (aborted,
     # truncated) ends on a step some node had not finished, which is not corruption
+    applied = (per_step(recorded, contract.APPLIED, bound, period_ns, run, rejected)
+               if recorded.messages.get(contract.APPLIED) else None)
+    # real time: the plant's topics set the steps (the controllers' last ones may never come)
+    counted = ((contract.STATE, contract.TRUTH, contract.CLOCK) if applied is not None
+               else tuple(topics))
     n = min(contiguous(ref), contiguous(topics[contract.STATE]),
-            *(contiguous(values) for t, values in topics.items()
-              if recorded.messages.get(t)))
+            *(contiguous(topics[t]) for t in counted if recorded.messages.get(t)),
+            *([contiguous(applied)] if applied is not None else []))
     missing = [t for t in (*contract.PER_STEP_TOPICS, contract.RUN_END, contract.CONFIG)
                if not recorded.messages.get(t)]
     if n == 0:
@@ -184,11 +192,14 @@ def rebuild(recorded: Recorded) -> BagTrace:
         for j, name in enumerate((f"ref_{axis}", f"ref_v{axis}", f"ref_a{axis}")):
             raw[name] = col(ref, _reference_part(i, j))
         raw[f"meas_{axis}"] = col(state, _item(i))
+        if applied is not None:  # real time: the force that drove the plant, not the k-th
+            raw[f"cmd_{axis}"] = col(applied, _item(1, i))  # (Applied.force_n)
         for attr, name in (("position_m", f"true_{axis}"), ("velocity_mps", f"vel_{axis}"),
                            ("force_n", f"{axis}_force_n"), ("load_n", f"{axis}_load_n"),
                            ("added_mass_kg", f"{axis}_added_mass_kg")):
             raw[name] = col(truth, _attribute(i, attr))
-        raw[f"cmd_{axis}"] = col(cmd, _item(0))
+        if applied is None:
+            raw[f"cmd_{axis}"] = col(cmd, _item(0))
         for j in range(3):
             raw[f"{axis}_state{j}"] = col(cmd, _item(1, j))
         used = [None] * d + comp[:max(0, n - d)]  # the compensation used at step k is k - d's
@@ -198,7 +209,8 @@ def rebuild(recorded: Recorded) -> BagTrace:
             raw[f"comp_{axis}_{part}"] = values
     raw["eps_est"] = col(comp, _item(0))
     return BagTrace(Trace(config=config, data=derive_trace(config, raw)), n_all, missing,
-                    rejected, parameter_changes(recorded, period_ns, run, rejected))
+                    rejected, parameter_changes(recorded, period_ns, run, rejected),
+                    None if applied is None else applied[:n])
 
 
 def parameter_changes(recorded: Recorded, period_ns: int, run: str | None = None,

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from xy_interfaces_py import contract
 from xy_interfaces_py.config import CouplingGains
@@ -67,12 +68,16 @@ def score_bag(path: str | Path, window: tuple[float, float] | None = None) -> Sc
     expected = rebuilt.steps_expected
     reasons: list[str] = []
     status = contract.RUN_COMPLETE
-    if np.isnan(data["eps_est"]).all() and contract.COMPENSATION in rebuilt.missing_topics:
-        # without the coupling node's output, recompute the estimate (4) from the bag
+    missing_eps = np.isnan(data["eps_est"])
+    if (missing_eps.all() and contract.COMPENSATION in rebuilt.missing_topics) or (
+            rebuilt.applied is not None and missing_eps.any()):
+        # without the coupling node's output (or, in real time, where its last steps never
+        # came), recompute the estimate (4) from the bag: it holds no gain
         law = CouplingLaw("M1", CouplingGains(0.0, 0.0, 0.0))
-        data["eps_est"] = np.asarray([law.step(*v)[0] for v in zip(
+        eps = np.asarray([law.step(*v)[0] for v in zip(
             data["ref_x"], data["ref_y"], data["ref_vx"], data["ref_vy"], data["meas_x"],
             data["meas_y"])], dtype=np.float64)
+        data["eps_est"] = np.where(missing_eps, eps, data["eps_est"])
     bad = [(int(np.flatnonzero(~np.isfinite(data[c]))[0]), c) for c in SCORED
            if not np.isfinite(data[c]).all()]
     if bad:
@@ -124,9 +129,45 @@ def score_bag(path: str | Path, window: tuple[float, float] | None = None) -> Sc
     result.update(status=status, reason="; ".join(r for r in reasons if r),
                   steps_scored=n, steps_expected=expected, bag=str(path),
                   config=dict(trace.config.values))
+    if rebuilt.applied is not None:
+        result["realtime"] = realtime_metrics(rebuilt.applied, marker)
     if rebuilt.changes:  # the config is the run's at its start; these came after
         period = trace.config.experiment.period_s
         result["parameter_changes"] = [
             {"step": c.step, "t_s": c.step * period, "node": c.node, "values": c.values}
             for c in rebuilt.changes]
     return Scored(result, trace, recorded, rebuilt)
+
+
+def command_ages(applied: list[contract.Applied]) -> dict[str, NDArray[np.int64]]:
+    """Per axis, how many steps old the command the plant applied at each step was (a step
+    before any command came: its index + 1)."""
+    k = np.arange(len(applied), dtype=np.int64)
+    return {axis: k - np.asarray([a.command_step[i] for a in applied], dtype=np.int64)
+            for i, axis in enumerate(contract.AXES)}
+
+
+def realtime_metrics(applied: list[contract.Applied], marker: contract.RunEnd | None
+                     ) -> dict[str, Any]:
+    """The ``realtime`` section of a free-running run's metrics, from the bag alone: the
+    rate asked (the plant's run-end marker; else the one achieved), late steps (the command
+    applied was not the step's own) and command ages per axis, deadline misses (steps that
+    ran more than a period after their deadline) and the wall time of the run."""
+    values = dict(marker.values) if marker is not None else {}
+    wall = applied[-1].wall_s if applied else 0.0
+    achieved = len(applied) / wall if wall > 0 else 0.0
+    try:
+        rate = float(values["realtime_rate_hz"])
+    except (KeyError, ValueError):
+        rate = achieved
+    late = np.asarray([a.late_s for a in applied], dtype=np.float64)
+    ages = command_ages(applied)
+    out: dict[str, Any] = {
+        "rate_hz": rate, "achieved_hz": achieved, "wall_s": wall,
+        "deadline_misses": int(np.count_nonzero(late > 1.0 / rate)) if rate > 0 else 0,
+        "late_steps": {a: int(np.count_nonzero(v > 0)) for a, v in ages.items()},
+        "command_age_steps": {a: {"mean": float(v.mean()) if len(v) else 0.0,
+                                  "p99": float(np.percentile(v, 99)) if len(v) else 0.0,
+                                  "max": int(v.max()) if len(v) else 0}
+                              for a, v in ages.items()}}
+    return out

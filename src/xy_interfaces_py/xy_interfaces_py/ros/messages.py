@@ -104,7 +104,8 @@ def parameter_change(period_ns: int, change: contract.ParameterChange,
 
 
 def run_end(step: int, period_ns: int, status: str, reason: str, steps: int,
-            run_id: str = "", node: str = "") -> DiagnosticArray:
+            run_id: str = "", node: str = "",
+            values: tuple[tuple[str, str], ...] = ()) -> DiagnosticArray:
     """The run-end marker of the run ``run_id``
     (:func:`xy_interfaces_py.contract.write_run_end`)."""
     def new_status(complete: bool) -> DiagnosticStatus:
@@ -114,7 +115,7 @@ def run_end(step: int, period_ns: int, status: str, reason: str, steps: int,
     msg = DiagnosticArray()
     msg.header.frame_id = run_id
     return contract.write_run_end(msg, step, period_ns, contract.RunEnd(status, reason, steps,
-                                                                   node),
+                                                                   node, values),
                                   new_status, KeyValue)
 
 

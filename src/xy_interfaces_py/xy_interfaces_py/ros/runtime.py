@@ -348,13 +348,14 @@ class LockstepNode(Node):
             self.abort(f"{self.get_name()}: stopped by a signal at step {self.progress}")
         self.finished = True
 
-    def end_run(self, status: str, reason: str, step: int) -> None:
-        """Publish the run-end marker (once)."""
+    def end_run(self, status: str, reason: str, step: int,
+                values: tuple[tuple[str, str], ...] = ()) -> None:
+        """Publish the run-end marker (once), with further key-values ``values``."""
         if self.run_status is not None:
             return
         self.run_end_pub.publish(messages.run_end(max(step, 0), self.experiment.period_ns,
                                                   status, reason, self.experiment.steps,
-                                                  self.run_id, self.get_name()))
+                                                  self.run_id, self.get_name(), values))
         self.run_status = status
         self._run_end_at = time.monotonic()
 

@@ -6,12 +6,21 @@ After the last step it publishes the run-end marker. It starts once every node n
 ``graph.expect`` announced itself, and never runs more than ``graph.recorder_window_steps``
 ahead of the recorder's acknowledgements.
 
+Real-time mode (``graph.realtime_rate_hz`` > 0): the plant steps on a steady wall-clock
+schedule, step ``k`` at ``t0 + (k + 1) / rate`` (one period after its state went out), and
+never waits: it applies the newest command it holds for each axis (stamped at or before
+``k``; zero force before the first), holds it while none is newer, and records on
+``/xy/plant/applied`` which command step it applied, how late the step ran and when. A tick
+that comes late runs every step that is due (each later than its deadline by more than a
+period is a deadline miss); the run-end marker carries the rate and the misses.
+
 Run: ``ros2 run xy_plant_sim plant_node --ros-args --params-file experiment.yaml``
 """
 
 from __future__ import annotations
 
 import math
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -48,6 +57,14 @@ class PlantNode(LockstepNode):
         self.clock_msg = messages.clock()
         self.state_msg = messages.joint_state(contract.AXES, self.run_id)
         self.truth_msg = messages.joint_state(contract.TRUTH_NAMES, self.run_id)
+        self.realtime = self.graph.realtime_rate_hz > 0.0
+        if self.realtime:
+            self.applied_pub = self.publisher(contract.APPLIED)
+            self.applied_msg = messages.joint_state(contract.AXES, self.run_id)
+            #: the newest command per axis: (its step, its force)
+            self.newest = {axis: (-1, 0.0) for axis in contract.AXES}
+            self.deadline_misses = 0
+            self._t0 = 0.0
         for axis in contract.AXES:
             self.subscribe(contract.COMMAND[axis], self._command_callback(axis))
         self.subscribe(contract.READY, self.on_ready, watched=False)
@@ -81,9 +98,42 @@ class PlantNode(LockstepNode):
                 or not (self.expected <= self.ready and self.handshake_done())):
             return
         self.running = True
+        rate = (f" in real time at {self.graph.realtime_rate_hz:g} steps/s" if self.realtime
+                else "")
         self.get_logger().info(f"{', '.join(sorted(self.expected))} ready: stepping "
-                               f"{self.experiment.steps} steps")
+                               f"{self.experiment.steps} steps{rate}")
         self.publish_step()
+        if self.realtime:
+            self._t0 = time.monotonic()
+            period = 1.0 / self.graph.realtime_rate_hz
+            self.create_timer(max(period, 0.0005), self.realtime_tick, clock=self.steady)
+
+    def realtime_tick(self) -> None:
+        """Run every step whose deadline passed, each with the newest commands held."""
+        if self.run_status is not None:
+            return
+        now = time.monotonic()
+        rate, steps = self.graph.realtime_rate_hz, self.experiment.steps
+        due = min(int((now - self._t0) * rate), steps)
+        period_ns = self.experiment.period_ns
+        while self.progress < due and self.run_status is None:
+            k = self.progress
+            late = now - (self._t0 + (k + 1) / rate)
+            if late > 1.0 / rate:
+                self.deadline_misses += 1
+            (jx, fx), (jy, fy) = self.newest["x"], self.newest["y"]
+            self.step_plant(k, fx, fy)
+            self.applied_pub.publish(contract.write_applied(
+                self.applied_msg, k, period_ns,
+                contract.Applied((jx, jy), (fx, fy), late, now - self._t0)))
+            self.progress = k + 1
+            if self.progress == steps:
+                self.end_run(contract.RUN_COMPLETE, f"all {steps} steps done in real time at "
+                             f"{rate:g} steps/s ({self.deadline_misses} deadline misses)", k,
+                             (("realtime_rate_hz", repr(rate)),
+                              ("deadline_misses", str(self.deadline_misses))))
+                return
+            self.publish_step()
 
     def on_ack(self, msg: Any) -> None:
         if msg.frame_id != self.run_id:
@@ -105,8 +155,21 @@ class PlantNode(LockstepNode):
         if decoded is None:
             return
         step, force, _ = decoded
-        if self.placed(topic, self.commands.put(axis, step, force), step):
+        if self.realtime:
+            self.hold_newest(axis, topic, step, force)
+        elif self.placed(topic, self.commands.put(axis, step, force), step):
             self.advance()
+
+    def hold_newest(self, axis: str, topic: str, step: int, force: float) -> None:
+        """Real-time mode: keep the newest command of an axis (an older one came late and is
+        not used; one for a step whose state was not published yet breaks the protocol)."""
+        if step > self.progress:
+            self.reject(topic, f"a command for step {step} before its state (the plant is at "
+                               f"step {self.progress})")
+        elif not math.isfinite(force):
+            self.abort(f"plant: non-finite command at step {step}: {axis} {force!r}")
+        elif step > self.newest[axis][0]:
+            self.newest[axis] = (step, force)
 
     def advance(self) -> None:
         """Step while both commands of the current step are in (and the recorder keeps up)."""
@@ -157,7 +220,7 @@ class PlantNode(LockstepNode):
                                f"{last - 1} (from x {fx:.3f} N, y {fy:.3f} N)")
 
     def publish_step(self) -> None:
-        k, period_ns = self.commands.next_step, self.experiment.period_ns
+        k, period_ns = self.progress, self.experiment.period_ns  # (= the commands' next step)
         self.set_sim_time(k * period_ns)
         self.clock_pub.publish(contract.write_clock(self.clock_msg, k, period_ns))
         self.state_pub.publish(contract.write_state(self.state_msg, k, period_ns,
