@@ -89,13 +89,20 @@ def plot(points: list[dict[str, object]], out: Path) -> Path:
     axes[0].set(xscale="log", yscale="log", xlabel="rate [steps/s]",
                 ylabel="true contour error rms [um]",
                 title="Contour error (dotted: lockstep; x: a limit tripped)")
-    axes[1].set(xscale="log", yscale="symlog", xlabel="rate [steps/s]",
-                ylabel="mean command age, x [steps]", title="How old the applied command is")
+    axes[1].set_yscale("symlog", linthresh=0.1)
+    axes[1].set(xscale="log", xlabel="rate [steps/s]", ylabel="mean command age, x [steps]",
+                title="How old the applied command is")
+    axes[1].set_ylim(bottom=0.0)
     axes[2].set(xscale="log", xlabel="rate [steps/s]", ylabel="late steps, x [%]",
                 title="Steps without their own command")
     axes[2].axhline(1.0, color="gray", lw=0.8)
+    rates = sorted({float(p["rate_hz"]) for p in points  # type: ignore[arg-type]
+                    if p["rate_hz"] is not None})
     for ax in axes:
-        ax.grid(alpha=0.3, which="both")
+        ax.grid(alpha=0.3, which="major")
+        ax.set_xticks(rates, [f"{r:,.0f}" for r in rates])
+        ax.minorticks_off() if ax is not axes[0] else ax.xaxis.set_minor_locator(
+            matplotlib.ticker.NullLocator())
     axes[0].legend(fontsize=7)
     fig.tight_layout()
     path = out / "latency.png"
@@ -110,9 +117,15 @@ def main() -> int:
     parser.add_argument("--rates", default="250,500,1000,2000,4000")
     parser.add_argument("--controllers", default="M1,M2,M3")
     parser.add_argument("--out", default="docs/latency")
+    parser.add_argument("--replot", action="store_true", help="only redraw OUT/latency.json")
     args = parser.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.replot:
+        points = json.loads((out / "latency.json").read_text())
+        print(plot(points, out))
+        report(points)
+        return 0
     rates = [float(r) for r in args.rates.split(",")]
     points = []
     for controller in args.controllers.split(","):
@@ -128,14 +141,27 @@ def main() -> int:
                       f"{rms:8.3f} um  late x {late.get('x', '-')}", flush=True)
     (out / "latency.json").write_text(json.dumps(points, indent=1))
     print(plot(points, out))
+    report(points)
+    return 0
+
+
+def fine(point: dict[str, object]) -> bool:
+    """Complete, with less than 1 % late steps on both axes."""
+    rt = point.get("realtime")
+    if point["status"] != "complete" or not isinstance(rt, dict):
+        return False
+    steps = max(1, int(point["steps_scored"]))  # type: ignore[call-overload]
+    return all(100.0 * v / steps < 1.0 for v in rt["late_steps"].values())
+
+
+def report(points: list[dict[str, object]]) -> None:
+    """Per mode, the highest rate at which every controller tried had < 1 % late steps."""
     for mode in ("multi", "single"):
-        fine = [float(p["rate_hz"]) for p in points  # type: ignore[arg-type]
-                if p["mode"] == mode and p["rate_hz"] is not None and "realtime" in p
-                and all(100.0 * v / max(1, int(p["steps_scored"])) < 1.0  # type: ignore
-                        for v in p["realtime"]["late_steps"].values())  # type: ignore
-                and p["status"] == "complete"]
-        print(f"{mode}-process: highest rate with < 1 % late steps (every controller tried): "
-              + (f"{max(fine):,.0f} steps/s" if fine else "none of those tried"))
+        mine = [p for p in points if p["mode"] == mode and p["rate_hz"] is not None]
+        rates = sorted({float(p["rate_hz"]) for p in mine})  # type: ignore[arg-type]
+        good = [r for r in rates if all(fine(p) for p in mine if p["rate_hz"] == r)]
+        print(f"{mode}-process: highest rate with < 1 % late steps for every controller: "
+              + (f"{max(good):,.0f} steps/s" if good else "none of those tried"))
     return 0
 
 
