@@ -56,19 +56,26 @@ def progress(stderr: str, node: str = r"\w+") -> list[int]:
     return [int(f) for f in found]
 
 
+def kill_mid_run(bag: Path, domain_id: int, pattern: str) -> tuple[Graph, int, float]:
+    """A 3 s run of one process per node; SIGKILL of the node matching ``pattern`` once a
+    tenth is done: the graph, its exit code and the seconds from the kill to its end."""
+    graph = Graph(bag, domain_id, duration=3.0)  # the default 10 s watchdog
+    wait_progress(graph)
+    os.kill(victim(pattern, graph), signal.SIGKILL)
+    killed = time.monotonic()
+    code = graph.wait()
+    took = time.monotonic() - killed
+    print(f"killed {pattern.split()[0]}: xyc graph ended {took:.2f} s after the kill")
+    return graph, code, took
+
+
 def test_a_killed_coupling_node_ends_every_process_as_peer_lost(tmp_path: Path,
                                                                  domain_id: int) -> None:
     """SIGKILL of the coupling node mid-run (one process per node): the launcher sees it,
     tells the others (peer lost); every other process exits 4 within a second or two, the
     bag is closed and scores `aborted` with "peer lost", and the killed process's
     shared-memory files of this domain are gone."""
-    graph = Graph(tmp_path / "bag", domain_id, duration=3.0)  # the default 10 s watchdog
-    wait_progress(graph)
-    os.kill(victim("coupling_node --ros-args", graph), signal.SIGKILL)
-    killed = time.monotonic()
-    code = graph.wait()
-    took = time.monotonic() - killed
-    print(f"killed coupling node: xyc graph ended {took:.2f} s after the kill")
+    graph, code, took = kill_mid_run(tmp_path / "bag", domain_id, "coupling_node --ros-args")
     assert code == 4, graph.stderr
     codes = exits(graph.stderr)
     assert codes.pop("coupling_node") == 137
@@ -96,13 +103,7 @@ def test_a_killed_recorder_leaves_a_bag_that_recover_completes(tmp_path: Path,
     from xy_contour_control.ros.recorder_node import ACK_EVERY
 
     bag = tmp_path / "bag"
-    graph = Graph(bag, domain_id, duration=3.0)
-    wait_progress(graph)
-    os.kill(victim("recorder --ros-args", graph), signal.SIGKILL)
-    killed = time.monotonic()
-    code = graph.wait()
-    took = time.monotonic() - killed
-    print(f"killed recorder: xyc graph ended {took:.2f} s after the kill")
+    graph, code, took = kill_mid_run(bag, domain_id, "recorder --ros-args")
     assert code == 4 and took < CLOSE_S, graph.stderr
     assert "xyc bag recover" in graph.stderr and "Traceback" not in graph.stderr
     mcap = bag / "bag.mcap"

@@ -460,14 +460,21 @@ def write_run_end(msg: Any, step: int, period_ns: int, end: RunEnd,
     """Fill a DiagnosticArray with one status, level OK for a complete run, else ERROR:
     ``new_status(complete)`` makes the status with its level, ``new_value()`` a key-value."""
     _stamp(msg, max(step, 0), period_ns)
-    status = new_status(end.status == RUN_COMPLETE)
-    status.name, status.message, status.hardware_id = RUN_END_NAME, end.reason, end.node
-    values = []
-    for key, value in (("status", end.status), ("steps", str(end.steps)), *end.values):
+    return _one_status(msg, new_status(end.status == RUN_COMPLETE), RUN_END_NAME, end.reason,
+                       end.node, (("status", end.status), ("steps", str(end.steps)),
+                                  *end.values), new_value)
+
+
+def _one_status(msg: Any, status: Any, name: str, message: str, hardware_id: str,
+                values: Sequence[tuple[str, str]], new_value: Callable[[], Any]) -> Any:
+    """``msg.status = [status]`` with its name, message, hardware id and key-values."""
+    status.name, status.message, status.hardware_id = name, message, hardware_id
+    pairs = []
+    for key, value in values:
         kv = new_value()
         kv.key, kv.value = key, value
-        values.append(kv)
-    status.values = values
+        pairs.append(kv)
+    status.values = pairs
     msg.status = [status]
     return msg
 
@@ -502,17 +509,9 @@ def write_parameter_change(msg: Any, period_ns: int, change: ParameterChange,
     """Fill a DiagnosticArray stamped at the change's step: one status (level OK) named
     :data:`PARAMETER_CHANGE_NAME`, ``hardware_id`` the node, a key-value per parameter."""
     _stamp(msg, change.step, period_ns)
-    status = new_status(True)
-    status.name, status.hardware_id = PARAMETER_CHANGE_NAME, change.node
-    status.message = ", ".join(f"{k}={v}" for k, v in change.values.items())
-    values = []
-    for key, value in change.values.items():
-        kv = new_value()
-        kv.key, kv.value = key, value
-        values.append(kv)
-    status.values = values
-    msg.status = [status]
-    return msg
+    return _one_status(msg, new_status(True), PARAMETER_CHANGE_NAME,
+                       ", ".join(f"{k}={v}" for k, v in change.values.items()), change.node,
+                       tuple(change.values.items()), new_value)
 
 
 def read_parameter_change(msg: Any, period_ns: int) -> ParameterChange:

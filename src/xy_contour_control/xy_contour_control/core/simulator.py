@@ -85,10 +85,12 @@ def simulate_reference(config: ExperimentConfig,
     append = rows.append
     report_every = max(1, n // 20)
     schedule = change_schedule(changes)
+    next_change = min(schedule, default=-1)
     start = config
     for k in range(n):
-        if k in schedule:
+        if k == next_change:  # (an int compare a step; the schedule only when it is due)
             config = experiment.load_experiment(None, {**config.values, **schedule[k]})
+            next_change = min((j for j in schedule if j > k), default=-1)
             ctrl_x = experiment.retuned(ctrl_x, config, "x")
             ctrl_y = experiment.retuned(ctrl_y, config, "y")
             coupling = experiment.coupling_law(config)

@@ -14,6 +14,7 @@ Run: ``ros2 run xy_contour_control trajectory_node --ros-args --params-file expe
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from functools import partial
 from typing import Any
 
@@ -51,23 +52,22 @@ class TrajectoryNode(LockstepNode):
         """The recorder holds step a: the plant is at most ``recorder_window_steps`` past."""
         if not self.announced or msg.frame_id != self.run_id:
             return  # (another run's recorder)
-        try:
-            a = contract.read_ack(msg, self.experiment.period_ns)
-        except MessageError as exc:
-            self.reject(contract.RECORDER_ACK, str(exc))
-            return
-        self.set_sim_time(a * self.experiment.period_ns)
-        self.progress = max(self.progress, a + 1)
-        self.publish_until(a + self.ahead)
+        self.follow(contract.RECORDER_ACK, lambda: contract.read_ack(
+            msg, self.experiment.period_ns))
 
     def on_clock(self, data: bytes) -> None:
         """The plant is at step k: stream the reference ``graph.lookahead_steps`` ahead."""
-        if not self.announced:
-            return
+        if self.announced:
+            self.follow(contract.CLOCK, lambda: contract.read_clock_cdr(
+                data, self.experiment.period_ns))
+
+    def follow(self, topic: str, read: Callable[[], int]) -> None:
+        """The plant is at least at the step ``read()`` gives (rejected if unreadable):
+        stream the reference ``self.ahead`` steps past it."""
         try:
-            k = contract.read_clock_cdr(data, self.experiment.period_ns)
+            k = read()
         except MessageError as exc:
-            self.reject(contract.CLOCK, str(exc))
+            self.reject(topic, str(exc))
             return
         self.set_sim_time(k * self.experiment.period_ns)
         self.progress = max(self.progress, k + 1)
