@@ -66,6 +66,15 @@ def test_a_free_run_in_one_process_keeps_its_books(tmp_path: Path, domain_id: in
     rt = result["realtime"]
     print(f"real time 500 steps/s: {rt}")
     assert rt["rate_hz"] == 500.0
+    # a controller that sent nothing before the run ended (the plant never waits for it):
+    # the run is still complete, the reason says so, the ages count from no command at all
+    from .test_bags import rewrite
+
+    silent = rewrite(bag, tmp_path / "silent.mcap", lambda topic, t, d: None if topic in (
+        contract.COMPENSATION, contract.COMMAND["x"]) else d)
+    quiet = score_bag(silent).result
+    assert quiet["status"] == "complete" and "sent nothing" in quiet["reason"], quiet
+    assert quiet["realtime"] == rt
     trace = score_bag(bag).trace.data
     if all(v == 0 for v in rt["late_steps"].values()):
         offline = simulate(config).data

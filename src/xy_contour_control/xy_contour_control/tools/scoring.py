@@ -92,6 +92,12 @@ def score_bag(path: str | Path, window: tuple[float, float] | None = None) -> Sc
         trace.eps_true = None
     marker = run_end_of(recorded)
     lacking = [t for t in rebuilt.missing_topics if t != contract.RUN_END]
+    if rebuilt.applied is not None and lacking:
+        # real time: the plant's topics make the run; a controller that sent nothing before
+        # the run ended (the plant never waits) is what happened, not damage
+        reasons.append("sent nothing before the run ended: " + ", ".join(lacking))
+        lacking = [t for t in lacking if t in (contract.STATE, contract.TRUTH,
+                                               contract.CLOCK, contract.CONFIG)]
     if recorded.ending == "corrupt":
         status = "corrupt"
         reasons.insert(0, recorded.problem)
