@@ -88,6 +88,7 @@ done < <("$venv/bin/python" -m xy_interfaces_py.topology)
 status=0
 failed=0
 bound=0
+ended=0
 live=("${pids[@]}")
 while [ ${#live[@]} -gt 0 ]; do
   next=()
@@ -100,8 +101,21 @@ while [ ${#live[@]} -gt 0 ]; do
       status=$code; failed=1
       lost=USR1; [ "$pid" = "$recorder" ] && lost=USR2  # USR2: nobody waits for the bag
     fi
+    [ "$code" -eq 0 ] && [ "$ended" -eq 0 ] && ended=1  # the run is over, its bag closed
   done
   live=(${next[@]+"${next[@]}"})
+  if [ "$failed" = 0 ] && [ "$ended" -gt 0 ] && [ ${#live[@]} -gt 0 ]; then
+    # the others follow within the same bound; one that hangs at its exit is killed
+    ended=$((ended + 1))
+    if [ "$ended" -gt 120 ]; then
+      echo "run_experiment.sh: warning: a node did not exit within 12 s of the run's end:" \
+        "killed it (the run was over)" >&2
+      shm_of "${live[@]}"
+      kill -KILL "${live[@]}" 2>/dev/null && killed=1
+      wait "${live[@]}" 2>/dev/null || true
+      live=()
+    fi
+  fi
   if [ "$failed" = 1 ] && [ ${#live[@]} -gt 0 ]; then
     echo "run_experiment.sh: a node exited $status; ending the run" >&2
     shm_of "${live[@]}"

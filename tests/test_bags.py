@@ -142,6 +142,55 @@ def test_damaged_bags_score_what_survived(fixtures: dict[str, Path], kind: str, 
         assert r["steps_scored"] == 100
 
 
+def test_the_marker_that_ended_the_run_wins_over_follow_ups(fixtures: dict[str, Path]) -> None:
+    """A node that saw another end the run answers with a follow-up marker stamped where it
+    stood; whatever order the bag holds them in, the scorer reads the one that ended it (and
+    a follow-up alone when nothing else survived)."""
+    from xy_contour_control.tools.scoring import run_end_of
+    from xy_interfaces_py.ros import messages
+
+    recorded = read_bag(fixtures["aborted"])
+    (ended,) = recorded.messages[contract.RUN_END]
+    run = ended.header.frame_id
+    follow = messages.run_end(400, 100_000, contract.RUN_ABORTED, "x axis controller tripped",
+                              500, run, "plant", ((contract.FOLLOWS_KEY, "axis_x"),))
+    recorded.messages[contract.RUN_END] = [follow, ended]
+    end = run_end_of(recorded)
+    assert end is not None and contract.FOLLOWS_KEY not in dict(end.values)
+    recorded.messages[contract.RUN_END] = [follow]
+    end = run_end_of(recorded)
+    assert end is not None and end.node == "plant" and dict(end.values)["follows"] == "axis_x"
+
+
+def test_a_run_that_ended_before_its_first_step_is_aborted_not_corrupt(
+        fixtures: dict[str, Path], tmp_path: Path) -> None:
+    """A run whose watchdog ended it at step 0 (the plant never got step 0's commands): the
+    truth (sent with state 1) and the outputs of step 0 were not all due, so their absence
+    is what happened, not damage: `aborted` with the marker's reason."""
+    from rclpy.serialization import serialize_message
+
+    from xy_contour_control.tools.rebuild import run_id_of
+    from xy_interfaces_py.ros import messages
+
+    run = run_id_of(read_bag(fixtures["good"]))
+    reason = "plant: peer lost: no progress for 2 s (steady clock) after step 0"
+    marker = serialize_message(messages.run_end(0, 100_000, contract.RUN_ABORTED, reason, 500,
+                                                run, "plant"))
+
+    def at_step_0(topic: str, t: int, d: bytes) -> bytes | None:
+        if topic == contract.RUN_END:
+            return marker
+        if topic in (contract.TRUTH, contract.COMMAND["y"]):
+            return None
+        return d if t == 0 or topic in (contract.REFERENCE, contract.CONFIG) else None
+
+    bag = rewrite(fixtures["good"], tmp_path / "step0.mcap", at_step_0)
+    r = score_bag(bag).result
+    assert r["status"] == "aborted" and reason in r["reason"], r["reason"]
+    assert "before its first step: no /xy/plant/truth, /xy/y/command" in r["reason"]
+    assert r["steps_scored"] == 1
+
+
 @pytest.mark.parametrize("kind, words", [
     ("empty", "empty"), ("not_mcap", "not an MCAP file"), ("not_a_bag", "not a bag"),
     ("missing", "no bag at"),

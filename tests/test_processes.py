@@ -177,6 +177,37 @@ def test_colcon_build_installs_where_ros2_run_looks(tmp_path: Path, domain_id: i
     assert run.returncode == 2 and "plant.x.mass_kg" in run.stderr
 
 
+def test_a_slow_start_up_is_not_a_lost_peer(tmp_path: Path, domain_id: int) -> None:
+    """The watchdog (``graph.timeout_s``) times the run from its start, not from the node's
+    birth: a plant started well before its peers (longer than its watchdog) still runs the
+    whole experiment once they come (the start-up has its own deadline)."""
+    import time
+
+    env = env_for(domain_id)
+    params = tmp_path / "experiment.yaml"
+    subprocess.run([str(VENV_BIN / "xyc"), "config", "--duration", "0.5", "-o", str(params)],
+                   env=env, check=True, timeout=60)
+    bag = tmp_path / "bag"
+    procs: dict[str, subprocess.Popen[str]] = {}
+    try:
+        for node in sorted(GRAPH, key=lambda n: n.name != "plant"):  # the plant first
+            args = [*command_line(node, params, bag), "-p", "graph.timeout_s:=1.0"]
+            procs[node.name] = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL,
+                                                stderr=subprocess.PIPE, text=True)
+            if node.name == "plant":
+                time.sleep(2.5)  # alone for more than its watchdog
+        for label, proc in procs.items():
+            _, err = proc.communicate(timeout=60)
+            assert proc.returncode == 0, (label, err)
+        scored = score_bag(bag).result
+        assert scored["status"] == "complete", scored["reason"]
+    finally:
+        for proc in procs.values():
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+
+
 def test_a_dead_peer_trips_the_watchdog_and_the_bag_says_aborted(tmp_path: Path,
                                                                   domain_id: int) -> None:
     """SIGKILL one axis mid-run: the others stop on their steady-clock watchdog, the run-end
@@ -194,9 +225,12 @@ def test_a_dead_peer_trips_the_watchdog_and_the_bag_says_aborted(tmp_path: Path,
     try:
         recorder = procs["recorder"]
         assert recorder.stderr is not None
+        seen = []
         for line in recorder.stderr:
+            seen.append(line)
             if line.startswith("recorder:"):
                 break
+        assert seen and seen[-1].startswith("recorder:"), seen  # under way when killed
         procs["axis_y"].kill()
         procs["axis_y"].wait(timeout=10)
         recorder.wait(timeout=60)
@@ -205,7 +239,7 @@ def test_a_dead_peer_trips_the_watchdog_and_the_bag_says_aborted(tmp_path: Path,
                 proc.wait(timeout=60)
                 assert proc.returncode == 4, (label, proc.returncode)  # every node alike
         scored = score_bag(bag).result
-        assert scored["status"] == "aborted"
+        assert scored["status"] == "aborted", (scored["status"], scored["reason"])
         assert "no progress for 2 s" in scored["reason"]
         assert 0 < scored["steps_scored"] < scored["steps_expected"]
     finally:

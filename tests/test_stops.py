@@ -148,9 +148,31 @@ def test_a_frozen_recorder_is_drained_before_the_bag_closes(tmp_path: Path,
     rc, result, _ = score(bag, tmp_path)
     assert rc == 6 and result["status"] == "aborted", result
     assert f"no progress for {WATCHDOG_S:g} s" in str(result["reason"])
-    done = min(progress(graph.stderr))  # every node that said so sent this many steps
+    # every node that steps said where it stood: each sent this many steps
+    done = min(progress(graph.stderr, "(?:plant|axis_x|axis_y|coupling_node)"))
     print(f"nodes at step {done}, the bag holds {result['steps_scored']} steps")
-    assert int(result["steps_scored"]) >= done - 1  # what they sent while it froze is in
+    # what they sent while it froze is in: the follow-up markers say how far each got
+    assert int(result["steps_scored"]) >= done, graph.stderr
+
+
+def test_a_node_that_hangs_at_its_exit_is_killed_after_the_bound(tmp_path: Path,
+                                                                  domain_id: int) -> None:
+    """A node that does not exit once the run is over (SIGSTOP of the trajectory node after
+    it streamed the whole reference): the launcher waits the close bound past the first
+    clean exit, kills it with a warning, and the run is what it was: complete, exit 0."""
+    from xy_contour_control.ros.graph import bag_bound_s
+
+    bag = tmp_path / "bag"
+    graph = Graph(bag, domain_id, duration=0.3)
+    graph.wait_for("recorder: 2700/3000", timeout_s=DEADLINE_S)  # the reference is all out
+    os.kill(victim("trajectory_node --ros-args", graph), signal.SIGSTOP)
+    code = graph.wait()
+    assert code == 0, graph.stderr
+    warned = graph.first("trajectory_node did not exit within")
+    assert warned is not None and "Traceback" not in graph.stderr, graph.stderr
+    rc, result, _ = score(bag, tmp_path)
+    assert rc == 0 and result["status"] == "complete", result
+    print(f"killed the hung node {bag_bound_s(None):g} s after the run's end")
 
 
 def test_gains_change_while_the_run_goes(tmp_path: Path, domain_id: int) -> None:

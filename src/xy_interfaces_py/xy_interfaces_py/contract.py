@@ -113,6 +113,9 @@ RUN_ABORTED = "aborted"
 #: A safety limit ended the run (see ``xy_contour_control.core.limits``).
 RUN_TRIPPED = "tripped"
 RUN_END_NAME = "xy_contour/run"
+#: The key-value of a follow-up run-end marker: a node that saw another end the run says
+#: where it stood; the value names the node that ended it (the marker readers keep the first).
+FOLLOWS_KEY = "follows"
 
 # --- stamps --------------------------------------------------------------------------------------
 

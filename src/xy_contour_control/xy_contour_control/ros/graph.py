@@ -175,9 +175,9 @@ def run_multi_process(config: ExperimentConfig, bag: str | Path, domain_id: int 
                                                       env=env)))
         deadline = time.monotonic() + timeout_s
         try:
-            first = _wait_first_failure(procs, deadline)
+            first = _wait_first_failure(procs, deadline, bag_bound_s(graph), segments)
             if first is not None:
-                segments = mapped_shm(p.pid for _, p in procs if p.poll() is None)
+                segments |= mapped_shm(p.pid for _, p in procs if p.poll() is None)
                 _peer_lost(procs, first, bag_bound_s(graph))
         except KeyboardInterrupt:
             _stop(procs, signal.SIGINT)
@@ -220,16 +220,35 @@ def bag_bound_s(graph: Mapping[str, object] | None) -> float:
 
 
 def _wait_first_failure(procs: Sequence[tuple[str, subprocess.Popen[bytes]]],
-                        deadline: float) -> tuple[str, int] | None:
-    """Wait until every process ended (None) or one failed: its name and exit code."""
+                        deadline: float, bound_s: float, segments: set[str]
+                        ) -> tuple[str, int] | None:
+    """Wait until every process ended (None) or one failed: its name and exit code. Once
+    one ended well (the run is over and its bag closed), the others have ``bound_s`` to
+    follow; one that hangs at its exit is killed, with a warning (the bag is whole), its
+    shared-memory segments added to ``segments``."""
+    ended_at: float | None = None
+    killed: set[str] = set()
     while [p.poll() for _, p in procs].count(None):
-        if time.monotonic() > deadline:
+        now = time.monotonic()
+        if now > deadline:
             raise SafetyTrip("graph", "the run did not end in time")
-        for name, p in procs:
-            if p.returncode not in (None, 0):
-                return name, _code(p.returncode)
+        failed = [(n, p) for n, p in procs if p.returncode not in (None, 0) and n not in killed]
+        if failed:
+            return failed[0][0], _code(failed[0][1].returncode)
+        if ended_at is None and any(p.returncode == 0 for _, p in procs):
+            ended_at = now
+        elif ended_at is not None and now - ended_at > bound_s:
+            for name, p in procs:
+                if p.poll() is None:
+                    print(f"graph: warning: {name} did not exit within {bound_s:g} s of the "
+                          "run's end: killed it (the run was over)", file=sys.stderr)
+                    segments |= mapped_shm([p.pid])
+                    p.kill()
+                    p.wait()
+                    killed.add(name)
         time.sleep(0.05)
-    return next(((n, _code(p.returncode)) for n, p in procs if p.returncode != 0), None)
+    return next(((n, _code(p.returncode)) for n, p in procs
+                 if p.returncode != 0 and n not in killed), None)
 
 
 def _peer_lost(procs: Sequence[tuple[str, subprocess.Popen[bytes]]], first: tuple[str, int],

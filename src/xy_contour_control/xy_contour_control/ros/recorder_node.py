@@ -56,6 +56,8 @@ QUIET_TICKS = 13
 
 
 class RecorderNode(LockstepNode):
+    follows_run_end = False
+
     def __init__(self, bag_path: str | None = None, progress: bool = True,
                  **kwargs: Any) -> None:
         super().__init__(RECORDER, extra=[BAG_PARAMETER], loader=load_experiment_values,
@@ -150,7 +152,9 @@ class RecorderNode(LockstepNode):
                 self.expected_steps[topic] = step
 
     def drained(self) -> bool:
-        """Whether every step the run-end markers say was published is in."""
+        """Whether every step the run-end markers say was published is in: the marker that
+        ended the run and the follow-up of each node that saw it (where it stood). A node
+        that died sends none: nobody retransmits what it sent, so nothing is waited for."""
         return all(self.last_step.get(t, -1) >= s for t, s in self.expected_steps.items())
 
     @staticmethod

@@ -47,15 +47,19 @@ class Scored:
 
 
 def run_end_of(recorded: Recorded) -> contract.RunEnd | None:
-    """The run's run-end marker, if the bag holds a readable one."""
+    """The run's run-end marker, if the bag holds a readable one: the first that ended the
+    run (a follow-up marker, :data:`~xy_interfaces_py.contract.FOLLOWS_KEY`, only when no
+    other survived)."""
     run = run_id_of(recorded)
+    found: list[contract.RunEnd] = []
     for marker in recorded.messages.get(contract.RUN_END, []):
         if of_run(marker, run):
             try:
-                return contract.read_run_end(marker)
+                found.append(contract.read_run_end(marker))
             except (MessageError, AttributeError, TypeError, IndexError):
                 continue
-    return None
+    first = [end for end in found if contract.FOLLOWS_KEY not in dict(end.values)]
+    return next(iter(first or found), None)
 
 
 def score_bag(path: str | Path, window: tuple[float, float] | None = None) -> Scored:
@@ -98,6 +102,12 @@ def score_bag(path: str | Path, window: tuple[float, float] | None = None) -> Sc
         reasons.append("sent nothing before the run ended: " + ", ".join(lacking))
         lacking = [t for t in lacking if t in (contract.STATE, contract.TRUTH,
                                                contract.CLOCK, contract.CONFIG)]
+    not_due = ""
+    if (marker is not None and marker.status != contract.RUN_COMPLETE and lacking
+            and len(recorded.messages.get(contract.STATE, [])) <= 1):
+        # ended before the plant made its first step: step 0's outputs were not all due
+        not_due = "the run ended before its first step: no " + ", ".join(lacking)
+        lacking = [t for t in lacking if t in (contract.STATE, contract.CLOCK, contract.CONFIG)]
     if recorded.ending == "corrupt":
         status = "corrupt"
         reasons.insert(0, recorded.problem)
@@ -111,7 +121,7 @@ def score_bag(path: str | Path, window: tuple[float, float] | None = None) -> Sc
         if marker is not None and marker.status != contract.RUN_COMPLETE:
             status = (marker.status if marker.status == contract.RUN_TRIPPED
                       else contract.RUN_ABORTED)
-            reasons.append(marker.reason)
+            reasons.extend(r for r in (marker.reason, not_due) if r)
         elif marker is None:
             status = "truncated"
             reasons.append("no run-end marker")

@@ -95,6 +95,10 @@ class LockstepNode(Node):
     ``self.local`` the values of the node's ``extra`` parameters by name. ``node_name``
     (keyword) renames the node, as ``-r __node:=...`` does on the command line."""
 
+    #: whether the node answers another node's run end with a follow-up marker (see
+    #: :meth:`stood`); the recorder does not: it publishes nothing it records
+    follows_run_end = True
+
     def __init__(self, name: str, extra: Sequence[ParamSpec] = (),
                  loader: Loader = load_interfaces_config, **kwargs: Any) -> None:
         name = kwargs.pop("node_name", name)
@@ -127,6 +131,7 @@ class LockstepNode(Node):
         self._ready_sent = False
         self._run_end_at: float | None = None
         self._last_progress = (0, time.monotonic())
+        self._watching = False  # whether the watchdog runs (the run started)
         self._inputs: list[Any] = []
         self.ready_pub = self.publisher(contract.READY)
         self.run_end_pub = self.publisher(contract.RUN_END)
@@ -415,7 +420,9 @@ class LockstepNode(Node):
                        f"{self.graph.startup_timeout_s:g} s (steady clock): {self.missing()}")
         if self.run_status is None and self.started():
             progress, since = self._last_progress
-            if self.progress != progress:
+            if self.progress != progress or not self._watching:
+                # (from the run's start on: a slow start-up is the start-up deadline's)
+                self._watching = True
                 self._last_progress = (self.progress, now)
             elif now - since > self.graph.timeout_s:
                 self.abort(f"{self.get_name()}: peer lost: no progress for "
@@ -446,7 +453,23 @@ class LockstepNode(Node):
             end = contract.RunEnd(contract.RUN_ABORTED, "unreadable run-end marker", 0)
         self.run_status = end.status
         self._run_end_at = time.monotonic()
+        if end.status != contract.RUN_COMPLETE:
+            self.stood(end)
         self.run_ended(end)
+
+    def stood(self, end: contract.RunEnd) -> None:
+        """Another node ended the run: say where this node stood, in the log and, when it
+        publishes per step (:attr:`follows_run_end`), in a follow-up marker with the same
+        status and reason stamped at this node's progress (``follows``: who ended it), so
+        that the recorder knows what this node published before it closes the bag."""
+        self.get_logger().warning(f"{self.get_name()}: the run ended {end.status} "
+                                  f"({end.node or 'a peer'}: {end.reason}); stopped at "
+                                  f"step {self.progress}")
+        if self.follows_run_end:
+            self.run_end_pub.publish(messages.run_end(
+                max(self.progress, 0), self.experiment.period_ns, end.status, end.reason,
+                self.experiment.steps, self.run_id, self.get_name(),
+                ((contract.FOLLOWS_KEY, end.node),)))
 
     def _on_recorder_done(self, msg: Any) -> None:
         if contract.read_tagged(msg)[0] == self.run_id:
@@ -584,6 +607,8 @@ def main_for(make_nodes: Callable[[], Sequence[LockstepNode]],
     except (KeyboardInterrupt, ExternalShutdownException):
         code = 130
     finally:
+        for sig in LOST_SIGNALS:  # the run is over: a late peer-lost signal means nothing
+            signal.signal(sig, signal.SIG_IGN)  # (and Python's exit would reset a handler)
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
