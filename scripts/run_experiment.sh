@@ -111,6 +111,7 @@ while [ ${#live[@]} -gt 0 ]; do
       echo "run_experiment.sh: warning: a node did not exit within 12 s of the run's end:" \
         "killed it (the run was over)" >&2
       shm_of "${live[@]}"
+      for pid in "${live[@]}"; do [ "$pid" = "$recorder" ] && status=4; done  # bag unclosed?
       kill -KILL "${live[@]}" 2>/dev/null && killed=1
       wait "${live[@]}" 2>/dev/null || true
       live=()

@@ -37,12 +37,15 @@ class Graph:
     """``xyc graph`` in its own process, its stderr read line by line with the steady time
     each line came."""
 
-    def __init__(self, bag: Path, domain_id: int, *extra: str, duration: float = 1.0) -> None:
+    def __init__(self, bag: Path, domain_id: int, *extra: str, duration: float = 1.0,
+                 script: bool = False) -> None:
+        """``script``: through ``scripts/run_experiment.sh`` (its own free domain) instead."""
         self.lines: list[tuple[float, str]] = []
+        run = (["bash", str(ROOT / "scripts" / "run_experiment.sh")] if script else
+               [str(VENV_BIN / "xyc"), "graph", "--domain-id", str(domain_id)])
         self.proc = subprocess.Popen(
-            [str(VENV_BIN / "xyc"), "graph", "--duration", str(duration), "--set",
-             "experiment.window_start_s=0.05", "--bag", str(bag), "--domain-id",
-             str(domain_id), *extra],
+            [*run, "--duration", str(duration), "--set", "experiment.window_start_s=0.05",
+             "--bag", str(bag), *extra],
             env=env_for(domain_id), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         self._reader = threading.Thread(target=self._read, daemon=True)
         self._reader.start()

@@ -178,6 +178,45 @@ def test_the_ramp_safe_action_brings_the_force_to_zero_after_a_trip(tmp_path: Pa
         assert forces[-1] == 0.0
 
 
+def test_a_node_that_was_stopped_itself_does_not_blame_its_peers(domain_id: int,
+                                                                  monkeypatch) -> None:  # type: ignore[no-untyped-def]
+    """A node whose own process did not run for a while (SIGSTOP, swapped out) moves its
+    watchdog by the time it lost instead of ending the run as "peer lost" on its first tick
+    back; without progress after that, the watchdog still trips."""
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from xy_contour_control.ros.axis_node import AxisNode
+    from xy_interfaces_py.ros import runtime
+
+    now = [1000.0]
+    context = rclpy.Context()
+    rclpy.init(args=[], context=context, domain_id=domain_id)
+    axis = AxisNode(axis="x", context=context, parameter_overrides=[
+        Parameter("graph.run_id", value="stall"), Parameter("graph.timeout_s", value=2.0)])
+    monkeypatch.setattr(runtime.time, "monotonic", lambda: now[0])
+    try:
+        axis.progress = 5  # under way
+        axis._last_tick = now[0]
+        axis._tick()  # the watchdog starts
+        now[0] += 7.0  # the process was stopped for 7 s
+        axis._tick()
+        assert axis.run_status is None, axis.failure
+        for _ in range(95):  # back, ticking, and still no progress: 1.9 s, within it
+            now[0] += runtime.TICK_S
+            axis._tick()
+        assert axis.run_status is None, axis.failure
+        for _ in range(10):  # past it: the peers are gone
+            now[0] += runtime.TICK_S
+            axis._tick()
+        assert axis.run_status == contract.RUN_ABORTED
+        assert "no progress for 2 s" in str(axis.failure)
+    finally:
+        monkeypatch.undo()
+        axis.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
 def test_nodes_keep_sim_time_without_a_clock_subscription() -> None:
     """Every node runs with use_sim_time, its clock set from the stamps it reads: an axis
     node's clock reads the stamp of the last state it took, and no node but the recorder

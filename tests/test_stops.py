@@ -19,6 +19,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from xy_interfaces_py.domains import clean_shm, ports_of
 
@@ -155,20 +156,22 @@ def test_a_frozen_recorder_is_drained_before_the_bag_closes(tmp_path: Path,
     assert int(result["steps_scored"]) >= done, graph.stderr
 
 
+@pytest.mark.parametrize("script", [False, True], ids=["xyc-graph", "run_experiment.sh"])
 def test_a_node_that_hangs_at_its_exit_is_killed_after_the_bound(tmp_path: Path,
-                                                                  domain_id: int) -> None:
+                                                                  domain_id: int,
+                                                                  script: bool) -> None:
     """A node that does not exit once the run is over (SIGSTOP of the trajectory node after
     it streamed the whole reference): the launcher waits the close bound past the first
     clean exit, kills it with a warning, and the run is what it was: complete, exit 0."""
     from xy_contour_control.ros.graph import bag_bound_s
 
     bag = tmp_path / "bag"
-    graph = Graph(bag, domain_id, duration=0.3)
+    graph = Graph(bag, domain_id, duration=0.3, script=script)
     graph.wait_for("recorder: 2700/3000", timeout_s=DEADLINE_S)  # the reference is all out
     os.kill(victim("trajectory_node --ros-args", graph), signal.SIGSTOP)
     code = graph.wait()
     assert code == 0, graph.stderr
-    warned = graph.first("trajectory_node did not exit within")
+    warned = graph.first("did not exit within")
     assert warned is not None and "Traceback" not in graph.stderr, graph.stderr
     rc, result, _ = score(bag, tmp_path)
     assert rc == 0 and result["status"] == "complete", result

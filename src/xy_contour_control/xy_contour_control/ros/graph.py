@@ -245,6 +245,8 @@ def _wait_first_failure(procs: Sequence[tuple[str, subprocess.Popen[bytes]]],
                     segments |= mapped_shm([p.pid])
                     p.kill()
                     p.wait()
+                    if name == RECORDER:  # its bag may not be closed: that is a failure
+                        return name, _code(p.returncode)
                     killed.add(name)
         time.sleep(0.05)
     return next(((n, _code(p.returncode)) for n, p in procs

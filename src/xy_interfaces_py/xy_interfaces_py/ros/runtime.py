@@ -75,6 +75,8 @@ PEER_LOST_SIGNAL = signal.SIGUSR1
 RECORDER_LOST_SIGNAL = signal.SIGUSR2
 LOST_SIGNALS = (PEER_LOST_SIGNAL, RECORDER_LOST_SIGNAL)
 TICK_S = 0.02
+#: A gap between two ticks longer than this means the process itself did not run.
+STALL_S = 1.0
 #: The topics with exactly one writer in a run (the topology's).
 SINGLE_WRITER = (*contract.PER_STEP_TOPICS, contract.REFERENCE)
 
@@ -122,6 +124,7 @@ class LockstepNode(Node):
         self.progress = 0
         self.rejected: dict[str, int] = {}
         self._born = time.monotonic()
+        self._last_tick = self._born
         self._outputs: list[str] = []
         self.finished = False
         self.failure: str | None = None
@@ -403,6 +406,13 @@ class LockstepNode(Node):
 
     def _tick(self) -> None:
         now = time.monotonic()
+        gap, self._last_tick = now - self._last_tick, now
+        if gap > STALL_S:
+            # this process did not run (SIGSTOP, swapped out): the time it lost is not its
+            # peers' fault; the deadlines move by it (the next ticks read what came meanwhile)
+            progress, since = self._last_progress
+            self._last_progress = (progress, since + gap)
+            self._born += gap
         if not self._ready_sent and self.run_status is None and self.handshake_done():
             second = self._second_writer()
             if second is not None:
@@ -463,8 +473,7 @@ class LockstepNode(Node):
         status and reason stamped at this node's progress (``follows``: who ended it), so
         that the recorder knows what this node published before it closes the bag."""
         self.get_logger().warning(f"{self.get_name()}: the run ended {end.status} "
-                                  f"({end.node or 'a peer'}: {end.reason}); stopped at "
-                                  f"step {self.progress}")
+                                  f"({end.reason}); stopped at step {self.progress}")
         if self.follows_run_end:
             self.run_end_pub.publish(messages.run_end(
                 max(self.progress, 0), self.experiment.period_ns, end.status, end.reason,
