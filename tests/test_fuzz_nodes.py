@@ -149,6 +149,36 @@ def test_serialized_states_into_the_recorder(nodes: dict[str, Any], run: str,
                                                                       effort)))
 
 
+def subscription_callback(node: Any, topic: str) -> Any:
+    """What the node's subscription of ``topic`` calls with each message it takes."""
+    (sub,) = [s for s in node.subscriptions if s.topic_name == topic]
+    return sub.callback
+
+
+@FUZZ
+@given(run=runs, stamp=stamps, position=arrays, effort=arrays, cut=st.integers(0, 120),
+       junk=st.binary(max_size=8))
+def test_serialized_and_cut_messages_into_the_raw_readers(
+        nodes: dict[str, Any], run: str, stamp: tuple[int, int], position: list[float],
+        effort: list[float], cut: int, junk: bytes) -> None:
+    """The nodes read the per-step topics as bytes (``xy_interfaces_py.cdr``): rclpy's
+    serialization of any message, whole, cut short or with junk after it, is taken or
+    rejected, never raises."""
+    from rclpy.serialization import serialize_message
+
+    state = serialize_message(joint_state(run, stamp, position, effort))
+    comp = serialize_message(trajectory(run, stamp, [(position, effort, position)]))
+    for data in (state, state[:cut], state + junk):
+        subscription_callback(nodes["axis"], contract.STATE)(data)
+        subscription_callback(nodes["coupling"], contract.STATE)(data)
+        subscription_callback(nodes["plant"], contract.COMMAND["x"])(data)
+    for data in (comp, comp[:cut]):
+        subscription_callback(nodes["axis"], contract.COMPENSATION)(data)
+        subscription_callback(nodes["axis"], contract.REFERENCE)(data)
+    for name in ("axis", "plant"):
+        well_formed(nodes[name])
+
+
 def test_the_fuzzed_nodes_counted_what_they_refused(nodes: dict[str, Any]) -> None:
     """Runs after the fuzzing above (file order): every node rejected messages, and each one
     ended the run with a named reason rather than raising."""
@@ -158,3 +188,29 @@ def test_the_fuzzed_nodes_counted_what_they_refused(nodes: dict[str, Any]) -> No
         assert node.failure and ("rejected" in node.failure or "foreign" in node.failure
                                  or "in use by another run" in node.failure), node.failure
     assert sum(nodes["axis"].rejected.values()) > 0
+
+
+def test_a_cut_message_of_the_run_is_rejected_with_its_reason() -> None:
+    """A message of this run cut short is counted as rejected (within ``max_rejected`` the run
+    goes on); one of another run, readable up to its frame id, ends the run as foreign."""
+    import rclpy
+    from rclpy.parameter import Parameter
+    from rclpy.serialization import serialize_message
+
+    from xy_contour_control.ros.axis_node import AxisNode
+
+    context = rclpy.Context()
+    rclpy.init(args=[], context=context, domain_id=98)
+    node = AxisNode(axis="y", context=context, parameter_overrides=[
+        Parameter("graph.run_id", value=RUN), Parameter("graph.max_rejected", value=3)])
+    try:
+        take = subscription_callback(node, contract.STATE)
+        data = serialize_message(joint_state(RUN, (0, 0), [0.0, 0.0], []))
+        take(data[:40])
+        assert node.rejected == {contract.STATE: 1} and node.run_status is None
+        take(serialize_message(joint_state("other-run", (0, 0), [0.0], []))[:40])
+        assert node.run_status == contract.RUN_ABORTED
+        assert "other-run" in str(node.failure), node.failure
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)

@@ -534,3 +534,25 @@ def write_text(msg: Any, text: str) -> Any:
 
 def read_text(msg: Any) -> str:
     return str(msg.data)
+
+
+# --- the usual shape of the per-step messages ----------------------------------------------------
+
+def usual_messages(run_id: str, period_ns: int, controller: str) -> dict[str, Any]:
+    """Per recorded topic read by a node of the lockstep, a message view
+    (:mod:`xy_interfaces_py.cdr`) of the shape this run's writers send: a reader decodes
+    messages of that shape fast (:class:`~xy_interfaces_py.cdr.Expected`), any other in
+    full."""
+    from . import cdr
+
+    full = [Reference(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)] * REFERENCE_POINTS
+    return {
+        STATE: write_state(cdr.joint_state(AXES, run_id), 0, period_ns, (0.0, 0.0)),
+        REFERENCE: write_reference(cdr.trajectory(AXES, run_id=run_id), 0, period_ns, full,
+                                   lambda i: cdr.trajectory_point(i, period_ns)),
+        COMPENSATION: write_compensation(cdr.trajectory(COMPENSATION_NAMES, 1, run_id), 0,
+                                         period_ns, 0.0, ZERO, ZERO),
+        **{COMMAND[a]: write_command(cdr.joint_state(command_names(a, controller), run_id), 0,
+                                     period_ns, 0.0, (0.0, 0.0, 0.0)) for a in AXES},
+    }
+

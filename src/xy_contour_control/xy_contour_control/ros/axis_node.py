@@ -14,11 +14,10 @@ from typing import Any
 
 from rclpy.parameter import Parameter
 
-from xy_interfaces_py import contract
+from xy_interfaces_py import cdr, contract
 from xy_interfaces_py.contract import ZERO
 from xy_interfaces_py.errors import SafetyTrip
 from xy_interfaces_py.parameters import ParamSpec
-from xy_interfaces_py.ros import messages
 from xy_interfaces_py.ros.runtime import LockstepNode, console_main
 from xy_interfaces_py.stepping import StepJoin
 
@@ -43,7 +42,7 @@ class AxisNode(LockstepNode):
         self.index = contract.AXES.index(self.axis)
         self.controller = axis_controller(self.config, self.axis)
         self.pub = self.publisher(contract.COMMAND[self.axis])
-        self.msg = messages.joint_state(contract.command_names(
+        self.msg = cdr.joint_state(contract.command_names(
             self.axis, self.experiment.controller), self.run_id)
         self.delay = self.experiment.coupling_delay_steps
         # the state of k comes only after this axis' command of k - 1: exactly the next step;

@@ -12,8 +12,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from xy_interfaces_py import contract
-from xy_interfaces_py.ros import messages
+from xy_interfaces_py import cdr, contract
 from xy_interfaces_py.ros.runtime import LockstepNode, console_main
 from xy_interfaces_py.stepping import StepJoin
 
@@ -26,8 +25,7 @@ class CouplingNode(LockstepNode):
         super().__init__("coupling_node", loader=load_experiment_values, **kwargs)
         self.law = coupling_law(self.config)
         self.pub = self.publisher(contract.COMPENSATION)
-        self.msg = messages.trajectory(contract.COMPENSATION_NAMES, points=1,
-                                       run_id=self.run_id)
+        self.msg = cdr.trajectory(contract.COMPENSATION_NAMES, points=1, run_id=self.run_id)
         # the plant may be up to d steps ahead of this node (the axes use k - d)
         free = self.graph.realtime_rate_hz > 0.0  # real time: the plant does not wait
         self.inputs = StepJoin(("reference", "state"), ahead={

@@ -18,10 +18,9 @@ from collections.abc import Callable
 from functools import partial
 from typing import Any
 
-from xy_interfaces_py import contract
+from xy_interfaces_py import cdr, contract
 from xy_interfaces_py.contract import Reference
 from xy_interfaces_py.errors import MessageError
-from xy_interfaces_py.ros import messages
 from xy_interfaces_py.ros.runtime import LockstepNode, console_main
 
 from ..core.experiment import load_experiment_values, trajectory
@@ -33,8 +32,8 @@ class TrajectoryNode(LockstepNode):
         super().__init__("trajectory_node", loader=load_experiment_values, **kwargs)
         self.trajectory = trajectory(self.config)
         self.pub = self.publisher(contract.REFERENCE)
-        self.msg = messages.trajectory(contract.AXES, run_id=self.run_id)
-        self.new_point = partial(messages.trajectory_point, period_ns=self.experiment.period_ns)
+        self.msg = cdr.trajectory(contract.AXES, run_id=self.run_id)
+        self.new_point = partial(cdr.trajectory_point, period_ns=self.experiment.period_ns)
         if self.graph.recorder and not self.graph.realtime_rate_hz:
             self.ahead = self.graph.recorder_window_steps + self.graph.lookahead_steps
             self.subscribe(contract.RECORDER_ACK, self.on_ack, watched=False)

@@ -33,9 +33,26 @@ def clock_from_stamps(node: Any) -> Callable[[int], None]:
             or not hasattr(source, "detach_node")):
         return lambda ns: None
     source.detach_node()
-    override = clock.set_ros_time_override
+    return _time_setter(clock, Time)
+
+
+def _time_setter(clock: Any, time_class: Any) -> Callable[[int], None]:
+    """``clock.set_ros_time_override(Time(nanoseconds=ns))`` without the Time object: the
+    clock's handle takes an ``rcl_time_point_t`` (rclpy 7.1's ``Clock.handle`` and
+    ``_rclpy.rcl_time_point_t``; 1 us instead of 4, five times a step in one process); the
+    public calls where those are absent."""
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+    handle = getattr(clock, "handle", None)
+    point = getattr(_rclpy, "rcl_time_point_t", None)
+    if handle is None or point is None or not hasattr(handle, "set_ros_time_override"):
+        override = clock.set_ros_time_override
+        return lambda ns: override(time_class(nanoseconds=ns))
+    kind = clock.clock_type
+    set_point = handle.set_ros_time_override
 
     def set_ns(ns: int) -> None:
-        override(Time(nanoseconds=ns))
+        with handle:
+            set_point(point(ns, kind))
 
     return set_ns

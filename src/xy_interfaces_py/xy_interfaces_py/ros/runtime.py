@@ -50,7 +50,7 @@ from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
-from .. import contract
+from .. import cdr, contract
 from ..config import (
     GRAPH_PARAMETERS,
     PARAMETERS,
@@ -87,6 +87,22 @@ Loader = Callable[[Mapping[str, object]], ExperimentConfig]
 def load_interfaces_config(raw: Mapping[str, object]) -> ExperimentConfig:
     """The checks of :func:`xy_interfaces_py.config.load_config` (no control-core gate)."""
     return load_config(None, raw)
+
+
+class BytesPublisher:
+    """A publisher of a per-step topic: it sends a message view (or an rclpy message) as the
+    CDR bytes :mod:`xy_interfaces_py.cdr` encodes (rclpy's ``publish`` of ``bytes``: no
+    message object is walked); everything else is the rclpy publisher's."""
+
+    def __init__(self, publisher: Any, encode: Callable[[Any], bytes]) -> None:
+        self._publisher, self._encode = publisher, encode
+        self._send = publisher.publish
+
+    def publish(self, msg: Any) -> None:
+        self._send(msg if isinstance(msg, bytes) else self._encode(msg))
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self._publisher, name)
 
 
 class LockstepNode(Node):
@@ -136,6 +152,7 @@ class LockstepNode(Node):
         self._last_progress = (0, time.monotonic())
         self._watching = False  # whether the watchdog runs (the run started)
         self._inputs: list[Any] = []
+        self._usual: dict[str, Any] | None = None
         self.ready_pub = self.publisher(contract.READY)
         self.run_end_pub = self.publisher(contract.RUN_END)
         self._loader = loader
@@ -164,10 +181,39 @@ class LockstepNode(Node):
         events = SubscriptionEventCallbacks(  # only ours: no default warnings beside them
             incompatible_qos=lambda info: self._incompatible(topic, info),
             use_default_callbacks=False)
+        codec = cdr.CODECS.get(contract.RECORDED_TOPICS.get(topic, ""))
+        if codec is not None and not raw:  # (a message view from the bytes: see .cdr)
+            if self._usual is None:
+                self._usual = contract.usual_messages(self.run_id, self._period_ns,
+                                                      self.experiment.controller)
+            sample = self._usual.get(topic)
+            callback = self._decoded(topic, cdr.Expected(sample) if sample else codec[1],
+                                     callback)
+            raw = True
         sub = self.create_subscription(messages.message_type(topic), topic, callback,
                                        messages.qos_for(topic), raw=raw,
                                        event_callbacks=events)
         return self.watch(sub) if watched else sub
+
+    def _decoded(self, topic: str, decode: Callable[[bytes], Any],
+                 callback: Callable[[Any], None]) -> Callable[[bytes], None]:
+        """A raw subscription's callback: ``callback`` of the decoded message view; a
+        message that cannot be decoded is another run's (by its frame id, if readable) or
+        rejected, as :meth:`take` judges."""
+        def on_bytes(data: bytes) -> None:
+            try:
+                msg = decode(data)
+            except MessageError as exc:
+                if self.run_status is None:
+                    run = contract.frame_id_of(data)
+                    if run is not None and run != self.run_id:
+                        if topic in SINGLE_WRITER:
+                            self.foreign(topic, run)
+                    else:
+                        self.reject(topic, f"undecodable: {exc}")
+                return
+            callback(msg)
+        return on_bytes
 
     def publisher(self, topic: str) -> Any:
         """A publisher of a topic of the contract with its type and QoS."""
@@ -176,8 +222,10 @@ class LockstepNode(Node):
         events = PublisherEventCallbacks(
             incompatible_qos=lambda info: self._incompatible(topic, info),
             use_default_callbacks=False)
-        return self.create_publisher(messages.message_type(topic), topic,
-                                     messages.qos_for(topic), event_callbacks=events)
+        pub = self.create_publisher(messages.message_type(topic), topic,
+                                    messages.qos_for(topic), event_callbacks=events)
+        codec = cdr.CODECS.get(contract.RECORDED_TOPICS.get(topic, ""))
+        return pub if codec is None else BytesPublisher(pub, codec[0])
 
     def writable(self) -> frozenset[str]:
         """The parameters this node owns and lets a user change while the run goes (none by

@@ -24,7 +24,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from xy_interfaces_py import contract
+from xy_interfaces_py import cdr, contract
 from xy_interfaces_py.contract import AxisTruth
 from xy_interfaces_py.errors import MessageError
 from xy_interfaces_py.parameters import dump_params_file
@@ -54,13 +54,13 @@ class PlantNode(LockstepNode):
         self.state_pub = self.publisher(contract.STATE)
         self.truth_pub = self.publisher(contract.TRUTH)
         self.config_pub = self.publisher(contract.CONFIG)
-        self.clock_msg = messages.clock()
-        self.state_msg = messages.joint_state(contract.AXES, self.run_id)
-        self.truth_msg = messages.joint_state(contract.TRUTH_NAMES, self.run_id)
+        self.clock_msg = cdr.Clock()
+        self.state_msg = cdr.joint_state(contract.AXES, self.run_id)
+        self.truth_msg = cdr.joint_state(contract.TRUTH_NAMES, self.run_id)
         self.realtime = self.graph.realtime_rate_hz > 0.0
         if self.realtime:
             self.applied_pub = self.publisher(contract.APPLIED)
-            self.applied_msg = messages.joint_state(contract.AXES, self.run_id)
+            self.applied_msg = cdr.joint_state(contract.AXES, self.run_id)
             #: the newest command per axis: (its step, its force)
             self.newest = {axis: (-1, 0.0) for axis in contract.AXES}
             self.deadline_misses = 0
