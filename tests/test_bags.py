@@ -418,3 +418,31 @@ def test_bit_flips_anywhere_give_one_line_or_a_score(fixtures: dict[str, Path], 
         assert "Traceback" not in err
         if code not in (0, INCOMPLETE_EXIT):  # a refusal: one line (6 is a score)
             assert len(err.strip().splitlines()) == 1, (argv, err)
+
+
+def test_the_lean_message_path_writes_the_libraries_bytes() -> None:
+    """The recorder's ``add_message`` (one struct call a record) leaves the file the mcap
+    library's own writer makes, byte for byte: chunks of several channels, times out of
+    order, sequences, a message larger than a chunk, the summary and its statistics."""
+    import io
+    import random
+
+    from xy_contour_control.ros.bag_writer import mcap_writer
+
+    rng = random.Random(7)
+    messages = [(rng.choice((1, 2, 3)), rng.randrange(0, 10**9), rng.randbytes(rng.choice(
+        (0, 1, 84, 200, 70_000))), i) for i in range(3000)]
+    files = []
+    for lean in (False, True):
+        stream = io.BytesIO()
+        writer = mcap_writer(stream, lean=lean)
+        writer.start(profile="ros2", library="test")
+        schema = writer.register_schema("std_msgs/msg/String", "ros2msg", b"string data")
+        for topic in ("/a", "/b", "/c"):
+            writer.register_channel(topic, "cdr", schema, {"k": topic})
+        for channel, time_ns, data, sequence in messages:
+            writer.add_message(channel, time_ns, data, time_ns + 1, sequence)
+        writer.finish()
+        files.append(stream.getvalue())
+    assert len(files[0]) > 100_000
+    assert files[1] == files[0]

@@ -162,12 +162,10 @@ def _strings(out: list[Any], layout: _Layout | None, texts: Sequence[str]) -> No
             layout.string(len(data))
 
 
-def _header(out: list[Any], layout: _Layout | None, header: Any) -> None:
-    stamp = header.stamp
-    frame = header.frame_id.encode("utf-8")
-    out += (stamp.sec, stamp.nanosec, len(frame) + 1, frame)
+def _frame(out: list[Any], layout: _Layout | None, frame_id: str) -> None:
+    frame = frame_id.encode("utf-8")
+    out += (len(frame) + 1, frame)
     if layout is not None:
-        layout.stamp()
         layout.string(len(frame))
 
 
@@ -179,9 +177,27 @@ def _doubles(out: list[Any], layout: _Layout | None, values: Sequence[float],
         layout.doubles(len(values), slot)
 
 
+# Each message type in three parts: the key of its shape, the fields fixed by that shape
+# (frame id and names, after the stamp) and the rest (the sequences).
+
 def _key_joint_state(msg: Any) -> tuple[Any, ...]:
     return (msg.header.frame_id, tuple(msg.name), len(msg.position), len(msg.velocity),
             len(msg.effort))
+
+
+def _fixed_joint_state(msg: Any, layout: _Layout | None) -> list[Any]:
+    out: list[Any] = []
+    _frame(out, layout, msg.header.frame_id)
+    _strings(out, layout, msg.name)
+    return out
+
+
+def _rest_joint_state(msg: Any, layout: _Layout | None) -> list[Any]:
+    out: list[Any] = []
+    _doubles(out, layout, msg.position, 0)
+    _doubles(out, layout, msg.velocity, 1)
+    _doubles(out, layout, msg.effort, 2)
+    return out
 
 
 def _key_joint_trajectory(msg: Any) -> tuple[Any, ...]:
@@ -190,22 +206,16 @@ def _key_joint_trajectory(msg: Any) -> tuple[Any, ...]:
                                               len(p.accelerations), len(p.effort))])
 
 
-def _fill_joint_state(msg: Any, layout: _Layout | None) -> list[Any]:
-    out: list[Any] = [LITTLE]
-    _header(out, layout, msg.header)
-    _strings(out, layout, msg.name)
-    _doubles(out, layout, msg.position, 0)
-    _doubles(out, layout, msg.velocity, 1)
-    _doubles(out, layout, msg.effort, 2)
+def _fixed_joint_trajectory(msg: Any, layout: _Layout | None) -> list[Any]:
+    out: list[Any] = []
+    _frame(out, layout, msg.header.frame_id)
+    _strings(out, layout, msg.joint_names)
     return out
 
 
-def _fill_joint_trajectory(msg: Any, layout: _Layout | None) -> list[Any]:
-    out: list[Any] = [LITTLE]
-    _header(out, layout, msg.header)
-    _strings(out, layout, msg.joint_names)
+def _rest_joint_trajectory(msg: Any, layout: _Layout | None) -> list[Any]:
     points = msg.points
-    out.append(len(points))
+    out: list[Any] = [len(points)]
     if layout is not None:
         layout.u32()
     for i, p in enumerate(points):
@@ -221,35 +231,53 @@ def _fill_joint_trajectory(msg: Any, layout: _Layout | None) -> list[Any]:
     return out
 
 
-def _fill_clock(msg: Any, layout: _Layout | None) -> list[Any]:
-    if layout is not None:
-        layout.stamp()
-    return [LITTLE, msg.clock.sec, msg.clock.nanosec]
+def _nothing(msg: Any, layout: _Layout | None) -> list[Any]:
+    return []
 
 
-def _encoder(fill: Any, key_of: Any) -> Any:
-    shapes: dict[tuple[Any, ...], struct.Struct] = {}
+def _plan(parts: Any, msg: Any) -> tuple[_Layout, list[Any]]:
+    """The layout of ``msg``'s shape and the values that pack it."""
+    fixed, rest, stamp_of = parts
+    layout = _Layout()
+    layout.stamp()
+    stamp = stamp_of(msg)
+    values = [LITTLE, stamp.sec, stamp.nanosec, *fixed(msg, layout), *rest(msg, layout)]
+    return layout, values
+
+
+def _encoder(parts: Any, key_of: Any) -> Any:
+    fixed, rest, stamp_of = parts
+    shapes: dict[tuple[Any, ...], tuple[struct.Struct, list[Any]]] = {}
 
     def encode(msg: Any) -> bytes:
         key = key_of(msg)
-        shape = shapes.get(key)
-        if shape is None:
-            layout = _Layout()
-            out = fill(msg, layout)
-            shape = shapes[key] = layout.done()
-            return shape.pack(*out)
-        return shape.pack(*fill(msg, None))
+        known = shapes.get(key)
+        if known is None:
+            layout, values = _plan(parts, msg)
+            shapes[key] = (layout.done(), fixed(msg, None))
+            return shapes[key][0].pack(*values)
+        shape, constant = known
+        stamp = stamp_of(msg)
+        return shape.pack(LITTLE, stamp.sec, stamp.nanosec, *constant, *rest(msg, None))
     return encode
+
+
+_PARTS: dict[type, Any] = {
+    JointState: (_fixed_joint_state, _rest_joint_state, lambda msg: msg.header.stamp),
+    JointTrajectory: (_fixed_joint_trajectory, _rest_joint_trajectory,
+                      lambda msg: msg.header.stamp),
+    Clock: (_nothing, _nothing, lambda msg: msg.clock),
+}
 
 
 #: Each encoder keeps one struct per shape of message (frame id, names and sequence lengths:
 #: the layout); a node's messages have one or two shapes.
-encode_joint_state = _encoder(_fill_joint_state, _key_joint_state)
+encode_joint_state = _encoder(_PARTS[JointState], _key_joint_state)
 encode_joint_state.__doc__ = "The CDR bytes of a JointState (a view or an rclpy message)."
-encode_joint_trajectory = _encoder(_fill_joint_trajectory, _key_joint_trajectory)
+encode_joint_trajectory = _encoder(_PARTS[JointTrajectory], _key_joint_trajectory)
 encode_joint_trajectory.__doc__ = ("The CDR bytes of a JointTrajectory (a view or an rclpy "
                                    "message).")
-encode_clock = _encoder(_fill_clock, lambda msg: ())
+encode_clock = _encoder(_PARTS[Clock], lambda msg: ())
 
 
 # --- decoding ------------------------------------------------------------------------------------
@@ -344,10 +372,8 @@ class Expected:
     def __init__(self, sample: Any) -> None:
         kind = type(sample)
         self.decode = _DECODERS[kind]
-        fill = _FILLS[kind]
-        layout = _Layout()
-        out = fill(sample, layout)
-        template = layout.done().pack(*out)
+        layout, values = _plan(_PARTS[kind], sample)
+        template = layout.done().pack(*values)
         parts = ["<"]
         self.constants: list[tuple[int, bytes]] = []
         self.slots: list[tuple[Any, int, int]] = []
@@ -400,8 +426,6 @@ class Expected:
 
 _DECODERS: dict[type, Any] = {JointState: decode_joint_state,
                               JointTrajectory: decode_joint_trajectory, Clock: decode_clock}
-_FILLS: dict[type, Any] = {JointState: _fill_joint_state,
-                           JointTrajectory: _fill_joint_trajectory, Clock: _fill_clock}
 
 
 #: ROS type name -> (encode, decode) of the types this module handles.

@@ -13,6 +13,7 @@ metadata ``offered_qos_profiles`` and ``topic_type_hash`` as rosbag2 writes them
 from __future__ import annotations
 
 import os
+import struct
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -77,19 +78,63 @@ class WriteThrough:
             self._fd = -1
 
 
+def mcap_writer(stream: Any, lean: bool = True) -> Any:
+    """The ``mcap`` library's Writer on ``stream`` (LZ4 chunks of :data:`CHUNK_BYTES`);
+    ``lean``: with :func:`_lean_add_message` as its ``add_message``."""
+    from mcap.writer import CompressionType, Writer
+
+    writer = Writer(stream, chunk_size=CHUNK_BYTES, compression=CompressionType.LZ4)
+    if lean:
+        writer.add_message = _lean_add_message.__get__(writer)  # type: ignore[method-assign]
+    return writer
+
+
+_MESSAGE_RECORD = struct.Struct("<BQHIQQ")  # opcode, length, channel, sequence, log, publish
+
+
+def _lean_add_message(self: Any, channel_id: int, log_time: int, data: bytes,
+                      publish_time: int, sequence: int = 0) -> None:
+    """``mcap.writer.Writer.add_message`` of a chunked writer, the same bytes in the file
+    with a quarter of the Python: the Message record in one ``struct`` call straight into the
+    chunk's buffer, no record object (mcap 1.6.0's writer and chunk builder, whose private
+    state it updates as they do; ``tests/test_bags.py`` checks that the file equals the
+    library's own, byte for byte). 7 messages a step reach the recorder."""
+    stats = self._Writer__statistics
+    if stats.message_count == 0 or log_time < stats.message_start_time:
+        stats.message_start_time = log_time
+    if log_time > stats.message_end_time:
+        stats.message_end_time = log_time
+    stats.channel_message_counts[channel_id] += 1
+    stats.message_count += 1
+    chunk = self._Writer__chunk_builder
+    if chunk.num_messages == 0 or log_time < chunk.message_start_time:
+        chunk.message_start_time = log_time
+    if log_time > chunk.message_end_time:
+        chunk.message_end_time = log_time
+    index = chunk.message_indices.get(channel_id)
+    if index is None:
+        from mcap.records import MessageIndex
+
+        index = chunk.message_indices[channel_id] = MessageIndex(channel_id=channel_id,
+                                                                 records=[])
+    buffer = chunk.record_writer._buffer
+    index.records.append((log_time, buffer.tell()))
+    chunk.num_messages += 1
+    buffer.write(_MESSAGE_RECORD.pack(5, 22 + len(data), channel_id, sequence, log_time,
+                                      publish_time))
+    buffer.write(data)
+    self._Writer__maybe_finalize_chunk()
+
+
 class McapStorage:
     """rosbags' storage-writer interface over the ``mcap`` library's writer."""
 
     def __init__(self, path: Path, compression: Any) -> None:
         from importlib.metadata import version
 
-        from mcap.writer import CompressionType, Writer
-
         self.path = path / f"{path.name}.mcap"
         self._stream = WriteThrough(self.path)
-        self._writer = Writer(self._stream,  # type: ignore[arg-type]  # (write, tell: enough)
-                              chunk_size=CHUNK_BYTES,
-                              compression=CompressionType.LZ4)
+        self._writer = mcap_writer(self._stream)
         self._writer.start(profile="ros2", library=f"xy_contour recorder, mcap "
                                                    f"{version('mcap')}")
         self._schemas: dict[str, int] = {}
