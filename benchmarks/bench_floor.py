@@ -36,7 +36,8 @@ WINDOW = 1000
 ACK_EVERY = 50
 
 
-def build(role: str, steps: int, typed: bool, context: Any, done: list[str]) -> Any:
+def build(role: str, steps: int, typed: bool, context: Any, done: list[str],
+          truth_window: int = 1) -> Any:
     """The node of ``role``; appends its role to ``done`` once it has seen the last step."""
     from rclpy.node import Node
     from rosgraph_msgs.msg import Clock
@@ -114,7 +115,8 @@ def build(role: str, steps: int, typed: bool, context: Any, done: list[str]) -> 
         def advance() -> None:
             while (min(got.values()) >= at[0] and at[0] - acked[0] <= WINDOW
                    and at[0] < steps):
-                truth(at[0])
+                if at[0] % truth_window == 0:
+                    truth(at[0])
                 at[0] += 1
                 if at[0] == steps:
                     done.append(role)
@@ -155,7 +157,7 @@ def build(role: str, steps: int, typed: bool, context: Any, done: list[str]) -> 
         state_seen = [0]
 
         def on_record(topic: str, k: int) -> None:
-            counts[topic] += 1
+            counts[topic] += truth_window if topic == contract.TRUTH else 1
             if topic == contract.STATE:
                 state_seen[0] += 1
                 if state_seen[0] % ACK_EVERY == 0:
@@ -173,7 +175,8 @@ def matched(node: Any) -> bool:
             and all(s.get_publisher_count() > 0 for s in node.subscriptions))
 
 
-def run_nodes(roles: list[str], steps: int, typed: bool) -> dict[str, Any]:
+def run_nodes(roles: list[str], steps: int, typed: bool, truth_window: int = 1
+              ) -> dict[str, Any]:
     """Spin the nodes of ``roles`` in this process until each saw the last step."""
     import rclpy
     from rclpy.experimental import EventsExecutor
@@ -181,7 +184,7 @@ def run_nodes(roles: list[str], steps: int, typed: bool) -> dict[str, Any]:
     context = rclpy.Context()
     rclpy.init(args=[], context=context)
     done: list[str] = []
-    nodes = [build(r, steps, typed, context, done) for r in roles]
+    nodes = [build(r, steps, typed, context, done, truth_window) for r in roles]
     executor = EventsExecutor(context=context)
     for n in nodes:
         executor.add_node(n)
@@ -210,10 +213,13 @@ def main() -> int:
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=5000)
     parser.add_argument("--typed", action="store_true", help="message objects, not bytes")
+    parser.add_argument("--truth-window", type=int, default=1, metavar="N",
+                        help="one truth message every N steps (what windowing it would save)")
     parser.add_argument("--role", choices=ROLES, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.role:
-        print(json.dumps(run_nodes([args.role], args.steps, args.typed)), flush=True)
+        print(json.dumps(run_nodes([args.role], args.steps, args.typed, args.truth_window)),
+              flush=True)
         return 0
     import random
 
@@ -225,19 +231,28 @@ def main() -> int:
     kind = "message objects" if args.typed else "serialized bytes"
     print(f"{os.cpu_count()} cores; {args.steps:,} steps; {kind}; 13 deliveries a step")
     try:
-        cmd = [sys.executable, __file__, "--steps", str(args.steps)]
+        cmd = [sys.executable, __file__, "--steps", str(args.steps), "--truth-window",
+               str(args.truth_window)]
         if args.typed:
             cmd.append("--typed")
-        procs = [subprocess.Popen([*cmd, "--role", r], stdout=subprocess.PIPE, text=True)
-                 for r in ROLES]
-        results = [json.loads(p.communicate()[0].strip().splitlines()[-1]) for p in procs]
+        procs = [subprocess.Popen([*cmd, "--role", r], stdout=subprocess.PIPE,
+                                  stderr=subprocess.PIPE, text=True) for r in ROLES]
+        results = []
+        for role, proc in zip(ROLES, procs):
+            out, err = proc.communicate()
+            lines = out.strip().splitlines()
+            if proc.returncode or not lines:
+                raise SystemExit(f"{role} failed (exit {proc.returncode}): {err[-2000:]}")
+            results.append(json.loads(lines[-1]))
+        if not all(r["done"] for r in results):
+            raise SystemExit("a node did not see the last step within 600 s")
         wall = max(r["wall_s"] for r in results if r["roles"] == ["plant"])
         total = sum(r["cpu_s"] for r in results)
         print(f"multi-process: {args.steps / wall:,.0f} steps/s, CPU "
               f"{1e6 * total / args.steps:,.0f} us/step in all")
         for r in results:
             print(f"  {r['roles'][0]:10} CPU {1e6 * r['cpu_s'] / args.steps:6.0f} us/step")
-        single = run_nodes(list(ROLES), args.steps, args.typed)
+        single = run_nodes(list(ROLES), args.steps, args.typed, args.truth_window)
         print(f"single process: {args.steps / single['wall_s']:,.0f} steps/s, CPU "
               f"{1e6 * single['cpu_s'] / args.steps:,.0f} us/step")
     finally:
