@@ -28,7 +28,7 @@ from xy_interfaces_py.config import (
     ExperimentConfig,
     load_config,
 )
-from xy_interfaces_py.errors import InputError, XycError
+from xy_interfaces_py.errors import InputError, SafetyTrip, XycError
 from xy_interfaces_py.parameters import dump_params_file, load_yaml
 from xy_interfaces_py.ros.environment import ensure_ros_environment
 
@@ -238,10 +238,16 @@ def cmd_graph(args: argparse.Namespace) -> int:
           f"bag {bag}", file=sys.stderr)
     started = time.perf_counter()
     graph = graph_values(_graph_set(args))
-    if args.single_process:
-        run_single_process(config, bag, args.domain_id, graph=graph)
-    else:
-        run_multi_process(config, bag, args.domain_id, graph=graph)
+    try:
+        if args.single_process:
+            run_single_process(config, bag, args.domain_id, graph=graph)
+        else:
+            run_multi_process(config, bag, args.domain_id, graph=graph)
+    except SafetyTrip:  # (tripped, aborted: the bag holds the run up to its end)
+        if bag.exists():
+            print(f"graph: the bag holds the run up to its end; its metrics: xyc score {bag}",
+                  file=sys.stderr)
+        raise
     wall = time.perf_counter() - started
     print(f"graph: {steps} steps in {wall:.1f} s ({steps / wall:,.0f} steps/s with start-up)",
           file=sys.stderr)
