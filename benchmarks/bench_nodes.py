@@ -1,10 +1,11 @@
 """Python cost per step of the nodes' callbacks, in process, without DDS in the way.
 
 Run on purpose, not as a test:  .venv/bin/python benchmarks/bench_nodes.py [--steps N]
-Builds the axis, coupling and plant nodes (no peers, no recorder), hands their callbacks
-prepared messages of ``N`` steps as the graph would deliver them (a reference window every 16
-steps) and prints the wall time per step of each node's own work: parsing with the contract,
-the by-stamp join, stepping the core object and publishing (to no subscriber).
+Builds the axis, coupling and plant nodes (no peers, no recorder), hands their subscriptions'
+callbacks prepared messages of ``N`` steps as the graph delivers them (serialized bytes; a
+reference window every 16 steps) and prints the wall time per step of each node's own work:
+decoding, parsing with the contract, the by-stamp join, stepping the core object, encoding
+and publishing (to no subscriber).
 """
 
 from __future__ import annotations
@@ -16,9 +17,8 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from xy_interfaces_py import contract
+from xy_interfaces_py import cdr, contract
 from xy_interfaces_py.contract import Reference
-from xy_interfaces_py.ros import messages
 from xy_interfaces_py.ros.environment import ensure_ros_environment
 
 PERIOD_NS = 100_000
@@ -46,38 +46,52 @@ def main() -> int:
 
     rclpy.init()
     period = contract.REFERENCE_POINTS
-    states = [contract.write_state(messages.joint_state(contract.AXES), k, PERIOD_NS,
-                                   (1e-6 * k, 2e-6 * k)) for k in range(n)]
-    refs = [contract.write_reference(
-        messages.trajectory(contract.AXES), k, PERIOD_NS,
+    states = [cdr.encode(contract.write_state(cdr.joint_state(contract.AXES), k, PERIOD_NS,
+                                              (1e-6 * k, 2e-6 * k))) for k in range(n)]
+    refs = [cdr.encode(contract.write_reference(
+        cdr.trajectory(contract.AXES), k, PERIOD_NS,
         [Reference(1e-6 * (k + i), 2e-6 * (k + i), 0.01, 0.02, 0.0, 0.0) for i in range(period)],
-        lambda i: messages.trajectory_point(i, PERIOD_NS)) for k in range(0, n, period)]
-    comps = [contract.write_compensation(messages.trajectory(contract.COMPENSATION_NAMES, 1), k,
-                                         PERIOD_NS, 1e-7, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
-             for k in range(n)]
-    commands = {axis: [contract.write_command(messages.joint_state(contract.command_names(
-        axis, "M3")), k, PERIOD_NS, 1.0, (0.0, 0.0, 0.0)) for k in range(n)]
-        for axis in contract.AXES}
+        lambda i: cdr.trajectory_point(i, PERIOD_NS))) for k in range(0, n, period)]
+    comps = [cdr.encode(contract.write_compensation(
+        cdr.trajectory(contract.COMPENSATION_NAMES, 1), k, PERIOD_NS, 1e-7, (0.0, 0.0, 0.0),
+        (0.0, 0.0, 0.0))) for k in range(n)]
+    commands = {axis: [cdr.encode(contract.write_command(cdr.joint_state(
+        contract.command_names(axis, "M3")), k, PERIOD_NS, 1.0, (0.0, 0.0, 0.0)))
+        for k in range(n)] for axis in contract.AXES}
     overrides = [Parameter("experiment.duration_s", value=n * 1e-4 + 1.0),
                  Parameter("graph.recorder", value=False),
                  # the prepared messages are not a physical run: no limit may end it
                  *(Parameter(f"limits.{name}", value=1e6) for name in (
                      "following_error_m", "min_following_error_m", "contour_error_m",
                      "travel_m", "saturation_s"))]
+    def taker(node: Any, topic: str) -> Callable[[bytes], None]:
+        """What the node's subscription of ``topic`` calls with each message's bytes."""
+        (sub,) = [s for s in node.subscriptions if s.topic_name == topic]
+        return sub.callback  # type: ignore[no-any-return]
+
     def axis_step(node: AxisNode, k: int) -> None:
         if k % period == 0:
-            node.on_ref(refs[k // period])
-        node.on_state(states[k])
-        node.on_comp(comps[k])
+            node.take_ref(refs[k // period])
+        node.take_state(states[k])
+        node.take_comp(comps[k])
 
     def coupling_step(node: CouplingNode, k: int) -> None:
         if k % period == 0:
-            node.on_ref(refs[k // period])
-        node.on_state(states[k])
+            node.take_ref(refs[k // period])
+        node.take_state(states[k])
 
     def plant_step(node: PlantNode, k: int) -> None:
-        node.on_command("x", commands["x"][k])
-        node.on_command("y", commands["y"][k])
+        node.take_x(commands["x"][k])
+        node.take_y(commands["y"][k])
+
+    def wire(node: Any) -> Any:
+        for name, topic in (("take_ref", contract.REFERENCE), ("take_state", contract.STATE),
+                            ("take_comp", contract.COMPENSATION),
+                            ("take_x", contract.COMMAND["x"]),
+                            ("take_y", contract.COMMAND["y"])):
+            if any(s.topic_name == topic for s in node.subscriptions):
+                setattr(node, name, taker(node, topic))
+        return node
 
     print(f"{n:,} steps, python {sys.version.split()[0]}")
     cases: list[tuple[str, Callable[[], Any], Callable[[Any, int], None]]] = [
@@ -85,7 +99,7 @@ def main() -> int:
         ("coupling node", lambda: CouplingNode(parameter_overrides=overrides), coupling_step),
         ("plant node", lambda: PlantNode(parameter_overrides=overrides), plant_step)]
     for label, make, step in cases:
-        node = make()  # one at a time: a publisher with no subscriber in this process
+        node = wire(make())  # one at a time: a publisher with no subscriber in this process
         if isinstance(node, PlantNode):
             node.running = True  # as if every peer had announced itself
         print(f"{label:14} {per_step_us(n - 1, node, step):6.1f} us/step")
