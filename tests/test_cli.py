@@ -118,14 +118,18 @@ def test_a_bag_under_a_file_is_refused_in_one_line(tmp_path, capsys) -> None:  #
 
 def test_a_tripped_graph_says_where_its_metrics_are(tmp_path: Path, capfd,  # type: ignore
                                                     domain_id: int) -> None:
-    """A graph run that a limit trips exits 4 with the trip's line and names the command that
-    scores its bag (which holds every step up to the trip)."""
-    bag = tmp_path / "bag"
+    """A graph run that a limit trips exits 4 with the trip's line, writes the metrics of what
+    it ran to ``--json`` and names the command that scores its bag (which holds every step up
+    to the trip)."""
+    bag, out = tmp_path / "bag", tmp_path / "m.json"
     code = main(["graph", "--single-process", "--duration", "0.05", "--domain-id",
                  str(domain_id), "--set", "limits.contour_error_m=2e-7", "--set",
-                 "experiment.window_start_s=0.01", "--bag", str(bag)])
+                 "experiment.window_start_s=0.01", "--bag", str(bag), "--json", str(out)])
     err = capfd.readouterr().err
     assert code == 4
     assert "contour error" in err and f"xyc score {bag}" in err
+    data = json.loads(out.read_text())  # --json: the tripped run's metrics
+    assert data["status"] == "tripped" and "contour error" in data["reason"]
+    assert 0 < data["steps_scored"] < data["steps_expected"]
     code = main(["score", str(bag)])
     assert code == 6 and "status: tripped" in capfd.readouterr().out  # (6: incomplete run)

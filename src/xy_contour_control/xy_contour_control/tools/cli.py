@@ -245,8 +245,17 @@ def cmd_graph(args: argparse.Namespace) -> int:
             run_multi_process(config, bag, args.domain_id, graph=graph)
     except SafetyTrip:  # (tripped, aborted: the bag holds the run up to its end)
         if bag.exists():
-            print(f"graph: the bag holds the run up to its end; its metrics: xyc score {bag}",
-                  file=sys.stderr)
+            written = ""
+            if args.json:  # the metrics of what was run, with its status and reason
+                from .scoring import score_bag
+
+                try:
+                    _write_json(args.json, score_bag(bag).result)
+                    written = f" (written to {args.json})"
+                except XycError as exc:  # (the run's own error is the one to exit with)
+                    written = f" ({args.json} not written: {exc})"
+            print(f"graph: the bag holds the run up to its end; its metrics: xyc score {bag}"
+                  f"{written}", file=sys.stderr)
         raise
     wall = time.perf_counter() - started
     print(f"graph: {steps} steps in {wall:.1f} s ({steps / wall:,.0f} steps/s with start-up)",
