@@ -185,11 +185,14 @@ def _key_joint_state(msg: Any) -> tuple[Any, ...]:
             len(msg.effort))
 
 
-def _fixed_joint_state(msg: Any, layout: _Layout | None) -> list[Any]:
-    out: list[Any] = []
-    _frame(out, layout, msg.header.frame_id)
-    _strings(out, layout, msg.name)
-    return out
+def _fixed(names: str) -> Any:
+    """The fixed part of a message whose names are the field ``names``: frame id, names."""
+    def fixed(msg: Any, layout: _Layout | None) -> list[Any]:
+        out: list[Any] = []
+        _frame(out, layout, msg.header.frame_id)
+        _strings(out, layout, getattr(msg, names))
+        return out
+    return fixed
 
 
 def _rest_joint_state(msg: Any, layout: _Layout | None) -> list[Any]:
@@ -204,13 +207,6 @@ def _key_joint_trajectory(msg: Any) -> tuple[Any, ...]:
     return (msg.header.frame_id, tuple(msg.joint_names),
             *[n for p in msg.points for n in (len(p.positions), len(p.velocities),
                                               len(p.accelerations), len(p.effort))])
-
-
-def _fixed_joint_trajectory(msg: Any, layout: _Layout | None) -> list[Any]:
-    out: list[Any] = []
-    _frame(out, layout, msg.header.frame_id)
-    _strings(out, layout, msg.joint_names)
-    return out
 
 
 def _rest_joint_trajectory(msg: Any, layout: _Layout | None) -> list[Any]:
@@ -263,8 +259,8 @@ def _encoder(parts: Any, key_of: Any) -> Any:
 
 
 _PARTS: dict[type, Any] = {
-    JointState: (_fixed_joint_state, _rest_joint_state, lambda msg: msg.header.stamp),
-    JointTrajectory: (_fixed_joint_trajectory, _rest_joint_trajectory,
+    JointState: (_fixed("name"), _rest_joint_state, lambda msg: msg.header.stamp),
+    JointTrajectory: (_fixed("joint_names"), _rest_joint_trajectory,
                       lambda msg: msg.header.stamp),
     Clock: (_nothing, _nothing, lambda msg: msg.clock),
 }
@@ -362,6 +358,24 @@ def decode_clock(data: bytes | memoryview) -> Clock:
     return Clock(_Reader(data).time())
 
 
+#: View class -> (ROS type name, encode, decode) of the types this module handles.
+_TYPES: dict[type, tuple[str, Any, Any]] = {
+    JointState: ("sensor_msgs/msg/JointState", encode_joint_state, decode_joint_state),
+    JointTrajectory: ("trajectory_msgs/msg/JointTrajectory", encode_joint_trajectory,
+                      decode_joint_trajectory),
+    Clock: ("rosgraph_msgs/msg/Clock", encode_clock, decode_clock),
+}
+#: ROS type name -> (encode, decode).
+CODECS = {name: (enc, dec) for name, enc, dec in _TYPES.values()}
+
+
+def encode(msg: Any) -> bytes:
+    """The CDR bytes of a view (:class:`JointState`, :class:`JointTrajectory`,
+    :class:`Clock`)."""
+    data: bytes = _TYPES[type(msg)][1](msg)
+    return data
+
+
 class Expected:
     """Decoding of a topic's messages for a reader that knows their usual shape: ``sample``
     (a view of that shape: frame id, names, sequence lengths, ``time_from_start``). A message
@@ -371,7 +385,7 @@ class Expected:
 
     def __init__(self, sample: Any) -> None:
         kind = type(sample)
-        self.decode = _DECODERS[kind]
+        self.decode = _TYPES[kind][2]
         layout, values = _plan(_PARTS[kind], sample)
         template = layout.done().pack(*values)
         parts = ["<"]
@@ -424,24 +438,6 @@ class Expected:
         return Clock(header.stamp)
 
 
-_DECODERS: dict[type, Any] = {JointState: decode_joint_state,
-                              JointTrajectory: decode_joint_trajectory, Clock: decode_clock}
-
-
-#: ROS type name -> (encode, decode) of the types this module handles.
-CODECS = {
-    "sensor_msgs/msg/JointState": (encode_joint_state, decode_joint_state),
-    "trajectory_msgs/msg/JointTrajectory": (encode_joint_trajectory, decode_joint_trajectory),
-    "rosgraph_msgs/msg/Clock": (encode_clock, decode_clock),
-}
-_VIEW_CODECS = {JointState: encode_joint_state, JointTrajectory: encode_joint_trajectory,
-                Clock: encode_clock}
-
-
-def encode(msg: Any) -> bytes:
-    """The CDR bytes of a view (:class:`JointState`, :class:`JointTrajectory`,
-    :class:`Clock`)."""
-    return _VIEW_CODECS[type(msg)](msg)
 
 
 # --- views the nodes fill and publish ------------------------------------------------------------

@@ -207,8 +207,7 @@ class LockstepNode(Node):
                 if self.run_status is None:
                     run = contract.frame_id_of(data)
                     if run is not None and run != self.run_id:
-                        if topic in SINGLE_WRITER:
-                            self.foreign(topic, run)
+                        self._other_run(topic, run)
                     else:
                         self.reject(topic, f"undecodable: {exc}")
                 return
@@ -329,14 +328,19 @@ class LockstepNode(Node):
             return None
         run = msg.header.frame_id
         if run != self.run_id:
-            if topic in SINGLE_WRITER:
-                self.foreign(topic, run)
-            return None  # another run's control message (ready, end) is not ours
+            self._other_run(topic, run)
+            return None
         try:
             return read(msg, self._period_ns)
         except MessageError as exc:
             self.reject(topic, str(exc))
             return None
+
+    def _other_run(self, topic: str, run: str) -> None:
+        """A message of the run ``run`` came: foreign on a topic only this run writes;
+        another run's control message (ready, end) is simply not ours."""
+        if topic in SINGLE_WRITER:
+            self.foreign(topic, run)
 
     def placed(self, topic: str, verdict: str | None, step: int) -> bool:
         """Whether a StepJoin took the value (else reject it with the verdict)."""
