@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import fcntl
 import itertools
 import os
+import tempfile
+from pathlib import Path
 
 import pytest
 from hypothesis import HealthCheck, settings
@@ -30,23 +33,44 @@ def make_config():  # type: ignore[no-untyped-def]
     return short_config
 
 
-# --- ROS: loopback only, a domain of our own per test session --------------------------------
+# --- ROS: loopback only, a domain of our own per test ------------------------------------------
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 ensure_ros_environment()
 _DOMAIN_BASE = 1 + (os.getpid() * 7) % 60
 _domains = itertools.count()
+_leases: list[int] = []
+
+
+_TEST_LOCKS = Path(tempfile.gettempdir()) / "xy-contour-test-domains"
+
+
+def free_domain() -> int:
+    """A ROS domain id (1-100) that no DDS participant on this machine uses and that no
+    other test session running at the same time was given: each is locked (``flock``, in a
+    folder of the tests' own: the launchers a test starts lease the same domain) until this
+    session ends."""
+    from xy_interfaces_py.domains import in_use
+
+    _TEST_LOCKS.mkdir(parents=True, exist_ok=True)
+    for _ in range(1000):
+        domain = 1 + (_DOMAIN_BASE + next(_domains)) % 100
+        if in_use(domain):
+            continue
+        fd = os.open(_TEST_LOCKS / f"{domain}.lock", os.O_CREAT | os.O_RDWR, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            continue
+        _leases.append(fd)
+        return domain
+    raise RuntimeError("no free ROS domain for the tests")
 
 
 @pytest.fixture
 def domain_id() -> int:
-    """A ROS domain id not used by any other test of this session (1-100), nor by any DDS
-    participant on this machine."""
-    from xy_interfaces_py.domains import in_use
-
-    while True:
-        domain = 1 + (_DOMAIN_BASE + next(_domains)) % 100
-        if not in_use(domain):
-            return domain
+    """A domain of this test's own (:func:`free_domain`)."""
+    return free_domain()
 
 
 def have_rclpy() -> bool:

@@ -25,7 +25,8 @@ from .conftest import short_config
 
 def rewrite(source: Path, target: Path, edit=None, chunk_size: int = 64 * 1024) -> Path:  # type: ignore
     """Copy a bag's records into a new MCAP (with chunk CRCs), ``edit(topic, log_time, data)``
-    returning new bytes, or None to drop the message."""
+    returning new bytes, None to drop the message, or a list of messages to write in its
+    place (in that order, at its log time)."""
     from mcap.records import Channel, Message, Schema
     from mcap.stream_reader import StreamReader
     from mcap.writer import CompressionType, Writer
@@ -47,8 +48,9 @@ def rewrite(source: Path, target: Path, edit=None, chunk_size: int = 64 * 1024) 
                 channel, topic = channels[record.channel_id]
                 data = record.data if edit is None else edit(topic, record.log_time,
                                                              record.data)
-                if data is not None:
-                    writer.add_message(channel, record.log_time, data, record.publish_time)
+                for item in ([] if data is None else data if isinstance(data, list)
+                             else [data]):
+                    writer.add_message(channel, record.log_time, item, record.publish_time)
         writer.finish()
     return target
 
@@ -104,6 +106,32 @@ def fixtures(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
         return None if t > 300 * period else d
 
     out["aborted"] = rewrite(good, root / "aborted.mcap", abort)
+    tripped_marker = serialize_message(messages.run_end(
+        300, period, contract.RUN_TRIPPED, "limits tripped at step 300: x following error "
+        "12.500 um beyond the limit 10.000 um", 500, run, "axis_x"))
+
+    def trip(topic: str, t: int, d: bytes) -> bytes | None:
+        if topic == contract.RUN_END:
+            return tripped_marker
+        return None if t > 300 * period else d
+
+    out["tripped"] = rewrite(good, root / "tripped.mcap", trip)
+    out["no_marker"] = rewrite(good, root / "no_marker.mcap",
+                               lambda topic, t, d: None if topic == contract.RUN_END else d)
+
+    def extra_state(position: list[float]):  # type: ignore[no-untyped-def]
+        def edit(topic: str, t: int, d: bytes) -> bytes | list[bytes]:
+            if topic == contract.STATE and t == 100 * period:
+                msg = deserialize_message(d, JointState)
+                msg.position = position
+                return [d, serialize_message(msg)]
+            return d
+        return edit
+
+    # one message of the run no node could use (a state of one axis), beside step 100's own
+    out["unusable"] = rewrite(good, root / "unusable.mcap", extra_state([0.5]))
+    # a second state for step 100, after the first (which the nodes used)
+    out["duplicate"] = rewrite(good, root / "duplicate.mcap", extra_state([0.5, 0.5]))
     (root / "not_a_bag").mkdir()
     (root / "not_a_bag" / "notes.txt").write_text("hello")
     out["not_a_bag"] = root / "not_a_bag"
@@ -140,6 +168,27 @@ def test_damaged_bags_score_what_survived(fixtures: dict[str, Path], kind: str, 
         assert f"{r['steps_scored']} of 500 steps scored" in r["reason"]
     if kind == "nan_values":
         assert r["steps_scored"] == 100
+
+
+@pytest.mark.parametrize("kind, status, reason, scored", [
+    ("no_marker", "truncated", "no run-end marker", 500),
+    ("unusable", "complete", "1 unusable message(s) ignored (/xy/state: 1)", 500),
+    ("duplicate", "complete", "1 second message(s) for a step ignored (/xy/state: 1)", 500),
+    ("tripped", "tripped", "limits tripped at step 300: x following error 12.500 um beyond "
+     "the limit 10.000 um; 301 of 500 steps scored", 301),
+    ("aborted", "aborted", "x axis controller tripped; 301 of 500 steps scored", 301),
+])
+def test_every_status_and_reason_of_the_scorer(fixtures: dict[str, Path], kind: str,
+                                               status: str, reason: str, scored: int) -> None:
+    """One fixture bag per status and reason: the status, the whole reason and the counts in
+    it; what was scored is the good run's trace, step for step (a message beside a step's
+    own never replaces it)."""
+    r = score_bag(fixtures[kind])
+    assert (r.result["status"], r.result["reason"], r.result["steps_scored"]) == (
+        status, reason, scored), r.result
+    good = score_bag(fixtures["good"]).trace.data
+    for name in ("meas_x", "meas_y", "cmd_x", "eps_est"):
+        np.testing.assert_array_equal(r.trace.data[name], good[name][:scored])
 
 
 def test_the_marker_that_ended_the_run_wins_over_follow_ups(fixtures: dict[str, Path]) -> None:
@@ -382,8 +431,15 @@ def test_recover_makes_a_complete_bag_of_a_cut_one(fixtures: dict[str, Path], tm
             assert "nothing to recover" in printed.err and source == cut_file
             continue
         assert code == 0 and problem in printed.out, printed
-        assert read_bag(out).ending == "complete"
+        recovered = read_bag(out)
+        assert recovered.ending == "complete"
+        # every message a plain read finds before the damage is kept, and nothing else
+        damaged = read_bag(source)
+        assert {t: len(m) for t, m in recovered.messages.items()} == {
+            t: len(m) for t, m in damaged.messages.items()}
+        assert recovered.log_times == damaged.log_times
         scored = score_bag(out)
+        assert scored.result["steps_scored"] == score_bag(source).result["steps_scored"]
         original = score_bag(fixtures["good"]).trace.data
         n = scored.result["steps_scored"]
         status = scored.result["status"]  # truncated or better: complete when all survived

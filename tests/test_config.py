@@ -26,6 +26,8 @@ from xy_interfaces_py.config import (
 from xy_interfaces_py.errors import ConfigError, reported_as
 from xy_interfaces_py.topology import EXPECTED_BY_PLANT
 
+from .conftest import free_domain
+
 
 def leaf_paths(obj: object, prefix: str = "") -> dict[str, object]:
     """Every parameter field of a configuration by its dotted path."""
@@ -223,10 +225,31 @@ def test_node_parameters_travel_in_the_params_file(tmp_path) -> None:  # type: i
     values = read_params_file(path)
     assert values["graph.timeout_s"] == 20.0 and values["graph.startup_timeout_s"] == 5.0
     context = rclpy.Context()
-    rclpy.init(args=["--ros-args", "--params-file", str(path)], context=context, domain_id=98)
+    rclpy.init(args=["--ros-args", "--params-file", str(path)], context=context,
+               domain_id=free_domain())
     try:
         plant = PlantNode(context=context)
         assert plant.graph.timeout_s == 20.0 and plant.graph.startup_timeout_s == 5.0
         plant.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
+
+
+@pytest.mark.parametrize("axis", ["x", "y"])
+def test_the_observer_bandwidth_bound_is_exact(axis: str) -> None:
+    """``omega_o T <= 1``: at 1 exactly (10,000 rad/s at 100 us) the configuration and the
+    core controller take it; the next float up, and 1.2, are refused by both, under the
+    parameter's name. (With M1 the LESO is not used: any bandwidth is taken.)"""
+    name = f"control.ladrc.{axis}.omega_o_rad_s"
+    at = 10_000.0
+    assert at * 1e-4 == 1.0 and math.nextafter(at, math.inf) * 1e-4 > 1.0
+    assert getattr(load_config(None, {name: at}).control.ladrc, axis).omega_o_rad_s == at
+    LadrcAxisController(axis, LadrcGains(300.0, 1.0, at, 20.0), 200.0, 1e-4)
+    for above in (math.nextafter(at, math.inf), 12_000.0):
+        with pytest.raises(ConfigError) as err:
+            load_config(None, {name: above})
+        assert err.value.parameter == name and err.value.received == above
+        with pytest.raises(ConfigError) as core:
+            LadrcAxisController(axis, LadrcGains(300.0, 1.0, above, 20.0), 200.0, 1e-4)
+        assert core.value.parameter == "omega_o"
+        assert load_config(None, {name: above, "experiment.controller": "M1"})

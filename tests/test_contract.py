@@ -104,6 +104,29 @@ def test_step_join_refuses_what_the_protocol_cannot_use() -> None:
     assert join.put("reference", 0, "again") == stepping.CONSUMED
 
 
+@pytest.mark.parametrize("ahead", [0, 1, 7])
+@pytest.mark.parametrize("first", [0, 3])
+def test_step_join_bounds_are_exact(ahead: int, first: int) -> None:
+    """At its look-ahead bound a value is taken, one past it refused; the step before the
+    next one is consumed; as the join advances, the bound moves with it; an input without a
+    bound takes any step ahead."""
+    join = StepJoin(("a", "b"), first_step=first, ahead={"a": ahead})
+    assert join.next_step == first
+    assert join.put("a", first + ahead + 1, "one past") == stepping.AHEAD
+    assert join.put("a", first + ahead, "at the bound") is None
+    assert join.put("a", first - 1, "before") == stepping.CONSUMED
+    if ahead:
+        assert join.put("a", first, "a") is None
+    assert not join.ready()
+    assert join.put("b", first + 10**6, "far") is None and join.put("b", first, "b") is None
+    assert join.ready() and join.held() == 2 + (ahead > 0) + 1
+    assert join.pop() == (first, ("a" if ahead else "at the bound", "b"))
+    assert join.next_step == first + 1 and not join.ready()
+    assert join.put("a", first + ahead + 2, "one past again") == stepping.AHEAD
+    assert join.put("a", first + ahead + 1, "at the new bound") is None
+    assert join.put("a", first, "consumed") == stepping.CONSUMED
+
+
 def test_one_table_of_the_graph() -> None:
     names = [n.name for n in GRAPH]
     assert names[0] == RECORDER and names[-1] == PLANT and len(set(names)) == len(names)

@@ -14,6 +14,8 @@ from hypothesis import strategies as st
 
 from xy_interfaces_py import contract
 
+from .conftest import free_domain
+
 RUN = "rfuzz"
 EXAMPLES = 300
 FUZZ = settings(max_examples=EXAMPLES, deadline=None,
@@ -37,7 +39,7 @@ def nodes(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
     from xy_plant_sim.ros.plant_node import PlantNode
 
     context = rclpy.Context()
-    rclpy.init(args=[], context=context, domain_id=99)
+    rclpy.init(args=[], context=context, domain_id=free_domain())
     overrides = [Parameter("graph.run_id", value=RUN),
                  Parameter("experiment.duration_s", value=0.3),
                  Parameter("experiment.coupling_delay_steps", value=2)]
@@ -200,7 +202,7 @@ def test_a_cut_message_of_the_run_is_rejected_with_its_reason() -> None:
     from xy_contour_control.ros.axis_node import AxisNode
 
     context = rclpy.Context()
-    rclpy.init(args=[], context=context, domain_id=98)
+    rclpy.init(args=[], context=context, domain_id=free_domain())
     node = AxisNode(axis="y", context=context, parameter_overrides=[
         Parameter("graph.run_id", value=RUN), Parameter("graph.max_rejected", value=3)])
     try:

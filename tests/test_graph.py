@@ -16,7 +16,7 @@ from xy_contour_control.tools.bag_reader import read_bag
 from xy_contour_control.tools.rebuild import trace_from_bag
 from xy_interfaces_py import contract
 
-from .conftest import short_config
+from .conftest import free_domain, short_config
 
 
 def assert_same_trace(bag: Path, config) -> None:  # type: ignore[no-untyped-def]
@@ -230,7 +230,7 @@ def test_nodes_keep_sim_time_without_a_clock_subscription() -> None:
     from xy_contour_control.ros.trajectory_node import TrajectoryNode
 
     context = rclpy.Context()
-    rclpy.init(args=[], context=context, domain_id=98)
+    rclpy.init(args=[], context=context, domain_id=free_domain())
     common = {"context": context, "parameter_overrides": [Parameter("graph.run_id", value="rt")]}
     axis = AxisNode(axis="x", **common)
     trajectory = TrajectoryNode(**common)

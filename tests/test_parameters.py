@@ -15,6 +15,8 @@ from xy_interfaces_py.parameters import (
     unflatten,
 )
 
+from .conftest import free_domain
+
 
 def test_packaged_file_is_the_generated_defaults() -> None:
     assert DEFAULT_CONFIG.read_text() == dump_params_file(PARAMETERS.defaults(), PARAMETERS)
@@ -79,3 +81,38 @@ def test_missing_file_is_an_input_error(tmp_path: Path) -> None:
 def test_every_spec_documented() -> None:
     for spec in PARAMETERS:
         assert spec.description, spec.name
+
+
+def test_every_parameter_but_the_run_time_gains_is_read_only_on_a_node() -> None:
+    """Each declared parameter's descriptor carries the read-only flag unless it is one of
+    :data:`RUNTIME_WRITABLE`; rclpy itself refuses a read-only one (its own words, before
+    the node's check), and the node's check refuses a writable gain another node owns."""
+    import rclpy
+    from rclpy.parameter import Parameter
+
+    from xy_contour_control.ros.axis_node import AxisNode
+    from xy_interfaces_py.config import RUNTIME_WRITABLE
+    from xy_interfaces_py.ros.parameters import descriptor
+
+    for spec in PARAMETERS:
+        assert descriptor(spec).read_only == (spec.name not in RUNTIME_WRITABLE), spec.name
+    assert 0 < len(RUNTIME_WRITABLE) < len(list(PARAMETERS))
+    context = rclpy.Context()
+    rclpy.init(args=[], context=context, domain_id=free_domain())
+    node = AxisNode(axis="x", context=context)
+    try:
+        names = [spec.name for spec in PARAMETERS]
+        for name, desc in zip(names, node.describe_parameters(names), strict=True):
+            assert desc.read_only == (name not in RUNTIME_WRITABLE), name
+        (refused,) = node.set_parameters([Parameter("plant.x.mass_kg", value=21.0)])
+        assert not refused.successful
+        assert refused.reason == "Trying to set a read-only parameter: plant.x.mass_kg."
+        (other,) = node.set_parameters([Parameter("control.ladrc.y.omega_c_rad_s",
+                                                  value=500.0)])
+        assert not other.successful and "one of the gains axis_x may change" in other.reason
+        (taken,) = node.set_parameters([Parameter("control.ladrc.x.omega_c_rad_s",
+                                                  value=500.0)])
+        assert taken.successful, taken.reason
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)

@@ -38,6 +38,18 @@ def check_bookkeeping(bag: Path) -> dict[str, object]:
     assert stamps == [k * period for k in range(n)]  # one record for every step
     rt = result["realtime"]
     ages = command_ages(applied)
+    # each record against the bag's own command messages: the command of the step it names
+    # (sent by its controller; none before the first: zero force) is the force applied
+    recorded = read_bag(bag)
+    sent = {axis: dict(contract.read_command(m, period)[:2]
+                       for m in recorded.messages.get(contract.COMMAND[axis], []))
+            for axis in contract.AXES}
+    for k, record in enumerate(applied):
+        for i, axis in enumerate(contract.AXES):
+            step = record.command_step[i]
+            assert step <= k, (k, record)
+            expected = 0.0 if step < 0 else sent[axis][step]
+            assert record.force_n[i] == expected, (k, axis, record)
     for i, axis in enumerate(contract.AXES):
         age = ages[axis]
         assert (age >= 0).all()  # never a command from a later step

@@ -104,3 +104,21 @@ def test_a_calibration_needs_targets_and_free_parameters(
                  ["--fit", "eps_est_rms_um=-1", "--free", "plant.x.mass_kg=10:30"]):
         assert main(["tune", *SHORT, *argv, "-o", str(tmp_path / "c.yaml")]) == 3
         assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_the_written_file_holds_the_best_gains_found(tmp_path: Path) -> None:
+    """From deliberately slow loops (omega_c = 150 rad/s) a seeded search improves, and the
+    params file it writes is the point it reports: run again, that file scores exactly the
+    reported objective, and its gains are the reported knobs, not the start's."""
+    out, report = tmp_path / "tuned.yaml", tmp_path / "tune.json"
+    slow = ["--set", "control.ladrc.x.omega_c_rad_s=150", "--set",
+            "control.ladrc.y.omega_c_rad_s=150"]
+    assert main(["tune", *SHORT, *slow, "--case", "0", "--generations", "1", "--population",
+                 "2", "--workers", "1", "-o", str(out), "--json", str(report)]) == 0
+    doc = json.loads(report.read_text())
+    assert doc["objective_value"] < doc["start_objective_value"]
+    tuned = load_experiment(out)
+    assert tuned.control.ladrc.x.omega_c_rad_s == doc["knobs"]["omega_c [rad/s]"] != 150.0
+    assert tuned.control.ladrc.y.omega_c_rad_s == doc["knobs"]["omega_c [rad/s]"]
+    again = Objective(dict(tuned.values), "M3", ("0",))
+    assert again.score(again.case_scores({})) == doc["objective_value"]

@@ -80,9 +80,11 @@ def _split(decoded: tuple[Any, ...]) -> tuple[int, tuple[Any, ...]]:
 
 
 def per_step(recorded: Recorded, topic: str, steps: int, period_ns: int,
-             run: str | None = None, rejected: dict[str, int] | None = None) -> list[Any]:
-    """The decoded values of ``topic`` by step (the first of the run ``run`` per step wins;
-    None where missing); unusable messages are counted in ``rejected``."""
+             run: str | None = None, rejected: dict[str, int] | None = None,
+             duplicates: dict[str, int] | None = None) -> list[Any]:
+    """The decoded values of ``topic`` by step (the first of the run ``run`` per step wins,
+    as in the nodes; None where missing); unusable messages are counted in ``rejected``, a
+    second message for a step in ``duplicates``."""
     read = _readers(period_ns)[topic]
     out: list[Any] = [None] * steps
     for msg in recorded.messages.get(topic, []):
@@ -94,8 +96,11 @@ def per_step(recorded: Recorded, topic: str, steps: int, period_ns: int,
             if rejected is not None:
                 rejected[topic] = rejected.get(topic, 0) + 1
             continue
-        if 0 <= k < steps and out[k] is None:
-            out[k] = value
+        if 0 <= k < steps:
+            if out[k] is None:
+                out[k] = value
+            elif duplicates is not None:
+                duplicates[topic] = duplicates.get(topic, 0) + 1
     return out
 
 
@@ -135,6 +140,9 @@ class BagTrace:
     missing_topics: list[str]
     #: Messages of the run no node could use, by topic (not part of the trace).
     rejected: dict[str, int]
+    #: A second (third...) message of the run for a step of a per-step topic, by topic: the
+    #: first one is the step's, as in the nodes (not part of the trace).
+    duplicates: dict[str, int] = field(default_factory=dict)
     #: Run-time parameter changes the nodes applied (``/xy/parameter_changes``).
     changes: list[contract.ParameterChange] = field(default_factory=list)
     #: Real-time mode: what the plant applied at each scored step (else None).
@@ -157,13 +165,14 @@ def rebuild(recorded: Recorded) -> BagTrace:
                                contract.REFERENCE, []))]))
     run = run_id_of(recorded)
     rejected: dict[str, int] = {}
+    duplicates: dict[str, int] = {}
     ref = reference_steps(recorded, bound, period_ns, run, rejected)
-    topics = {t: per_step(recorded, t, bound, period_ns, run, rejected)
+    topics = {t: per_step(recorded, t, bound, period_ns, run, rejected, duplicates)
               for t in contract.PER_STEP_TOPICS}
     # the steps every recorded topic holds from step 0 on: a run that ended early (aborted,
     # truncated) ends on a step some node had not finished, which is not corruption
-    applied = (per_step(recorded, contract.APPLIED, bound, period_ns, run, rejected)
-               if recorded.messages.get(contract.APPLIED) else None)
+    applied = (per_step(recorded, contract.APPLIED, bound, period_ns, run, rejected,
+                        duplicates) if recorded.messages.get(contract.APPLIED) else None)
     # real time: the plant's topics set the steps (the controllers' last ones may never come)
     counted = ((contract.STATE, contract.TRUTH, contract.CLOCK) if applied is not None
                else tuple(topics))
@@ -209,7 +218,7 @@ def rebuild(recorded: Recorded) -> BagTrace:
             raw[f"comp_{axis}_{part}"] = values
     raw["eps_est"] = col(comp, _item(0))
     return BagTrace(Trace(config=config, data=derive_trace(config, raw)), n_all, missing,
-                    rejected, parameter_changes(recorded, period_ns, run, rejected),
+                    rejected, duplicates, parameter_changes(recorded, period_ns, run, rejected),
                     None if applied is None else applied[:n])
 
 

@@ -129,10 +129,11 @@ def score_bag(path: str | Path, window: tuple[float, float] | None = None) -> Sc
             status = "truncated"
     if n < expected:
         reasons.append(f"{n} of {expected} steps scored")
-    if rebuilt.rejected:
-        reasons.append(f"{sum(rebuilt.rejected.values())} unusable message(s) ignored ("
-                       + ", ".join(f"{t}: {c}" for t, c in sorted(rebuilt.rejected.items()))
-                       + ")")
+    for counts, what in ((rebuilt.rejected, "unusable message(s)"),
+                         (rebuilt.duplicates, "second message(s) for a step")):
+        if counts:
+            reasons.append(f"{sum(counts.values())} {what} ignored ("
+                           + ", ".join(f"{t}: {c}" for t, c in sorted(counts.items())) + ")")
     t_last = float(data["t"][-1])
     if window is None:
         experiment = trace.config.experiment

@@ -1,0 +1,711 @@
+"""Mutation run: put one small fault at a time into the code and see whether a test fails.
+
+Run on purpose, not in CI (an hour or more on two cores)::
+
+    .venv/bin/python benchmarks/mutation.py faults              # the named faults (FAULTS)
+    .venv/bin/python benchmarks/mutation.py list [--scope S]     # the mutants, counted
+    .venv/bin/python benchmarks/mutation.py coverage             # which test runs which line
+    .venv/bin/python benchmarks/mutation.py run [--scope S ...] [--workers 2] [--json OUT]
+
+A *mutant* is the source with one token changed (``<`` for ``<=``, ``and`` for ``or``, ``+``
+for ``-``, a number plus one, ``not`` dropped, a call statement or a ``raise`` replaced by
+``pass``...; :func:`mutants`). Each is written into a scratch copy of ``src/`` and
+``tests/`` (the working tree is never touched), and the tests that execute its line run
+against it (``PYTHONPATH`` puts the scratch packages before the installed ones; no bytecode
+is written, so a mutant of the same size in the same second is never served from a stale
+``.pyc``). A failing test *kills* the mutant; a run past its time bound (three times the
+tests' own time, plus start-up) kills it too, as a hang; a mutant no test fails *survives*
+and is printed with its file, line and change. A survivor that cannot be told apart from the
+original by any test (the same behaviour) is *equivalent*: it is listed in
+:data:`EQUIVALENT` with the reason, and left out of the kill rate.
+
+Which tests run a line comes from one coverage run of the suite with a context per test
+(``coverage``; kept in ``results/mutation/`` with the source digest it was made for, redone
+when the source changed). Tests that start processes do not report coverage from inside
+those processes: the scopes below hold code the in-process tests run.
+
+Everything runs with ``NUMBA_DISABLE_JIT=1``: the fast engine's kernels are then the very
+Python functions, interpreted (the same arithmetic: the compiled kernels are proved bit-equal
+to them by ``tests/test_engine.py``). A mutant then reaches both engines at once, no mutant
+waits for a compilation, and numba's on-disk cache, which is keyed by each kernel's own file
+and not by the kernels it calls, can never serve machine code of another mutant.
+
+``faults`` applies each fault of :data:`FAULTS` (a hand-written change and the tests aimed
+at it) the same way and says which test failed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import dataclasses
+import fnmatch
+import hashlib
+import io
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+import tokenize
+import xml.etree.ElementTree as ElementTree
+from collections.abc import Iterable, Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SRC = Path("src")
+PACKAGES = ("xy_interfaces_py", "xy_plant_sim", "xy_contour_control")
+RESULTS = ROOT / "results" / "mutation"
+CC = "src/xy_contour_control/xy_contour_control/"
+PS = "src/xy_plant_sim/xy_plant_sim/"
+IF = "src/xy_interfaces_py/xy_interfaces_py/"
+
+#: What a scope mutates: file globs, or ``(file, function names)`` for a part of a file.
+SCOPES: dict[str, list[str | tuple[str, tuple[str, ...]]]] = {
+    "core": [CC + "core/*.py", PS + "core/*.py"],
+    "integrity": [IF + "stepping.py",
+                  (IF + "ros/runtime.py", ("take", "_other_run", "_decoded", "placed",
+                                           "placed_window", "foreign", "reject"))],
+    "scoring": [CC + "tools/scoring.py"],
+    "recover": [CC + "tools/recover.py", CC + "tools/bag_reader.py"],
+    "config": [IF + "config.py", IF + "parameters.py", IF + "checks.py"],
+}
+
+#: Test files never used to judge a mutant: they start processes whose coverage the run
+#: does not see (their in-process lines are covered by the in-process tests too) or take
+#: minutes; the named faults may still name them.
+SLOW_TESTS = ("tests/test_stops.py", "tests/test_processes.py", "tests/test_faults.py")
+
+
+@dataclasses.dataclass(frozen=True)
+class Mutant:
+    """One change: ``text[start:end]`` of ``path`` becomes ``replacement``."""
+
+    path: str
+    line: int
+    start: int  # offsets into the file's text
+    end: int
+    original: str
+    replacement: str
+    source_line: str
+
+    @property
+    def key(self) -> str:
+        """An identity that survives edits elsewhere in the file (for :data:`EQUIVALENT`)."""
+        return f"{self.path}: {self.source_line.strip()} | {self.original} -> {self.replacement}"
+
+    def describe(self) -> str:
+        return (f"{self.path}:{self.line}: {self.original!r} -> {self.replacement!r}   "
+                f"({self.source_line.strip()})")
+
+
+# --- the mutants of a file -------------------------------------------------------------------
+
+COMPARE = {ast.Lt: ("<", "<="), ast.LtE: ("<=", "<"), ast.Gt: (">", ">="),
+           ast.GtE: (">=", ">"), ast.Eq: ("==", "!="), ast.NotEq: ("!=", "=="),
+           ast.Is: ("is", "is not"), ast.IsNot: ("is not", "is"), ast.In: ("in", "not in"),
+           ast.NotIn: ("not in", "in")}
+BINARY = {ast.Add: ("+", "-"), ast.Sub: ("-", "+"), ast.Mult: ("*", "/"), ast.Div: ("/", "*"),
+          ast.FloorDiv: ("//", "/"), ast.Mod: ("%", "//"), ast.Pow: ("**", "*"),
+          ast.BitOr: ("|", "&"), ast.BitAnd: ("&", "|"), ast.LShift: ("<<", ">>"),
+          ast.RShift: (">>", "<<"), ast.BitXor: ("^", "|")}
+BOOLEAN = {ast.And: ("and", "or"), ast.Or: ("or", "and")}
+
+
+class _Offsets:
+    """Line/column to offsets in a file's text (ast columns are UTF-8 byte offsets)."""
+
+    def __init__(self, text: str) -> None:
+        self.text = text
+        self.lines = text.splitlines(keepends=True)
+        self.starts = [0]
+        for line in self.lines:
+            self.starts.append(self.starts[-1] + len(line))
+
+    def at(self, line: int, byte_col: int) -> int:
+        prefix = self.lines[line - 1].encode("utf-8")[:byte_col].decode("utf-8")
+        return self.starts[line - 1] + len(prefix)
+
+
+def _tokens(text: str, start: int, end: int, offsets: _Offsets) -> Iterator[tuple[str, int, int]]:
+    """``(string, start, end)`` of the operator and name tokens in ``text[start:end]``."""
+    segment = text[start:end]
+    try:
+        for tok in tokenize.generate_tokens(io.StringIO(segment).readline):
+            if tok.type in (tokenize.OP, tokenize.NAME):
+                line_start = sum(len(li) for li in segment.splitlines(keepends=True)[
+                    :tok.start[0] - 1])
+                a = start + line_start + tok.start[1]
+                yield tok.string, a, a + len(tok.string)
+    except (tokenize.TokenError, IndentationError):
+        return
+
+
+def _skipped_lines(text: str) -> set[int]:
+    """Lines marked ``# no mutate`` (none are, today: equivalents are listed instead)."""
+    return {i for i, line in enumerate(text.splitlines(), 1) if "# no mutate" in line}
+
+
+def mutants(path: str, functions: Sequence[str] | None = None) -> list[Mutant]:
+    """Every mutant of the file ``path`` (relative to the repository), or of the functions
+    named ``functions`` in it."""
+    text = (ROOT / path).read_text(encoding="utf-8")
+    tree = ast.parse(text)
+    off = _Offsets(text)
+    skip_lines = _skipped_lines(text)
+    out: list[Mutant] = []
+    skipped: set[int] = set()  # ids of nodes under a docstring, annotation, f-string...
+
+    def hide(node: ast.AST) -> None:
+        for sub in ast.walk(node):
+            skipped.add(id(sub))
+
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.Module, ast.ClassDef, ast.FunctionDef, ast.AsyncFunctionDef)):
+            body = node.body
+            if body and isinstance(body[0], ast.Expr) and isinstance(
+                    getattr(body[0], "value", None), ast.Constant):
+                hide(body[0])
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            for dec in node.decorator_list:
+                hide(dec)
+            if node.returns is not None:
+                hide(node.returns)
+            for arg in (*node.args.args, *node.args.kwonlyargs, *node.args.posonlyargs,
+                        *(a for a in (node.args.vararg, node.args.kwarg) if a)):
+                if arg.annotation is not None:
+                    hide(arg.annotation)
+        if isinstance(node, ast.AnnAssign):
+            hide(node.annotation)
+        if isinstance(node, ast.JoinedStr):
+            hide(node)
+        if isinstance(node, ast.If) and isinstance(node.test, ast.Name) and \
+                node.test.id == "TYPE_CHECKING":
+            hide(node)
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and \
+                node.func.attr in ("debug", "info", "warning", "error") and isinstance(
+                    node.func.value, ast.Call):  # self.get_logger().info(...): the log only
+            hide(node)
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and \
+                node.func.id == "print":
+            hide(node)
+        if isinstance(node, ast.If) and isinstance(node.test, ast.Compare) and isinstance(
+                node.test.left, ast.Name) and node.test.left.id == "__name__":
+            hide(node)
+
+    if functions is not None:
+        wanted: set[int] = set()
+        for node in ast.walk(tree):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and \
+                    node.name in functions:
+                for sub in ast.walk(node):
+                    wanted.add(id(sub))
+        allowed = wanted
+    else:
+        allowed = None
+
+    def add(node_line: int, a: int, b: int, replacement: str) -> None:
+        if node_line in skip_lines:
+            return
+        out.append(Mutant(path, node_line, a, b, text[a:b], replacement,
+                          off.lines[node_line - 1].rstrip("\n")))
+
+    def operator_between(left: ast.AST, right: ast.AST, token: str) -> tuple[int, int] | None:
+        a = off.at(left.end_lineno, left.end_col_offset)  # type: ignore[arg-type]
+        b = off.at(right.lineno, right.col_offset)
+        words = token.split()
+        found = list(_tokens(text, a, b, off))
+        for i in range(len(found) - len(words) + 1):
+            if [f[0] for f in found[i:i + len(words)]] == words:
+                return found[i][1], found[i + len(words) - 1][2]
+        return None
+
+    for node in ast.walk(tree):
+        if id(node) in skipped or (allowed is not None and id(node) not in allowed):
+            continue
+        if isinstance(node, ast.Compare):
+            left = node.left
+            for op, right in zip(node.ops, node.comparators, strict=True):
+                token, new = COMPARE[type(op)]
+                span = operator_between(left, right, token)
+                if span:
+                    add(node.lineno, *span, new)
+                left = right
+        elif isinstance(node, ast.BinOp) and type(node.op) in BINARY:
+            token, new = BINARY[type(node.op)]
+            span = operator_between(node.left, node.right, token)
+            if span:
+                add(node.lineno, *span, new)
+        elif isinstance(node, ast.AugAssign) and type(node.op) in BINARY:
+            token, new = BINARY[type(node.op)]
+            span = operator_between(node.target, node.value, token + "=")
+            if span:
+                add(node.lineno, *span, new + "=")
+        elif isinstance(node, ast.BoolOp):
+            token, new = BOOLEAN[type(node.op)]
+            for left, right in zip(node.values, node.values[1:], strict=False):
+                span = operator_between(left, right, token)
+                if span:
+                    add(node.lineno, *span, new)
+        elif isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.Not, ast.USub)):
+            a = off.at(node.lineno, node.col_offset)
+            b = off.at(node.operand.lineno, node.operand.col_offset)
+            add(node.lineno, a, b, "")
+        elif isinstance(node, ast.Constant) and not isinstance(node.value, str) and \
+                node.lineno == node.end_lineno:
+            a = off.at(node.lineno, node.col_offset)
+            b = off.at(node.end_lineno, node.end_col_offset)  # type: ignore[arg-type]
+            value = node.value
+            if value is True or value is False:
+                add(node.lineno, a, b, str(not value))
+            elif isinstance(value, int):
+                add(node.lineno, a, b, str(value + 1))
+            elif isinstance(value, float):
+                add(node.lineno, a, b, repr(value * 2.0) if value != 0.0 else "1.0")
+        elif isinstance(node, (ast.Break, ast.Continue)):
+            a = off.at(node.lineno, node.col_offset)
+            b = off.at(node.end_lineno, node.end_col_offset)  # type: ignore[arg-type]
+            add(node.lineno, a, b, "continue" if isinstance(node, ast.Break) else "break")
+        elif isinstance(node, ast.Raise) or (
+                isinstance(node, ast.Expr) and isinstance(node.value, ast.Call)
+                and id(node.value) not in skipped):
+            a = off.at(node.lineno, node.col_offset)
+            b = off.at(node.end_lineno, node.end_col_offset)  # type: ignore[arg-type]
+            add(node.lineno, a, b, "pass")
+    out.sort(key=lambda m: (m.start, m.end, m.replacement))
+    return out
+
+
+def scope_files(scope: str) -> list[tuple[str, tuple[str, ...] | None]]:
+    """The files of a scope (relative paths), each with the functions mutated (None: all)."""
+    out: list[tuple[str, tuple[str, ...] | None]] = []
+    for entry in SCOPES[scope]:
+        pattern, functions = (entry, None) if isinstance(entry, str) else entry
+        for path in sorted(ROOT.glob(pattern)):
+            rel = str(path.relative_to(ROOT))
+            if not path.name.startswith("__"):
+                out.append((rel, functions))
+    return out
+
+
+def scope_mutants(scopes: Iterable[str]) -> dict[str, list[Mutant]]:
+    return {scope: [m for path, fns in scope_files(scope) for m in mutants(path, fns)]
+            for scope in scopes}
+
+
+# --- the equivalent mutants, each with its reason -----------------------------------------
+#: ``Mutant.key -> why no test can tell it from the original``.
+EQUIVALENT: dict[str, str] = {}
+
+
+# --- the named faults ------------------------------------------------------------------------
+
+@dataclasses.dataclass(frozen=True)
+class Fault:
+    """A hand-written fault: ``old`` (unique in ``path``) becomes ``new``; ``tests`` are the
+    tests aimed at it."""
+
+    name: str
+    path: str
+    old: str
+    new: str
+    tests: tuple[str, ...]
+
+
+FAULTS: list[Fault] = [
+    Fault("look-ahead bound one step wider", IF + "stepping.py",
+          "step > self.next_step + ahead:", "step > self.next_step + ahead + 1:",
+          ("tests/test_contract.py",)),
+    Fault("following-error limit doubled", CC + "core/limits.py",
+          "if abs(error) > allowed:", "if abs(error) > 2.0 * allowed:",
+          ("tests/test_limits.py",)),
+    Fault("contour limit one-sided", CC + "core/limits.py",
+          "return eps - eps == 0.0 and abs(eps) > limit",
+          "return eps - eps == 0.0 and eps > limit", ("tests/test_limits.py",)),
+    Fault("min and max following error swapped in the fast engine", CC + "core/engine.py",
+          "scalars[11], scalars[12], scalars[13],", "scalars[12], scalars[11], scalars[13],",
+          ("tests/test_limits.py",)),
+    Fault("no run-end marker scores complete", CC + "tools/scoring.py",
+          'status = "truncated"\n            reasons.append("no run-end marker")',
+          "pass", ("tests/test_bags.py::test_every_status_and_reason_of_the_scorer",)),
+    Fault("rejected messages not reported", CC + "tools/scoring.py",
+          'for counts, what in ((rebuilt.rejected, "unusable message(s)"),',
+          'for counts, what in (({}, "unusable message(s)"),',
+          ("tests/test_bags.py::test_every_status_and_reason_of_the_scorer",)),
+    Fault("the last messages before the damage dropped", CC + "tools/recover.py",
+          "    problem = reading.problem or", "    kept = kept[:-100]\n"
+          "    problem = reading.problem or",
+          ("tests/test_bags.py::test_recover_makes_a_complete_bag_of_a_cut_one",)),
+    Fault("omega_o T accepted up to 1.5", IF + "config.py",
+          "if not (omega_o * period <= MAX_OBSERVER_BANDWIDTH_PERIOD):",
+          "if not (omega_o * period <= 1.5 * MAX_OBSERVER_BANDWIDTH_PERIOD):",
+          ("tests/test_config.py",)),
+    Fault("real-time command age always 0", PS + "ros/plant_node.py",
+          "contract.Applied((jx, jy), (fx, fy)", "contract.Applied((k, k), (fx, fy)",
+          ("tests/test_realtime.py",)),
+    Fault("another run's message accepted once stepping", IF + "ros/runtime.py",
+          "        if run != self.run_id:\n            self._other_run(topic, run)",
+          "        if run != self.run_id and not self.started():\n"
+          "            self._other_run(topic, run)", ("tests/test_integrity.py",)),
+    Fault("the read-only flag dropped", IF + "ros/parameters.py",
+          "read_only=spec.name not in RUNTIME_WRITABLE,", "read_only=False,",
+          ("tests/test_parameters.py",)),
+    Fault("an in-use domain read as free (its last port)", IF + "domains.py",
+          "return any(p in bound for p in ports_of(domain))",
+          "return any(p in bound for p in ports_of(domain)[:-1])",
+          ("tests/test_domains.py",)),
+    Fault("the tuner writes its starting gains", CC + "tools/tune.py",
+          "if not (best <= start):", "if True:", ("tests/test_tune.py",)),
+]
+
+
+# --- running tests against a scratch copy ------------------------------------------------
+
+
+class Scratch:
+    """A copy of ``src/`` and ``tests/`` in a temporary folder, with the environment that
+    makes Python import it (and no bytecode)."""
+
+    def __init__(self, label: str) -> None:
+        self.root = Path(tempfile.mkdtemp(prefix=f"xyc-mutation-{label}-"))
+        ignore = shutil.ignore_patterns("__pycache__", "build", "*.egg-info", ".hypothesis")
+        shutil.copytree(ROOT / "src", self.root / "src", ignore=ignore)
+        shutil.copytree(ROOT / "tests", self.root / "tests", ignore=ignore)
+        shutil.copy(ROOT / "pyproject.toml", self.root / "pyproject.toml")
+        self.env = dict(os.environ)
+        self.env.update(
+            PYTHONPATH=os.pathsep.join(str(self.root / SRC / p) for p in PACKAGES),
+            PYTHONDONTWRITEBYTECODE="1", NUMBA_DISABLE_JIT="1",
+            ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST", HOME=str(self.root),
+            ROS_LOG_DIR=str(self.root / "ros_log"), MPLBACKEND="Agg")
+        self.env.pop("ROS_DOMAIN_ID", None)
+
+    def write(self, path: str, text: str) -> None:
+        (self.root / path).write_text(text, encoding="utf-8")
+
+    def pytest(self, tests: Sequence[str], timeout_s: float, extra: Sequence[str] = (),
+               first: bool = True) -> tuple[str, str]:
+        """``("passed" | "failed" | "timeout", the last lines)`` of pytest on ``tests``
+        (stopping at the first failure if ``first``)."""
+        cmd = [sys.executable, "-m", "pytest", *(["-x"] if first else []), "-q", "-p",
+               "no:cacheprovider", *extra, *tests]
+        proc = subprocess.Popen(cmd, cwd=self.root, env=self.env, stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True, start_new_session=True)
+        try:
+            out, _ = proc.communicate(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            os.killpg(proc.pid, signal.SIGKILL)
+            out, _ = proc.communicate()
+            return "timeout", (out or "")[-4000:]
+        return ("passed" if proc.returncode == 0 else "failed"), out[-20000:]
+
+    def remove(self) -> None:
+        shutil.rmtree(self.root, ignore_errors=True)
+
+
+def _digest(paths: Iterable[Path]) -> str:
+    digest = hashlib.sha256()
+    for path in paths:
+        digest.update(str(path.relative_to(ROOT)).encode())
+        digest.update(path.read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def source_digest() -> str:
+    """The digest of the code the tests run (the packages) and of the tests' shared files."""
+    code = [p for p in sorted((ROOT / "src").rglob("*")) if p.is_file() and "build" not in
+            p.parts and "__pycache__" not in p.parts and ".egg-info" not in str(p)
+            and p.suffix in (".py", ".yaml", ".msg")]
+    shared = [ROOT / "tests" / "conftest.py", *sorted((ROOT / "tests" / "tools").glob("*.py")),
+              *sorted(p for p in (ROOT / "tests" / "fixtures").rglob("*") if p.is_file())]
+    return _digest([*code, *shared])
+
+
+@dataclasses.dataclass
+class CoverageMap:
+    """Which tests ran each line (``"path:line" -> test ids``), each test's time and
+    whether it passed on the unmutated code (with the JIT off)."""
+
+    lines: dict[str, list[str]]
+    seconds: dict[str, float]
+    passed: dict[str, bool]
+
+    def tests_for(self, mutant: Mutant) -> list[str]:
+        tests = [t for t in self.lines.get(f"{mutant.path}:{mutant.line}", [])
+                 if self.passed.get(t, False) and not t.startswith(SLOW_TESTS)]
+        return sorted(set(tests), key=lambda t: (self.seconds.get(t, 0.0), t))
+
+
+def _cover_file(scratch: Scratch, test_file: str, out: Path) -> dict[str, object]:
+    """One test file under coverage, a context per test: its lines, times and results."""
+    name = Path(test_file).stem
+    junit, data = scratch.root / f"{name}.junit.xml", scratch.root / f"{name}.coverage"
+    rc = scratch.root / f"{name}.coveragerc"
+    rc.write_text(f"[run]\ndata_file = {data}\nsource = {scratch.root / 'src'}\n")
+    cmd = [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider",
+           f"--basetemp={scratch.root / ('tmp_' + name)}", f"--cov={scratch.root / 'src'}",
+           f"--cov-config={rc}", "--cov-context=test", "--cov-report=", f"--junitxml={junit}",
+           test_file]
+    started = time.monotonic()
+    done = subprocess.run(cmd, cwd=scratch.root, env=scratch.env, capture_output=True,
+                          text=True, check=False)
+    import coverage
+
+    lines: dict[str, set[str]] = {}
+    prefix = str(scratch.root) + os.sep
+    if data.exists():
+        cdata = coverage.CoverageData(basename=str(data))
+        cdata.read()
+        for file in cdata.measured_files():
+            rel = file[len(prefix):] if file.startswith(prefix) else file
+            for line, contexts in (cdata.contexts_by_lineno(file) or {}).items():
+                for ctx in contexts:
+                    test = ctx.rsplit("|", 1)[0]
+                    if test:
+                        lines.setdefault(f"{rel}:{line}", set()).add(test)
+    seconds: dict[str, float] = {}
+    passed: dict[str, bool] = {}
+    if junit.exists():
+        for case in ElementTree.parse(junit).getroot().iter("testcase"):
+            file = case.get("classname", "").replace(".", "/") + ".py"
+            test = f"{file}::{case.get('name')}"
+            seconds[test] = float(case.get("time", "0"))
+            passed[test] = not any(child.tag in ("failure", "error", "skipped")
+                                   for child in case)
+    doc: dict[str, object] = {"lines": {k: sorted(v) for k, v in lines.items()},
+                              "seconds": seconds, "passed": passed}
+    failing = sorted(t for t, ok in passed.items() if not ok)
+    print(f"coverage: {test_file}: {len(passed)} tests in {time.monotonic() - started:.0f} s"
+          + (f", not passing with the JIT off: {', '.join(failing)}" if failing else "")
+          + ("" if junit.exists() else f" (pytest failed: {done.stdout[-500:]})"),
+          file=sys.stderr)
+    out.write_text(json.dumps(doc))
+    return doc
+
+
+def build_coverage(workers: int) -> CoverageMap:
+    """The coverage map, one test file at a time (but :data:`SLOW_TESTS`), ``workers`` at
+    once; each file's part is kept under ``results/mutation/coverage/`` and redone only when
+    that file, the code or the tests' shared files changed."""
+    folder = RESULTS / "coverage"
+    folder.mkdir(parents=True, exist_ok=True)
+    code = source_digest()
+    files = [str(p.relative_to(ROOT)) for p in sorted((ROOT / "tests").glob("test_*.py"))
+             if not str(p.relative_to(ROOT)).startswith(SLOW_TESTS)]
+    keys = {f: _digest([ROOT / f]) + code for f in files}
+    parts: dict[str, dict[str, object]] = {}
+    todo = []
+    for f in files:
+        cached = folder / f"{Path(f).stem}.json"
+        if cached.exists() and (folder / f"{Path(f).stem}.key").exists() and (
+                folder / f"{Path(f).stem}.key").read_text() == keys[f]:
+            parts[f] = json.loads(cached.read_text())
+        else:
+            todo.append(f)
+    if todo:
+        print(f"coverage: {len(todo)} of {len(files)} test files to run under coverage "
+              "(a context per test, the JIT off)", file=sys.stderr)
+        scratch = Scratch("coverage")
+        try:
+            def run(f: str) -> tuple[str, dict[str, object]]:
+                doc = _cover_file(scratch, f, folder / f"{Path(f).stem}.json")
+                (folder / f"{Path(f).stem}.key").write_text(keys[f])
+                return f, doc
+
+            with ThreadPoolExecutor(workers) as pool:
+                parts.update(pool.map(run, todo))
+        finally:
+            scratch.remove()
+    merged = CoverageMap({}, {}, {})
+    for doc in parts.values():
+        for line, tests in doc["lines"].items():  # type: ignore[attr-defined]
+            merged.lines.setdefault(line, []).extend(tests)
+        merged.seconds.update(doc["seconds"])  # type: ignore[arg-type]
+        merged.passed.update(doc["passed"])  # type: ignore[arg-type]
+    return merged
+
+
+# --- running mutants -------------------------------------------------------------------------
+
+STARTUP_S = 30.0
+
+
+@dataclasses.dataclass
+class Result:
+    mutant: Mutant
+    outcome: str  # killed, timeout, survived, uncovered, equivalent
+    tests: int
+    detail: str = ""
+
+
+def run_mutants(batch: Sequence[Mutant], cover: CoverageMap, workers: int,
+                log: Path | None = None) -> list[Result]:
+    """Every mutant of ``batch`` against the tests that run its line, ``workers`` scratch
+    copies at a time."""
+    scratches = [Scratch(f"w{i}") for i in range(workers)]
+    free = list(range(workers))
+    originals: dict[str, str] = {}
+    results: list[Result] = []
+    started = time.monotonic()
+    done = [0]
+
+    def one(mutant: Mutant) -> Result:
+        tests = cover.tests_for(mutant)
+        if not tests:
+            return Result(mutant, "uncovered", 0)
+        worker = free.pop()
+        scratch = scratches[worker]
+        try:
+            text = originals.setdefault(mutant.path, (ROOT / mutant.path).read_text("utf-8"))
+            scratch.write(mutant.path, text[:mutant.start] + mutant.replacement
+                          + text[mutant.end:])
+            bound = STARTUP_S + 3.0 * sum(cover.seconds.get(t, 1.0) for t in tests)
+            outcome, out = scratch.pytest(tests, bound)
+            scratch.write(mutant.path, text)
+        finally:
+            free.append(worker)
+        verdict = {"failed": "killed", "timeout": "timeout", "passed": "survived"}[outcome]
+        if verdict == "survived" and mutant.key in EQUIVALENT:
+            verdict = "equivalent"
+        return Result(mutant, verdict, len(tests), out.strip().splitlines()[-1] if out.strip()
+                      else "")
+
+    try:
+        with ThreadPoolExecutor(workers) as pool:
+            for result in pool.map(one, batch):
+                results.append(result)
+                done[0] += 1
+                if log is not None:
+                    with log.open("a") as stream:
+                        stream.write(json.dumps(_result_doc(result)) + "\n")
+                if result.outcome == "survived":
+                    print(f"  survived: {result.mutant.describe()}", file=sys.stderr)
+                if done[0] % 20 == 0 or done[0] == len(batch):
+                    elapsed = time.monotonic() - started
+                    print(f"mutation: {done[0]}/{len(batch)} mutants, {elapsed / 60:.1f} min",
+                          file=sys.stderr)
+    finally:
+        for scratch in scratches:
+            scratch.remove()
+    return results
+
+
+def _result_doc(result: Result) -> dict[str, object]:
+    m = result.mutant
+    return {"path": m.path, "line": m.line, "original": m.original,
+            "replacement": m.replacement, "source": m.source_line.strip(),
+            "outcome": result.outcome, "tests": result.tests, "detail": result.detail}
+
+
+def summarise(by_scope: dict[str, list[Result]]) -> str:
+    lines = [f"{'scope':10} {'mutants':>8} {'killed':>7} {'timeout':>8} {'survived':>9} "
+             f"{'equiv.':>7} {'uncov.':>7} {'kill rate':>10}"]
+    for scope, results in by_scope.items():
+        count = {k: sum(r.outcome == k for r in results)
+                 for k in ("killed", "timeout", "survived", "equivalent", "uncovered")}
+        judged = count["killed"] + count["timeout"] + count["survived"] + count["uncovered"]
+        rate = (count["killed"] + count["timeout"]) / judged if judged else 1.0
+        lines.append(f"{scope:10} {len(results):8} {count['killed']:7} {count['timeout']:8} "
+                     f"{count['survived']:9} {count['equivalent']:7} {count['uncovered']:7} "
+                     f"{rate:10.1%}")
+    for scope, results in by_scope.items():
+        left = [r for r in results if r.outcome in ("survived", "uncovered")]
+        if left:
+            lines.append(f"\n{scope}: survivors ({len(left)})")
+            lines.extend(f"  {r.outcome:9} {r.mutant.describe()}" for r in left)
+    return "\n".join(lines)
+
+
+# --- the command line ------------------------------------------------------------------------
+
+def cmd_list(args: argparse.Namespace) -> int:
+    for scope, found in scope_mutants(args.scope or list(SCOPES)).items():
+        print(f"{scope}: {len(found)} mutants")
+        if args.verbose:
+            for m in found:
+                print("  " + m.describe())
+    return 0
+
+
+def cmd_coverage(args: argparse.Namespace) -> int:
+    cover = build_coverage(args.workers)
+    print(f"coverage map: {len(cover.lines)} lines, {len(cover.seconds)} tests "
+          f"({sum(not p for p in cover.passed.values())} not passing with the JIT off)")
+    return 0
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    cover = build_coverage(args.workers)
+    by_scope: dict[str, list[Result]] = {}
+    log = RESULTS / "mutants.jsonl"
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    log.write_text("")
+    for scope, found in scope_mutants(args.scope or list(SCOPES)).items():
+        if args.path:
+            found = [m for m in found if any(fnmatch.fnmatch(m.path, p) for p in args.path)]
+        print(f"mutation: {scope}: {len(found)} mutants", file=sys.stderr)
+        by_scope[scope] = run_mutants(found, cover, args.workers, log)
+    report = summarise(by_scope)
+    print(report)
+    if args.json:
+        Path(args.json).write_text(json.dumps(
+            {scope: [_result_doc(r) for r in results] for scope, results in by_scope.items()},
+            indent=1))
+    return 0
+
+
+def cmd_faults(args: argparse.Namespace) -> int:
+    scratch = Scratch("faults")
+    failures = 0
+    try:
+        for fault in FAULTS:
+            if args.name and fault.name not in args.name:
+                continue
+            text = (ROOT / fault.path).read_text("utf-8")
+            if text.count(fault.old) != 1:
+                print(f"{fault.name}: the text to change is not once in {fault.path}")
+                failures += 1
+                continue
+            scratch.write(fault.path, text.replace(fault.old, fault.new))
+            outcome, out = scratch.pytest(list(fault.tests), 900.0, first=False)
+            scratch.write(fault.path, text)
+            failed = [line.split(" ", 1)[1].split(" - ")[0] for line in out.splitlines()
+                      if line.startswith("FAILED ")]
+            caught = outcome != "passed"
+            failures += not caught
+            print(f"{'caught' if caught else 'MISSED'}: {fault.name}: "
+                  f"{', '.join(failed) or outcome}")
+    finally:
+        scratch.remove()
+    return 1 if failures else 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="verb", required=True)
+    p = sub.add_parser("list", help="count (and with -v list) the mutants")
+    p.add_argument("--scope", action="append", choices=list(SCOPES))
+    p.add_argument("-v", "--verbose", action="store_true")
+    p.set_defaults(run=cmd_list)
+    p = sub.add_parser("coverage", help="which test runs which line (cached)")
+    p.add_argument("--workers", type=int, default=2)
+    p.set_defaults(run=cmd_coverage)
+    p = sub.add_parser("run", help="run the mutants")
+    p.add_argument("--scope", action="append", choices=list(SCOPES))
+    p.add_argument("--path", action="append", help="only files matching this glob")
+    p.add_argument("--workers", type=int, default=2)
+    p.add_argument("--json", help="every mutant's outcome, as JSON")
+    p.set_defaults(run=cmd_run)
+    p = sub.add_parser("faults", help="the named faults, one at a time")
+    p.add_argument("name", nargs="*")
+    p.set_defaults(run=cmd_faults)
+    args = parser.parse_args(argv)
+    return int(args.run(args))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,63 @@
+"""Which domain is in use: the RTPS port range of a domain, read off ``/proc/net/udp``
+(fixture tables with known answers, and a real socket bound on loopback)."""
+
+from __future__ import annotations
+
+import socket
+from pathlib import Path
+
+import pytest
+
+from xy_interfaces_py import domains
+from xy_interfaces_py.errors import InputError
+
+HEADER = ("  sl  local_address rem_address   st tx_queue rx_queue tr tm->when retrnsmt   uid "
+          " timeout inode ref pointer drops\n")
+
+
+def table(tmp_path: Path, ports: list[int], name: str = "udp") -> str:
+    rows = "".join(f"  {i}: 0100007F:{port:04X} 00000000:0000 07 00000000:00000000 00:00000000 "
+                   f"00000000     0        0 {1000 + i} 2 0000000000000000 0\n"
+                   for i, port in enumerate(ports))
+    path = tmp_path / name
+    path.write_text(HEADER + rows)
+    return str(path)
+
+
+def test_a_domain_holds_its_250_ports() -> None:
+    assert domains.ports_of(0) == range(7400, 7650)
+    assert domains.ports_of(3) == range(8150, 8400)
+
+
+@pytest.mark.parametrize("domain", [1, 42, 100])
+def test_a_domain_is_in_use_when_any_of_its_ports_is_bound(domain: int) -> None:
+    first, last = domains.ports_of(domain)[0], domains.ports_of(domain)[-1]
+    assert domains.in_use(domain, {first}) and domains.in_use(domain, {last})
+    assert domains.in_use(domain, {first - 5, first + 117, last + 9})
+    assert not domains.in_use(domain, {first - 1, last + 1})  # the neighbours' ports
+    assert not domains.in_use(domain, set())
+
+
+def test_the_bound_ports_are_read_from_the_kernel_tables(tmp_path: Path) -> None:
+    udp = table(tmp_path, [7400, 8399, 53], "udp")
+    udp6 = table(tmp_path, [9000], "udp6")
+    assert domains.bound_udp_ports((udp, udp6)) == {7400, 8399, 53, 9000}
+    assert domains.bound_udp_ports((str(tmp_path / "missing"),)) == set()
+    ports = domains.bound_udp_ports((udp,))
+    assert domains.in_use(0, ports) and domains.in_use(3, ports) and not domains.in_use(1, ports)
+
+
+def test_a_socket_bound_on_loopback_makes_its_domain_busy() -> None:
+    """A UDP socket on a port of a free domain (nothing is sent): the domain reads as in use
+    and a lease of it is refused in one line; once closed, it is free again."""
+    ports = domains.bound_udp_ports()
+    domain = next(d for d in range(100, 0, -1) if not domains.in_use(d, ports))
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        sock.bind(("127.0.0.1", domains.ports_of(domain)[-1]))
+        assert domains.in_use(domain)
+        with pytest.raises(InputError, match=f"ROS_DOMAIN_ID {domain} is in use"):
+            domains.lease(domain)
+    finally:
+        sock.close()
+    assert not domains.in_use(domain)

@@ -1,0 +1,152 @@
+"""The message-integrity gate of a node, in process, before and once it steps: a message of
+another run is never used (before the first step it ends the run as "the domain is in use",
+once stepping as a foreign writer), a message of this run that the protocol cannot use is
+rejected and counted (the run goes on up to ``graph.max_rejected``), a good one is taken.
+Each through the node's subscription as the graph delivers it (CDR bytes) and through its
+typed callback."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+
+from xy_interfaces_py import contract
+from xy_interfaces_py.contract import Reference
+
+from .conftest import free_domain
+
+RUN = "rintegrity"
+PERIOD = 100_000
+
+
+@pytest.fixture
+def context() -> Iterator[Any]:
+    import rclpy
+
+    ctx = rclpy.Context()
+    rclpy.init(args=[], context=ctx, domain_id=free_domain())
+    yield ctx
+    rclpy.try_shutdown(context=ctx)
+
+
+def axis_node(context: Any, max_rejected: int = 3) -> Any:
+    from rclpy.parameter import Parameter
+
+    from xy_contour_control.ros.axis_node import AxisNode
+
+    return AxisNode(axis="x", context=context, parameter_overrides=[
+        Parameter("graph.run_id", value=RUN), Parameter("graph.max_rejected",
+                                                        value=max_rejected)])
+
+
+def state(run: str, step: int, x: float = 0.0, y: float = 0.0) -> Any:
+    from xy_interfaces_py.ros import messages
+
+    return contract.write_state(messages.joint_state(contract.AXES, run), step, PERIOD, (x, y))
+
+
+def reference(run: str, step: int, count: int = 4) -> Any:
+    from xy_interfaces_py.ros import messages
+
+    return contract.write_reference(
+        messages.trajectory(contract.AXES, 0, run), step, PERIOD,
+        [Reference(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)] * count,
+        lambda i: messages.trajectory_point(i, PERIOD))
+
+
+def compensation(run: str, step: int) -> Any:
+    from xy_interfaces_py.ros import messages
+
+    return contract.write_compensation(messages.trajectory(("x", "y", "eps"), 1, run), step,
+                                       PERIOD, 0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0))
+
+
+def raw(node: Any, topic: str) -> Any:
+    """The callback of the node's subscription of ``topic`` (it takes CDR bytes)."""
+    from rclpy.serialization import serialize_message
+
+    (sub,) = [s for s in node.subscriptions if s.topic_name == topic]
+    return lambda msg: sub.callback(serialize_message(msg))
+
+
+def step_once(node: Any, deliver: Any) -> None:
+    """Give the axis node every input of step 0: it computes step 0 (it is now stepping)."""
+    deliver(contract.REFERENCE, reference(RUN, 0))
+    deliver(contract.COMPENSATION, compensation(RUN, 0))
+    deliver(contract.STATE, state(RUN, 0))
+    assert node.progress == 1 and node.started() and node.run_status is None
+
+
+def typed(node: Any) -> Any:
+    calls = {contract.STATE: node.on_state, contract.REFERENCE: node.on_ref,
+             contract.COMPENSATION: node.on_comp}
+    return lambda topic, msg: calls[topic](msg)
+
+
+def as_bytes(node: Any) -> Any:
+    return lambda topic, msg: raw(node, topic)(msg)
+
+
+@pytest.mark.parametrize("path", ["bytes", "typed"])
+@pytest.mark.parametrize("topic", [contract.STATE, contract.REFERENCE, contract.COMPENSATION])
+def test_another_runs_message_once_stepping_ends_the_run_unused(context: Any, path: str,
+                                                                topic: str) -> None:
+    node = axis_node(context)
+    try:
+        deliver = as_bytes(node) if path == "bytes" else typed(node)
+        step_once(node, deliver)
+        held = node.inputs.held()
+        message = {contract.STATE: state, contract.REFERENCE: reference,
+                   contract.COMPENSATION: compensation}[topic]("other-run", 1)
+        deliver(topic, message)
+        assert node.inputs.held() == held  # never put where a step would use it
+        assert node.run_status == contract.RUN_ABORTED
+        assert f"foreign writer on {topic}: a message of run 'other-run'" in str(
+            node.failure), node.failure
+        assert node.progress == 1 and node.rejected == {}
+    finally:
+        node.destroy_node()
+
+
+@pytest.mark.parametrize("path", ["bytes", "typed"])
+def test_another_runs_message_before_stepping_refuses_the_domain(context: Any,
+                                                                 path: str) -> None:
+    node = axis_node(context)
+    try:
+        deliver = as_bytes(node) if path == "bytes" else typed(node)
+        deliver(contract.STATE, state("other-run", 0))
+        assert node.inputs.held() == 0 and node.run_status == contract.RUN_ABORTED
+        assert "is in use by another run (a message of run 'other-run' on /xy/state" in str(
+            node.failure), node.failure
+    finally:
+        node.destroy_node()
+
+
+@pytest.mark.parametrize("path", ["bytes", "typed"])
+def test_unusable_messages_of_the_run_are_rejected_and_counted_up_to_the_limit(
+        context: Any, path: str) -> None:
+    """A step already used, a second state for a step, one too far ahead, one off the grid:
+    each rejected with its reason and counted; the third is still within
+    ``graph.max_rejected`` = 3, the fifth is past it and ends the run."""
+    node = axis_node(context)
+    try:
+        deliver = as_bytes(node) if path == "bytes" else typed(node)
+        step_once(node, deliver)
+        deliver(contract.STATE, state(RUN, 1, 1e-6))
+        held = node.inputs.held()
+        bad = [state(RUN, 0), state(RUN, 1, 2e-6), state(RUN, 2)]
+        for count, msg in enumerate(bad, 1):
+            deliver(contract.STATE, msg)
+            assert node.rejected == {contract.STATE: count} and node.run_status is None
+            assert node.inputs.held() == held
+        off_grid = state(RUN, 1)
+        off_grid.header.stamp.nanosec += 7
+        deliver(contract.STATE, off_grid)
+        assert node.rejected == {contract.STATE: 4} and node.run_status == contract.RUN_ABORTED
+        assert "4 message(s) rejected (limit 3)" in str(node.failure)
+        assert "not on the 100000 ns step grid" in str(node.failure), node.failure
+        assert node.progress == 1
+    finally:
+        node.destroy_node()
