@@ -223,8 +223,8 @@ def main() -> int:
         return 0
     import random
 
-    from xy_interfaces_py.domains import lease
-    from xy_interfaces_py.ros.environment import ros_environment
+    from xy_graph.core.domains import lease
+    from xy_graph.core.environment import ros_environment
 
     domain = lease(random.choice(range(1, 101)))
     os.environ.update(ros_environment(domain.domain))

@@ -17,9 +17,9 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from xy_graph.core.environment import ensure_ros_environment
 from xy_interfaces_py import cdr, contract
 from xy_interfaces_py.contract import Reference
-from xy_interfaces_py.ros.environment import ensure_ros_environment
 
 PERIOD_NS = 100_000
 

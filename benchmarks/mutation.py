@@ -43,6 +43,7 @@ import fnmatch
 import hashlib
 import io
 import json
+import math
 import os
 import shutil
 import signal
@@ -55,21 +56,27 @@ import xml.etree.ElementTree as ElementTree
 from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 SRC = Path("src")
-PACKAGES = ("xy_interfaces_py", "xy_plant_sim", "xy_contour_control")
+PACKAGES = ("xy_interfaces_py", "xy_graph", "xy_plant_sim", "xy_contour_control")
 RESULTS = ROOT / "results" / "mutation"
+#: The tree mutated and tested: the working tree, or the snapshot a run took of it at its start
+#: (so that the working tree may change while a run goes on).
+TREE = ROOT
 CC = "src/xy_contour_control/xy_contour_control/"
 PS = "src/xy_plant_sim/xy_plant_sim/"
 IF = "src/xy_interfaces_py/xy_interfaces_py/"
+GR = "src/xy_graph/xy_graph/"
 
 #: What a scope mutates: file globs, or ``(file, function names)`` for a part of a file.
 SCOPES: dict[str, list[str | tuple[str, tuple[str, ...]]]] = {
     "core": [CC + "core/*.py", PS + "core/*.py"],
-    "integrity": [IF + "stepping.py",
-                  (IF + "ros/runtime.py", ("take", "_other_run", "_decoded", "placed",
-                                           "placed_window", "foreign", "reject"))],
+    "integrity": [IF + "stepping.py", GR + "core/integrity.py", GR + "core/phases.py",
+                  GR + "core/watchdog.py",
+                  (GR + "ros/node.py", ("take", "_other_run", "_decoded", "placed",
+                                        "placed_window", "foreign", "reject", "taking"))],
     "scoring": [CC + "tools/scoring.py"],
     "recover": [CC + "tools/recover.py", CC + "tools/bag_reader.py"],
     "config": [IF + "config.py", IF + "parameters.py", IF + "checks.py"],
@@ -153,7 +160,7 @@ def _skipped_lines(text: str) -> set[int]:
 def mutants(path: str, functions: Sequence[str] | None = None) -> list[Mutant]:
     """Every mutant of the file ``path`` (relative to the repository), or of the functions
     named ``functions`` in it."""
-    text = (ROOT / path).read_text(encoding="utf-8")
+    text = (TREE / path).read_text(encoding="utf-8")
     tree = ast.parse(text)
     off = _Offsets(text)
     skip_lines = _skipped_lines(text)
@@ -285,8 +292,8 @@ def scope_files(scope: str) -> list[tuple[str, tuple[str, ...] | None]]:
     out: list[tuple[str, tuple[str, ...] | None]] = []
     for entry in SCOPES[scope]:
         pattern, functions = (entry, None) if isinstance(entry, str) else entry
-        for path in sorted(ROOT.glob(pattern)):
-            rel = str(path.relative_to(ROOT))
+        for path in sorted(TREE.glob(pattern)):
+            rel = str(path.relative_to(TREE))
             if not path.name.startswith("__"):
                 out.append((rel, functions))
     return out
@@ -347,14 +354,14 @@ FAULTS: list[Fault] = [
     Fault("real-time command age always 0", PS + "ros/plant_node.py",
           "contract.Applied((jx, jy), (fx, fy)", "contract.Applied((k, k), (fx, fy)",
           ("tests/test_realtime.py",)),
-    Fault("another run's message accepted once stepping", IF + "ros/runtime.py",
+    Fault("another run's message accepted once stepping", GR + "ros/node.py",
           "        if run != self.run_id:\n            self._other_run(topic, run)",
-          "        if run != self.run_id and not self.started():\n"
+          "        if run != self.run_id and not self.run.stepping:\n"
           "            self._other_run(topic, run)", ("tests/test_integrity.py",)),
-    Fault("the read-only flag dropped", IF + "ros/parameters.py",
+    Fault("the read-only flag dropped", GR + "ros/parameters.py",
           "read_only=spec.name not in RUNTIME_WRITABLE,", "read_only=False,",
           ("tests/test_parameters.py",)),
-    Fault("an in-use domain read as free (its last port)", IF + "domains.py",
+    Fault("an in-use domain read as free (its last port)", GR + "core/domains.py",
           "return any(p in bound for p in ports_of(domain))",
           "return any(p in bound for p in ports_of(domain)[:-1])",
           ("tests/test_domains.py",)),
@@ -373,9 +380,9 @@ class Scratch:
     def __init__(self, label: str) -> None:
         self.root = Path(tempfile.mkdtemp(prefix=f"xyc-mutation-{label}-"))
         ignore = shutil.ignore_patterns("__pycache__", "build", "*.egg-info", ".hypothesis")
-        shutil.copytree(ROOT / "src", self.root / "src", ignore=ignore)
-        shutil.copytree(ROOT / "tests", self.root / "tests", ignore=ignore)
-        shutil.copy(ROOT / "pyproject.toml", self.root / "pyproject.toml")
+        shutil.copytree(TREE / "src", self.root / "src", ignore=ignore)
+        shutil.copytree(TREE / "tests", self.root / "tests", ignore=ignore)
+        shutil.copy(TREE / "pyproject.toml", self.root / "pyproject.toml")
         self.env = dict(os.environ)
         self.env.update(
             PYTHONPATH=os.pathsep.join(str(self.root / SRC / p) for p in PACKAGES),
@@ -410,37 +417,35 @@ class Scratch:
 def _digest(paths: Iterable[Path]) -> str:
     digest = hashlib.sha256()
     for path in paths:
-        digest.update(str(path.relative_to(ROOT)).encode())
+        digest.update(str(path.relative_to(TREE)).encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
 
 
-def source_digest() -> str:
-    """The digest of the code the tests run (the packages) and of the tests' shared files."""
-    code = [p for p in sorted((ROOT / "src").rglob("*")) if p.is_file() and "build" not in
-            p.parts and "__pycache__" not in p.parts and ".egg-info" not in str(p)
-            and p.suffix in (".py", ".yaml", ".msg")]
-    shared = [ROOT / "tests" / "conftest.py", *sorted((ROOT / "tests" / "tools").glob("*.py")),
-              *sorted(p for p in (ROOT / "tests" / "fixtures").rglob("*") if p.is_file())]
-    return _digest([*code, *shared])
-
-
 @dataclasses.dataclass
 class CoverageMap:
-    """Which tests ran each line (``"path:line" -> test ids``), each test's time and
-    whether it passed on the unmutated code (with the JIT off)."""
+    """Which tests ran each line (``"path:line" -> test ids``), the lines run only when a
+    module was imported (by every test that uses it: module-level definitions), each test's
+    time and whether it passed on the unmutated code (with the JIT off)."""
 
     lines: dict[str, list[str]]
     seconds: dict[str, float]
     passed: dict[str, bool]
+    imported: set[str] = dataclasses.field(default_factory=set)
 
     def tests_for(self, mutant: Mutant) -> list[str]:
-        tests = [t for t in self.lines.get(f"{mutant.path}:{mutant.line}", [])
-                 if self.passed.get(t, False) and not t.startswith(SLOW_TESTS)]
+        key = f"{mutant.path}:{mutant.line}"
+        found = self.lines.get(key)
+        if found is None and key in self.imported:  # every test that runs the module
+            prefix = f"{mutant.path}:"
+            found = [t for k, tests in self.lines.items() if k.startswith(prefix)
+                     for t in tests]
+        tests = [t for t in found or [] if self.passed.get(t, False)
+                 and not t.startswith(SLOW_TESTS)]
         return sorted(set(tests), key=lambda t: (self.seconds.get(t, 0.0), t))
 
 
-def _cover_file(scratch: Scratch, test_file: str, out: Path) -> dict[str, object]:
+def _cover_file(scratch: Scratch, test_file: str, out: Path) -> dict[str, Any]:
     """One test file under coverage, a context per test: its lines, times and results."""
     name = Path(test_file).stem
     junit, data = scratch.root / f"{name}.junit.xml", scratch.root / f"{name}.coverage"
@@ -456,17 +461,23 @@ def _cover_file(scratch: Scratch, test_file: str, out: Path) -> dict[str, object
     import coverage
 
     lines: dict[str, set[str]] = {}
+    imported: set[str] = set()
+    sources: dict[str, str] = {}
     prefix = str(scratch.root) + os.sep
     if data.exists():
         cdata = coverage.CoverageData(basename=str(data))
         cdata.read()
         for file in cdata.measured_files():
             rel = file[len(prefix):] if file.startswith(prefix) else file
+            if os.path.isfile(file):
+                sources[rel] = _digest_file(Path(file))
             for line, contexts in (cdata.contexts_by_lineno(file) or {}).items():
                 for ctx in contexts:
                     test = ctx.rsplit("|", 1)[0]
                     if test:
                         lines.setdefault(f"{rel}:{line}", set()).add(test)
+                    else:
+                        imported.add(f"{rel}:{line}")
     seconds: dict[str, float] = {}
     passed: dict[str, bool] = {}
     if junit.exists():
@@ -476,8 +487,9 @@ def _cover_file(scratch: Scratch, test_file: str, out: Path) -> dict[str, object
             seconds[test] = float(case.get("time", "0"))
             passed[test] = not any(child.tag in ("failure", "error", "skipped")
                                    for child in case)
-    doc: dict[str, object] = {"lines": {k: sorted(v) for k, v in lines.items()},
-                              "seconds": seconds, "passed": passed}
+    doc: dict[str, Any] = {"lines": {k: sorted(v) for k, v in lines.items()},
+                              "imported": sorted(imported), "seconds": seconds,
+                              "passed": passed, "sources": sources}
     failing = sorted(t for t, ok in passed.items() if not ok)
     print(f"coverage: {test_file}: {len(passed)} tests in {time.monotonic() - started:.0f} s"
           + (f", not passing with the JIT off: {', '.join(failing)}" if failing else "")
@@ -487,31 +499,49 @@ def _cover_file(scratch: Scratch, test_file: str, out: Path) -> dict[str, object
     return doc
 
 
+def _digest_file(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()[:16]
+
+
+def _still_valid(doc: dict[str, Any]) -> bool:
+    """Whether a test file's coverage still holds: every source file it ran is unchanged."""
+    for rel, digest in doc.get("sources", {}).items():
+        path = TREE / rel
+        if not path.is_file() or _digest_file(path) != digest:
+            return False
+    return "sources" in doc
+
+
 def build_coverage(workers: int) -> CoverageMap:
     """The coverage map, one test file at a time (but :data:`SLOW_TESTS`), ``workers`` at
     once; each file's part is kept under ``results/mutation/coverage/`` and redone only when
-    that file, the code or the tests' shared files changed."""
+    that file, the tests' shared files or a source file it ran changed."""
     folder = RESULTS / "coverage"
     folder.mkdir(parents=True, exist_ok=True)
-    code = source_digest()
-    files = [str(p.relative_to(ROOT)) for p in sorted((ROOT / "tests").glob("test_*.py"))
-             if not str(p.relative_to(ROOT)).startswith(SLOW_TESTS)]
-    keys = {f: _digest([ROOT / f]) + code for f in files}
-    parts: dict[str, dict[str, object]] = {}
+    shared = _digest([TREE / "tests" / "conftest.py",
+                      *sorted((TREE / "tests" / "tools").glob("*.py")),
+                      *sorted(p for p in (TREE / "tests" / "fixtures").rglob("*")
+                              if p.is_file())])
+    files = [str(p.relative_to(TREE)) for p in sorted((TREE / "tests").glob("test_*.py"))
+             if not str(p.relative_to(TREE)).startswith(SLOW_TESTS)]
+    keys = {f: _digest([TREE / f]) + shared for f in files}
+    parts: dict[str, dict[str, Any]] = {}
     todo = []
     for f in files:
         cached = folder / f"{Path(f).stem}.json"
-        if cached.exists() and (folder / f"{Path(f).stem}.key").exists() and (
-                folder / f"{Path(f).stem}.key").read_text() == keys[f]:
-            parts[f] = json.loads(cached.read_text())
-        else:
-            todo.append(f)
+        key = folder / f"{Path(f).stem}.key"
+        if cached.exists() and key.exists() and key.read_text() == keys[f]:
+            doc = json.loads(cached.read_text())
+            if _still_valid(doc):
+                parts[f] = doc
+                continue
+        todo.append(f)
     if todo:
         print(f"coverage: {len(todo)} of {len(files)} test files to run under coverage "
               "(a context per test, the JIT off)", file=sys.stderr)
         scratch = Scratch("coverage")
         try:
-            def run(f: str) -> tuple[str, dict[str, object]]:
+            def run(f: str) -> tuple[str, dict[str, Any]]:
                 doc = _cover_file(scratch, f, folder / f"{Path(f).stem}.json")
                 (folder / f"{Path(f).stem}.key").write_text(keys[f])
                 return f, doc
@@ -522,10 +552,12 @@ def build_coverage(workers: int) -> CoverageMap:
             scratch.remove()
     merged = CoverageMap({}, {}, {})
     for doc in parts.values():
-        for line, tests in doc["lines"].items():  # type: ignore[attr-defined]
+        for line, tests in doc["lines"].items():
             merged.lines.setdefault(line, []).extend(tests)
-        merged.seconds.update(doc["seconds"])  # type: ignore[arg-type]
-        merged.passed.update(doc["passed"])  # type: ignore[arg-type]
+        merged.imported.update(doc.get("imported", []))
+        merged.seconds.update(doc["seconds"])
+        merged.passed.update(doc["passed"])
+    merged.imported -= set(merged.lines)
     return merged
 
 
@@ -543,9 +575,10 @@ class Result:
 
 
 def run_mutants(batch: Sequence[Mutant], cover: CoverageMap, workers: int,
-                log: Path | None = None) -> list[Result]:
-    """Every mutant of ``batch`` against the tests that run its line, ``workers`` scratch
-    copies at a time."""
+                log: Path | None = None, budget_s: float = math.inf) -> list[Result]:
+    """Every mutant of ``batch`` against the tests that run its line, the fastest first, up
+    to ``budget_s`` of their own time (a mutant that passes them but not all of its covering
+    tests is *unjudged*), ``workers`` scratch copies at a time."""
     scratches = [Scratch(f"w{i}") for i in range(workers)]
     free = list(range(workers))
     originals: dict[str, str] = {}
@@ -554,13 +587,19 @@ def run_mutants(batch: Sequence[Mutant], cover: CoverageMap, workers: int,
     done = [0]
 
     def one(mutant: Mutant) -> Result:
-        tests = cover.tests_for(mutant)
-        if not tests:
+        covering = cover.tests_for(mutant)
+        if not covering:
             return Result(mutant, "uncovered", 0)
+        tests, spent = [], 0.0
+        for test in covering:  # the fastest first, up to the budget
+            if tests and spent + cover.seconds.get(test, 1.0) > budget_s:
+                break
+            tests.append(test)
+            spent += cover.seconds.get(test, 1.0)
         worker = free.pop()
         scratch = scratches[worker]
         try:
-            text = originals.setdefault(mutant.path, (ROOT / mutant.path).read_text("utf-8"))
+            text = originals.setdefault(mutant.path, (TREE / mutant.path).read_text("utf-8"))
             scratch.write(mutant.path, text[:mutant.start] + mutant.replacement
                           + text[mutant.end:])
             bound = STARTUP_S + 3.0 * sum(cover.seconds.get(t, 1.0) for t in tests)
@@ -569,10 +608,13 @@ def run_mutants(batch: Sequence[Mutant], cover: CoverageMap, workers: int,
         finally:
             free.append(worker)
         verdict = {"failed": "killed", "timeout": "timeout", "passed": "survived"}[outcome]
-        if verdict == "survived" and mutant.key in EQUIVALENT:
+        if verdict == "survived" and len(tests) < len(covering):
+            verdict = "unjudged"  # passed the tests within the budget; the rest not run
+        if verdict in ("survived", "unjudged") and mutant.key in EQUIVALENT:
             verdict = "equivalent"
-        return Result(mutant, verdict, len(tests), out.strip().splitlines()[-1] if out.strip()
-                      else "")
+        last = out.strip().splitlines()[-1] if out.strip() else ""
+        return Result(mutant, verdict, len(tests), f"{last} ({len(tests)} of "
+                      f"{len(covering)} covering tests)")
 
     try:
         with ThreadPoolExecutor(workers) as pool:
@@ -582,8 +624,8 @@ def run_mutants(batch: Sequence[Mutant], cover: CoverageMap, workers: int,
                 if log is not None:
                     with log.open("a") as stream:
                         stream.write(json.dumps(_result_doc(result)) + "\n")
-                if result.outcome == "survived":
-                    print(f"  survived: {result.mutant.describe()}", file=sys.stderr)
+                if result.outcome in ("survived", "unjudged"):
+                    print(f"  {result.outcome}: {result.mutant.describe()}", file=sys.stderr)
                 if done[0] % 20 == 0 or done[0] == len(batch):
                     elapsed = time.monotonic() - started
                     print(f"mutation: {done[0]}/{len(batch)} mutants, {elapsed / 60:.1f} min",
@@ -602,18 +644,19 @@ def _result_doc(result: Result) -> dict[str, object]:
 
 
 def summarise(by_scope: dict[str, list[Result]]) -> str:
-    lines = [f"{'scope':10} {'mutants':>8} {'killed':>7} {'timeout':>8} {'survived':>9} "
-             f"{'equiv.':>7} {'uncov.':>7} {'kill rate':>10}"]
+    kinds = ("killed", "timeout", "survived", "unjudged", "uncovered", "equivalent")
+    lines = [f"{'scope':10} {'mutants':>8} " + " ".join(f"{k:>10}" for k in kinds)
+             + f" {'kill rate':>10}"]
     for scope, results in by_scope.items():
-        count = {k: sum(r.outcome == k for r in results)
-                 for k in ("killed", "timeout", "survived", "equivalent", "uncovered")}
-        judged = count["killed"] + count["timeout"] + count["survived"] + count["uncovered"]
+        count = {k: sum(r.outcome == k for r in results) for k in kinds}
+        judged = len(results) - count["equivalent"]
         rate = (count["killed"] + count["timeout"]) / judged if judged else 1.0
-        lines.append(f"{scope:10} {len(results):8} {count['killed']:7} {count['timeout']:8} "
-                     f"{count['survived']:9} {count['equivalent']:7} {count['uncovered']:7} "
-                     f"{rate:10.1%}")
+        lines.append(f"{scope:10} {len(results):8} " + " ".join(f"{count[k]:10}" for k in kinds)
+                     + f" {rate:10.1%}")
+    lines.append("kill rate: (killed + timeout) / (mutants - equivalent); a survivor passed "
+                 "every test that runs its line, an unjudged one the fastest within the budget")
     for scope, results in by_scope.items():
-        left = [r for r in results if r.outcome in ("survived", "uncovered")]
+        left = [r for r in results if r.outcome in ("survived", "unjudged", "uncovered")]
         if left:
             lines.append(f"\n{scope}: survivors ({len(left)})")
             lines.extend(f"  {r.outcome:9} {r.mutant.describe()}" for r in left)
@@ -631,24 +674,54 @@ def cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
+def snapshot() -> Scratch:
+    """Take a copy of the working tree and mutate and test that copy from now on."""
+    global TREE
+    copy = Scratch("snapshot")
+    TREE = copy.root
+    return copy
+
+
 def cmd_coverage(args: argparse.Namespace) -> int:
-    cover = build_coverage(args.workers)
+    frozen = snapshot()
+    try:
+        cover = build_coverage(args.workers)
+    finally:
+        frozen.remove()
     print(f"coverage map: {len(cover.lines)} lines, {len(cover.seconds)} tests "
           f"({sum(not p for p in cover.passed.values())} not passing with the JIT off)")
     return 0
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    cover = build_coverage(args.workers)
+    frozen = snapshot()
+    try:
+        return _run(args, build_coverage(args.workers))
+    finally:
+        frozen.remove()
+
+
+def _run(args: argparse.Namespace, cover: CoverageMap) -> int:
     by_scope: dict[str, list[Result]] = {}
     log = RESULTS / "mutants.jsonl"
     RESULTS.mkdir(parents=True, exist_ok=True)
     log.write_text("")
+    again: set[tuple[str, str, str, str]] | None = None
+    if args.rerun:
+        text = Path(args.rerun).read_text()
+        docs = ([json.loads(line) for line in text.splitlines() if line.strip()]
+                if args.rerun.endswith(".jsonl") else
+                [r for results in json.loads(text).values() for r in results])
+        again = {(r["path"], r["source"], r["original"], r["replacement"]) for r in docs
+                 if r["outcome"] in ("survived", "unjudged", "uncovered")}
     for scope, found in scope_mutants(args.scope or list(SCOPES)).items():
         if args.path:
             found = [m for m in found if any(fnmatch.fnmatch(m.path, p) for p in args.path)]
+        if again is not None:
+            found = [m for m in found if (m.path, m.source_line.strip(), m.original,
+                                          m.replacement) in again]
         print(f"mutation: {scope}: {len(found)} mutants", file=sys.stderr)
-        by_scope[scope] = run_mutants(found, cover, args.workers, log)
+        by_scope[scope] = run_mutants(found, cover, args.workers, log, args.budget)
     report = summarise(by_scope)
     print(report)
     if args.json:
@@ -665,7 +738,7 @@ def cmd_faults(args: argparse.Namespace) -> int:
         for fault in FAULTS:
             if args.name and fault.name not in args.name:
                 continue
-            text = (ROOT / fault.path).read_text("utf-8")
+            text = (TREE / fault.path).read_text("utf-8")
             if text.count(fault.old) != 1:
                 print(f"{fault.name}: the text to change is not once in {fault.path}")
                 failures += 1
@@ -699,6 +772,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--path", action="append", help="only files matching this glob")
     p.add_argument("--workers", type=int, default=2)
     p.add_argument("--json", help="every mutant's outcome, as JSON")
+    p.add_argument("--rerun", metavar="JSON", help="only the survivors (and unjudged and "
+                   "uncovered) of an earlier run's --json file or mutants.jsonl log")
+    p.add_argument("--budget", type=float, default=math.inf, metavar="S",
+                   help="the covering tests' own time a mutant gets at most (the fastest "
+                   "first; default: all of them)")
     p.set_defaults(run=cmd_run)
     p = sub.add_parser("faults", help="the named faults, one at a time")
     p.add_argument("name", nargs="*")

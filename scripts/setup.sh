@@ -1,13 +1,18 @@
 #!/usr/bin/env bash
-# Create (or refresh) the project's virtual environment in .venv and install the three packages.
+# Create (or refresh) the project's virtual environment in .venv and install the four packages.
 #   scripts/setup.sh          run-time dependencies
 #   scripts/setup.sh --dev    plus the test and lint tools
+# The packages are installed editable: the code under src/ is what runs (an edit needs no
+# reinstall), the tests included. What an editable install leaves out, ros2 run's layout, is
+# made here: the ament index markers and package.xml under share/, and each executable under
+# lib/<package>/.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 venv="${XYC_VENV:-$root/.venv}"
 python="${PYTHON:-python3}"
 requirements="$root/requirements.txt"
 [ "${1:-}" = "--dev" ] && requirements="$root/requirements-dev.txt"
+packages=(xy_interfaces_py xy_graph xy_plant_sim xy_contour_control)
 
 if [ ! -x "$venv/bin/python" ]; then
   echo "setup: creating $venv" >&2
@@ -16,9 +21,23 @@ fi
 export PIP_DISABLE_PIP_VERSION_CHECK=1
 echo "setup: installing $(basename "$requirements")" >&2
 "$venv/bin/python" -m pip install --quiet -r "$requirements" -c "$root/constraints.txt"
-echo "setup: installing xy_interfaces_py, xy_plant_sim, xy_contour_control" >&2
-"$venv/bin/python" -m pip install --quiet --no-deps --no-build-isolation --force-reinstall \
-  "$root/src/xy_interfaces_py" "$root/src/xy_plant_sim" "$root/src/xy_contour_control"
+echo "setup: installing ${packages[*]} (editable)" >&2
+args=()
+for package in "${packages[@]}"; do args+=(-e "$root/src/$package"); done
+"$venv/bin/python" -m pip install --quiet --no-deps --no-build-isolation "${args[@]}"
+# what a copied (non-editable) install of ours left behind in site-packages when pip replaced
+# it (numba's caches, which pip does not know of) would shadow the editable packages
+site="$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')"
+for package in "${packages[@]}"; do
+  if [ -d "$site/$package" ] && [ ! -f "$site/$package/__init__.py" ]; then
+    rm -rf "${site:?}/$package"
+  fi
+done
+for package in "${packages[@]}"; do
+  mkdir -p "$venv/share/ament_index/resource_index/packages" "$venv/share/$package"
+  touch "$venv/share/ament_index/resource_index/packages/$package"
+  cp "$root/src/$package/package.xml" "$venv/share/$package/package.xml"
+done
 # ros2 run looks for executables in <prefix>/lib/<package>/ (ament_python puts them there);
 # pip puts console scripts in bin/: link them where ros2 run and the ament index expect them.
 link() { mkdir -p "$venv/lib/$1"; ln -sf "../../bin/$2" "$venv/lib/$1/$2"; }

@@ -8,7 +8,7 @@ cd "$root"
 echo "== ruff" >&2
 "$venv/bin/ruff" check src tests benchmarks
 echo "== mypy" >&2
-"$venv/bin/mypy" src/xy_interfaces_py/xy_interfaces_py src/xy_plant_sim/xy_plant_sim \
+"$venv/bin/mypy" src/xy_interfaces_py/xy_interfaces_py src/xy_graph/xy_graph src/xy_plant_sim/xy_plant_sim \
   src/xy_contour_control/xy_contour_control
 echo "== pytest" >&2
 "$venv/bin/python" -m pytest "$@"

@@ -12,8 +12,8 @@ import pytest
 from hypothesis import HealthCheck, settings
 
 from xy_contour_control.core.experiment import load_experiment
+from xy_graph.core.environment import ensure_ros_environment
 from xy_interfaces_py.config import ExperimentConfig
-from xy_interfaces_py.ros.environment import ensure_ros_environment
 
 settings.register_profile("xyc", deadline=None, derandomize=True,
                           suppress_health_check=[HealthCheck.too_slow])
@@ -49,7 +49,7 @@ def free_domain() -> int:
     other test session running at the same time was given: each is locked (``flock``, in a
     folder of the tests' own: the launchers a test starts lease the same domain) until this
     session ends."""
-    from xy_interfaces_py.domains import in_use
+    from xy_graph.core.domains import in_use
 
     _TEST_LOCKS.mkdir(parents=True, exist_ok=True)
     for _ in range(1000):

@@ -14,10 +14,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from xy_contour_control.core.simulator import simulate
-from xy_contour_control.ros.graph import run_single_process
 from xy_contour_control.tools.bag_reader import mcap_file, read_bag
 from xy_contour_control.tools.cli import main
 from xy_contour_control.tools.scoring import INCOMPLETE_EXIT, score_bag
+from xy_graph.ros.launcher import run_single_process
 from xy_interfaces_py import contract
 
 from .conftest import short_config

@@ -108,12 +108,55 @@ def test_resources_are_refused_in_one_line(argv: list[str], words: str, capsys) 
     assert len(errors) == 1 and words in errors[0] and "Traceback" not in err
 
 
-def test_a_bag_under_a_file_is_refused_in_one_line(tmp_path, capsys) -> None:  # type: ignore[no-untyped-def]
+def bad_bag(kind: str, tmp_path: Path) -> tuple[Path, str]:
+    """A bag path that cannot take a bag, and the words of its refusal."""
     afile = tmp_path / "afile"
     afile.write_text("x")
-    assert main(["graph", "--duration", "0.3", "--bag", str(afile / "sub")]) == 3
-    err = capsys.readouterr().err
-    assert "cannot create the bag's folder" in err and "Traceback" not in err
+    if kind == "dangling-symlink":
+        (tmp_path / "link").symlink_to(tmp_path / "nowhere")
+        return tmp_path / "link", "a symlink to"
+    if kind == "existing":
+        (tmp_path / "there").mkdir()
+        return tmp_path / "there", "exists already"
+    if kind == "under-a-file":
+        return afile / "sub", "is not a directory"
+    if kind == "deep-under-a-file":
+        return afile / "a" / "b", "cannot create bag"
+    return Path("/proc/xyc_bag"), "cannot create bag /proc/xyc_bag"  # refused even to root
+
+
+BAD_BAGS = ["dangling-symlink", "existing", "under-a-file", "deep-under-a-file",
+            "unwritable"]
+
+
+@pytest.mark.parametrize("kind", BAD_BAGS)
+def test_a_bag_path_that_cannot_take_a_bag_is_one_line_exit_5(tmp_path, capsys,  # type: ignore[no-untyped-def]
+                                                               kind: str) -> None:
+    bag, words = bad_bag(kind, tmp_path)
+    assert main(["graph", "--duration", "0.3", "--bag", str(bag)]) == 5
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and words in err[0] and err[0].startswith("xyc: error:"), err
+
+
+@pytest.mark.parametrize("kind", BAD_BAGS)
+def test_a_recorder_started_alone_refuses_a_bad_bag_path_in_one_line(tmp_path: Path,
+                                                                     domain_id: int,
+                                                                     kind: str) -> None:
+    """The recorder on its own (``ros2 run xy_contour_control recorder -p bag.path:=...``):
+    its configure fails, one line, exit 5, nothing else printed."""
+    import os
+    import subprocess
+    import sys
+
+    bag, words = bad_bag(kind, tmp_path)
+    done = subprocess.run(
+        [sys.executable, "-m", "xy_contour_control.ros.recorder_node", "--ros-args", "-p",
+         f"bag.path:={bag}"], capture_output=True, text=True, timeout=120,
+        env={**os.environ, "ROS_DOMAIN_ID": str(domain_id),
+             "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
+    assert done.returncode == 5, done.stderr
+    err = done.stderr.strip().splitlines()
+    assert len(err) == 1 and words in err[0] and err[0].startswith("recorder: error:"), err
 
 
 def test_a_tripped_graph_says_where_its_metrics_are(tmp_path: Path, capfd,  # type: ignore

@@ -188,9 +188,9 @@ def test_any_value_for_any_parameter_is_taken_or_refused_in_one_error(index: int
     """Every parameter (the experiment's and the nodes' graph.*), random values of every
     YAML type: through the spec, `--set` (load_config) and a node's command line alike, the
     value is taken with the spec's type or refused as one ConfigError, nothing else."""
+    from xy_graph.ros.node import check_ros_arguments
     from xy_interfaces_py.config import load_config
     from xy_interfaces_py.errors import ConfigError, XycError
-    from xy_interfaces_py.ros.runtime import check_ros_arguments
 
     specs = _specs()
     spec = specs[index % len(specs)]
@@ -229,6 +229,7 @@ def test_node_parameters_travel_in_the_params_file(tmp_path) -> None:  # type: i
                domain_id=free_domain())
     try:
         plant = PlantNode(context=context)
+        plant.trigger_configure()
         assert plant.graph.timeout_s == 20.0 and plant.graph.startup_timeout_s == 5.0
         plant.destroy_node()
     finally:

@@ -2,12 +2,13 @@
 
 Layers, bottom up (the folders say which a module is in):
 
-0. core: ``xy_interfaces_py`` (all but ``ros/``), ``xy_plant_sim/core``,
+0. core: ``xy_interfaces_py`` (all but ``ros/``), ``xy_graph/core``, ``xy_plant_sim/core``,
    ``xy_contour_control/core``; no rclpy, no ROS message package;
-1. ros: the ``ros/`` folders of the three packages;
+1. ros: the ``ros/`` folders of the four packages;
 2. tools: ``xy_contour_control/tools``.
 
-Among the packages, ``xy_interfaces_py`` < ``xy_plant_sim`` < ``xy_contour_control``. Every
+Among the packages, ``xy_interfaces_py`` < ``xy_graph`` < ``xy_plant_sim`` <
+``xy_contour_control``: the runtime imports only the contract, the node packages the runtime. Every
 module below ``src/`` is walked, so a new module is covered without editing a list; imports
 inside functions count as much as those at the top.
 """
@@ -22,7 +23,7 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src"
-PACKAGES = ("xy_interfaces_py", "xy_plant_sim", "xy_contour_control")
+PACKAGES = ("xy_interfaces_py", "xy_graph", "xy_plant_sim", "xy_contour_control")
 LAYERS = ("core", "ros", "tools")
 #: Top-level modules that are the ROS middleware or its messages.
 ROS_MODULES = {"rclpy", "rosgraph_msgs", "sensor_msgs", "std_msgs", "trajectory_msgs",
@@ -31,7 +32,7 @@ ROS_MODULES = {"rclpy", "rosgraph_msgs", "sensor_msgs", "std_msgs", "trajectory_
 
 
 def modules() -> dict[str, Path]:
-    """Every module of the three packages by dotted name."""
+    """Every module of the four packages by dotted name."""
     out = {}
     for package in PACKAGES:
         root = SRC / package
@@ -80,8 +81,8 @@ def test_the_walk_finds_the_layers() -> None:
     """The walk sees every layer (so that the tests below can fail)."""
     assert {place(m)[0] for m in ALL} == {0, 1, 2}
     assert "xy_contour_control.core.ladrc" in CORE and "xy_interfaces_py.config" in CORE
-    assert "xy_plant_sim.ros.plant_node" not in CORE
-    runtime = "xy_interfaces_py.ros.runtime"
+    assert "xy_plant_sim.ros.plant_node" not in CORE and "xy_graph.core.domains" in CORE
+    runtime = "xy_graph.ros.node"
     assert "rclpy" in {i.split(".")[0] for i in imports(runtime, ALL[runtime])}
 
 

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from xy_interfaces_py import domains
+from xy_graph.core import domains
 from xy_interfaces_py.errors import InputError
 
 HEADER = ("  sl  local_address rem_address   st tx_queue rx_queue tr tm->when retrnsmt   uid "

@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import os
 import subprocess
 import sys
 
@@ -234,3 +235,28 @@ def test_xyc_sim_engines_print_the_same_metrics(tmp_path) -> None:  # type: igno
                         "--json", str(path)], check=True, capture_output=True, timeout=120)
         out[name] = json.loads(path.read_text())
     assert out["fast"] == out["reference"]
+
+
+def test_an_edit_of_a_called_kernel_reaches_the_compiled_caller(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    """numba caches a function by its own file only; the kernels' cache is keyed by the
+    files of every kernel a kernel calls: edit the callee's file alone and the caller,
+    loaded from the cache in a new process, computes with the new callee."""
+    pkg = tmp_path / "kpkg"
+    pkg.mkdir()
+    (pkg / "__init__.py").write_text("")
+    (pkg / "caller.py").write_text(
+        "from xy_interfaces_py.kernels import kernel\nfrom .callee import f\n\n\n"
+        "@kernel\ndef g(x: float) -> float:\n    return 2.0 * f(x)\n")
+    run = [sys.executable, "-c", "from kpkg.caller import g\n"
+           "from xy_interfaces_py.kernels import compiled\nprint(compiled(g)(1.0))"]
+    env = {**os.environ, "PYTHONPATH": f"{tmp_path}:{os.environ.get('PYTHONPATH', '')}"}
+    env.pop("NUMBA_DISABLE_JIT", None)
+    env.pop("NUMBA_CACHE_DIR", None)
+    for add, expected in (("1.0", "4.0"), ("1.0", "4.0"), ("5.0", "12.0")):
+        (pkg / "callee.py").write_text(
+            "from xy_interfaces_py.kernels import kernel\n\n\n"
+            f"@kernel\ndef f(x: float) -> float:\n    return x + {add}\n")
+        done = subprocess.run(run, capture_output=True, text=True, env=env, timeout=300)
+        assert done.stdout.strip() == expected, done.stderr
+    folders = sorted(p.name for p in (pkg / "__pycache__").glob("xyc-*"))
+    assert len(folders) == 2 and all(len(f.rsplit("-", 1)[1]) == 16 for f in folders)

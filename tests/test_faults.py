@@ -208,20 +208,16 @@ def test_a_node_alone_ends_at_its_startup_deadline_naming_who_is_missing(
     print(f"a lone plant ended {took:.1f} s after its start (deadline 2 s)")
 
 
-def test_a_recorder_that_cannot_write_ends_the_scripted_run_at_once() -> None:
+def test_a_bag_nobody_may_create_is_refused_before_the_run() -> None:
     """run_experiment.sh with the bag where nobody may create one (``/proc``, refused even to
-    root): the recorder exits 5 at start; the script stops the other nodes and exits 5
-    itself, long before any deadline."""
-    started = time.monotonic()
+    root): one line and exit 5 before any node starts."""
     done = subprocess.run([str(ROOT / "scripts" / "run_experiment.sh"), "--bag",
                            "/proc/xyc_bag", "--duration", "1"],
                           env={**os.environ, "AMENT_PREFIX_PATH": sys.prefix},
                           capture_output=True, text=True, timeout=DEADLINE_S)
-    took = time.monotonic() - started
     assert done.returncode == 5, done.stderr
-    assert "no bag was written (exit 5)" in done.stderr and "Traceback" not in done.stderr
-    print(f"the script ended {took:.1f} s after its start")
-    assert took < 60
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and "cannot create bag /proc/xyc_bag" in lines[0], done.stderr
 
 
 def test_a_killed_node_before_stepping_ends_the_scripted_run(tmp_path: Path) -> None:

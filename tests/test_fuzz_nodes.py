@@ -12,6 +12,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from xy_graph.core.phases import Phase
 from xy_interfaces_py import contract
 
 from .conftest import free_domain
@@ -48,6 +49,9 @@ def nodes(tmp_path_factory: pytest.TempPathFactory) -> Iterator[dict[str, Any]]:
             "plant": PlantNode(**common), "trajectory": TrajectoryNode(**common),
             "recorder": RecorderNode(bag_path=str(tmp_path_factory.mktemp("fuzz") / "bag"),
                                      progress=False, **common)}
+    for node in made.values():
+        node.trigger_configure()
+        node.run.go(Phase.READY)  # (as after its handshake)
     yield made
     for node in made.values():
         node.destroy_node()
@@ -128,7 +132,7 @@ def test_clocks_into_the_trajectory(nodes: dict[str, Any], stamp: tuple[int, int
     msg = Clock()
     msg.clock.sec, msg.clock.nanosec = stamp
     node = nodes["trajectory"]
-    node._ready_sent = True  # as after its handshake
+    node._announced = True  # as after its handshake
     node.on_clock(serialize_message(msg))
     node.on_clock(junk)
 
@@ -205,6 +209,7 @@ def test_a_cut_message_of_the_run_is_rejected_with_its_reason() -> None:
     rclpy.init(args=[], context=context, domain_id=free_domain())
     node = AxisNode(axis="y", context=context, parameter_overrides=[
         Parameter("graph.run_id", value=RUN), Parameter("graph.max_rejected", value=3)])
+    node.trigger_configure()
     try:
         take = subscription_callback(node, contract.STATE)
         data = serialize_message(joint_state(RUN, (0, 0), [0.0, 0.0], []))

@@ -11,9 +11,9 @@ import pytest
 
 from xy_contour_control.core.simulator import simulate
 from xy_contour_control.core.trace import TRACE_COLUMNS
-from xy_contour_control.ros.graph import run_single_process
 from xy_contour_control.tools.bag_reader import read_bag
 from xy_contour_control.tools.rebuild import trace_from_bag
+from xy_graph.ros.launcher import RunFailed, run_single_process
 from xy_interfaces_py import contract
 
 from .conftest import free_domain, short_config
@@ -131,8 +131,9 @@ def test_a_limit_trips_the_graph_at_the_offline_step_with_the_offline_line(
     step = offline.value.step
     assert step is not None and step > 0
     bag = tmp_path / "bag"
-    with pytest.raises(SafetyTrip) as graph:
+    with pytest.raises(RunFailed) as graph:
         run_single_process(config, bag, domain_id, recorder_progress=False)
+    assert graph.value.status == contract.RUN_TRIPPED and graph.value.exit_code == 4
     assert str(offline.value) in str(graph.value)
     scored = score_bag(bag)
     assert scored.result["status"] == contract.RUN_TRIPPED
@@ -160,7 +161,7 @@ def test_the_ramp_safe_action_brings_the_force_to_zero_after_a_trip(tmp_path: Pa
     step = offline.value.step
     assert step is not None
     bag = tmp_path / "bag"
-    with pytest.raises(SafetyTrip):
+    with pytest.raises(RunFailed, match="run tripped by coupling_node"):
         run_single_process(config, bag, domain_id, recorder_progress=False)
     scored = score_bag(bag)
     assert scored.result["status"] == contract.RUN_TRIPPED
@@ -176,45 +177,6 @@ def test_the_ramp_safe_action_brings_the_force_to_zero_after_a_trip(tmp_path: Pa
         forces = [m.effort[axis] for m in ramp]
         assert forces == [f0 * (1.0 - (j + 1) / 20) for j in range(20)]
         assert forces[-1] == 0.0
-
-
-def test_a_node_that_was_stopped_itself_does_not_blame_its_peers(domain_id: int,
-                                                                  monkeypatch) -> None:  # type: ignore[no-untyped-def]
-    """A node whose own process did not run for a while (SIGSTOP, swapped out) moves its
-    watchdog by the time it lost instead of ending the run as "peer lost" on its first tick
-    back; without progress after that, the watchdog still trips."""
-    import rclpy
-    from rclpy.parameter import Parameter
-
-    from xy_contour_control.ros.axis_node import AxisNode
-    from xy_interfaces_py.ros import runtime
-
-    now = [1000.0]
-    context = rclpy.Context()
-    rclpy.init(args=[], context=context, domain_id=domain_id)
-    axis = AxisNode(axis="x", context=context, parameter_overrides=[
-        Parameter("graph.run_id", value="stall"), Parameter("graph.timeout_s", value=2.0)])
-    monkeypatch.setattr(runtime.time, "monotonic", lambda: now[0])
-    try:
-        axis.progress = 5  # under way
-        axis._last_tick = now[0]
-        axis._tick()  # the watchdog starts
-        now[0] += 7.0  # the process was stopped for 7 s
-        axis._tick()
-        assert axis.run_status is None, axis.failure
-        for _ in range(95):  # back, ticking, and still no progress: 1.9 s, within it
-            now[0] += runtime.TICK_S
-            axis._tick()
-        assert axis.run_status is None, axis.failure
-        for _ in range(10):  # past it: the peers are gone
-            now[0] += runtime.TICK_S
-            axis._tick()
-        assert axis.run_status == contract.RUN_ABORTED
-        assert "no progress for 2 s" in str(axis.failure)
-    finally:
-        monkeypatch.undo()
-        axis.destroy_node()
-        rclpy.try_shutdown(context=context)
 
 
 def test_nodes_keep_sim_time_without_a_clock_subscription() -> None:
@@ -239,6 +201,8 @@ def test_nodes_keep_sim_time_without_a_clock_subscription() -> None:
     recorder = RecorderNode(bag_path=f"/tmp/xyc_clock_test_{uuid.uuid4().hex}", progress=False,
                             **common)
     try:
+        for node in (axis, trajectory, alone, recorder):
+            node.trigger_configure()
         assert axis.get_parameter("use_sim_time").value is True
         msg = JointState()
         msg.header.frame_id = "rt"

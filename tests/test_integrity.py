@@ -12,6 +12,7 @@ from typing import Any
 
 import pytest
 
+from xy_graph.core.phases import Phase
 from xy_interfaces_py import contract
 from xy_interfaces_py.contract import Reference
 
@@ -36,9 +37,11 @@ def axis_node(context: Any, max_rejected: int = 3) -> Any:
 
     from xy_contour_control.ros.axis_node import AxisNode
 
-    return AxisNode(axis="x", context=context, parameter_overrides=[
+    node = AxisNode(axis="x", context=context, parameter_overrides=[
         Parameter("graph.run_id", value=RUN), Parameter("graph.max_rejected",
                                                         value=max_rejected)])
+    node.trigger_configure()
+    return node
 
 
 def state(run: str, step: int, x: float = 0.0, y: float = 0.0) -> Any:
@@ -72,11 +75,13 @@ def raw(node: Any, topic: str) -> Any:
 
 
 def step_once(node: Any, deliver: Any) -> None:
-    """Give the axis node every input of step 0: it computes step 0 (it is now stepping)."""
+    """Give the axis node every input of step 0 once it announced itself: it computes step 0
+    (it is now stepping)."""
+    node.run.go(Phase.READY)  # (as after its handshake)
     deliver(contract.REFERENCE, reference(RUN, 0))
     deliver(contract.COMPENSATION, compensation(RUN, 0))
     deliver(contract.STATE, state(RUN, 0))
-    assert node.progress == 1 and node.started() and node.run_status is None
+    assert node.progress == 1 and node.run.stepping and node.run_status is None
 
 
 def typed(node: Any) -> Any:

@@ -91,8 +91,8 @@ def test_every_parameter_but_the_run_time_gains_is_read_only_on_a_node() -> None
     from rclpy.parameter import Parameter
 
     from xy_contour_control.ros.axis_node import AxisNode
+    from xy_graph.ros.parameters import descriptor
     from xy_interfaces_py.config import RUNTIME_WRITABLE
-    from xy_interfaces_py.ros.parameters import descriptor
 
     for spec in PARAMETERS:
         assert descriptor(spec).read_only == (spec.name not in RUNTIME_WRITABLE), spec.name
@@ -100,6 +100,7 @@ def test_every_parameter_but_the_run_time_gains_is_read_only_on_a_node() -> None
     context = rclpy.Context()
     rclpy.init(args=[], context=context, domain_id=free_domain())
     node = AxisNode(axis="x", context=context)
+    node.trigger_configure()
     try:
         names = [spec.name for spec in PARAMETERS]
         for name, desc in zip(names, node.describe_parameters(names), strict=True):

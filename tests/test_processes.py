@@ -16,10 +16,10 @@ import pytest
 
 from xy_contour_control.core.simulator import simulate
 from xy_contour_control.core.trace import TRACE_COLUMNS
-from xy_contour_control.ros.graph import command_line, executable
 from xy_contour_control.tools.bag_reader import read_bag
 from xy_contour_control.tools.rebuild import trace_from_bag
 from xy_contour_control.tools.scoring import score_bag
+from xy_graph.ros.launcher import command_line, executable
 from xy_interfaces_py import contract
 from xy_interfaces_py.topology import GRAPH
 
@@ -249,3 +249,69 @@ def test_a_dead_peer_trips_the_watchdog_and_the_bag_says_aborted(tmp_path: Path,
     finally:
         subprocess.run([str(VENV_BIN / "fastdds"), "shm", "clean"], capture_output=True,
                        check=False)
+
+
+def test_a_hand_started_node_is_driven_through_the_standard_lifecycle_services(
+        tmp_path: Path, domain_id: int) -> None:
+    """A trajectory node started by hand with ``graph.autostart:=false`` waits unconfigured;
+    from another process its standard lifecycle services take it through configure and
+    activate (``/trajectory_node/get_state`` says so at each step, the transitions are
+    published on ``/trajectory_node/transition_event``), and a shutdown ends it: the run it
+    had joined ends aborted with the reason, exit 4."""
+    import rclpy
+    from lifecycle_msgs.msg import TransitionEvent
+    from lifecycle_msgs.srv import ChangeState, GetState
+    from rclpy.executors import SingleThreadedExecutor
+
+    spec = next(n for n in GRAPH if n.name == "trajectory_node")
+    proc = subprocess.Popen(
+        [str(executable(spec.package, spec.executable)), "--ros-args", "-p",
+         "graph.autostart:=false", "-p", "graph.run_id:=rhand", "-p", "graph.recorder:=false"],
+        env=env_for(domain_id), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    context = rclpy.Context()
+    rclpy.init(args=[], context=context, domain_id=domain_id)
+    node = rclpy.create_node("lifecycle_tool", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    events: list[tuple[str, str]] = []
+    node.create_subscription(TransitionEvent, "/trajectory_node/transition_event",
+                             lambda e: events.append((e.start_state.label,
+                                                      e.goal_state.label)), 10)
+    get_state = node.create_client(GetState, "/trajectory_node/get_state")
+    change = node.create_client(ChangeState, "/trajectory_node/change_state")
+
+    def call(client: object, request: object) -> object:
+        future = client.call_async(request)  # type: ignore[attr-defined]
+        deadline = time.monotonic() + 30
+        while not future.done() and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.1)
+        assert future.done(), "no answer"
+        return future.result()
+
+    def state() -> str:
+        return call(get_state, GetState.Request()).current_state.label  # type: ignore
+
+    def transition(label: str) -> bool:
+        request = ChangeState.Request()
+        request.transition.label = label
+        return call(change, request).success  # type: ignore[attr-defined, no-any-return]
+
+    try:
+        assert get_state.wait_for_service(timeout_sec=60), proc.stderr
+        assert state() == "unconfigured"
+        assert transition("configure") and state() == "inactive"
+        assert transition("activate") and state() == "active"
+        assert transition("shutdown") and state() == "finalized"
+        for _ in range(20):
+            executor.spin_once(timeout_sec=0.05)
+        assert ("configuring", "inactive") in events and ("activating", "active") in events
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == 4, err
+        assert "shut down by its lifecycle manager" in err and "Traceback" not in err
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)

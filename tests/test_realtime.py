@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from xy_contour_control.core.simulator import simulate
-from xy_contour_control.ros.graph import run_single_process
 from xy_contour_control.tools.bag_reader import read_bag
 from xy_contour_control.tools.scoring import command_ages, score_bag
+from xy_graph.ros.launcher import run_single_process
 from xy_interfaces_py import contract
 
 from .conftest import short_config

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from xy_interfaces_py.domains import clean_shm, ports_of
+from xy_graph.core.domains import clean_shm, ports_of
 
 from .test_faults import DEADLINE_S, VENV_BIN, Graph, env_for, score
 
@@ -163,7 +163,7 @@ def test_a_node_that_hangs_at_its_exit_is_killed_after_the_bound(tmp_path: Path,
     """A node that does not exit once the run is over (SIGSTOP of the trajectory node after
     it streamed the whole reference): the launcher waits the close bound past the first
     clean exit, kills it with a warning, and the run is what it was: complete, exit 0."""
-    from xy_contour_control.ros.graph import bag_bound_s
+    from xy_graph.ros.launcher import bag_bound_s
 
     bag = tmp_path / "bag"
     graph = Graph(bag, domain_id, duration=0.3, script=script)

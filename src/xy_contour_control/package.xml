@@ -7,6 +7,7 @@
   <maintainer email="dev@xy-contour.invalid">xy-contour developers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>xy_interfaces_py</exec_depend>
+  <exec_depend>xy_graph</exec_depend>
   <exec_depend>xy_plant_sim</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>ament_index_python</exec_depend>

@@ -14,7 +14,7 @@ setup(
     ],
     # ROS packages (rclpy and the messages) come from ROS: see package.xml
     install_requires=["setuptools", "numpy", "scipy", "numba", "PyYAML", "mcap",
-                      "mcap-ros2-support", "rosbags", "matplotlib", "xy_interfaces_py",
+                      "mcap-ros2-support", "rosbags", "matplotlib", "xy_interfaces_py", "xy_graph",
                       "xy_plant_sim"],
     zip_safe=False,
     maintainer="xy-contour developers",

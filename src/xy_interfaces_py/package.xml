@@ -3,7 +3,7 @@
 <package format="3">
   <name>xy_interfaces_py</name>
   <version>0.1.0</version>
-  <description>What every xy-contour package and node agrees on: the typed configuration (every parameter declared once), the topic contract over standard messages, the graph topology, and the lockstep node runtime (ros/).</description>
+  <description>What every xy-contour package and node agrees on: the typed configuration (every parameter declared once), the topic contract over standard messages, the graph topology, the step join and the ROS messages and QoS of the contract (ros/).</description>
   <maintainer email="dev@xy-contour.invalid">xy-contour developers</maintainer>
   <license>Apache-2.0</license>
   <exec_depend>rclpy</exec_depend>
@@ -14,7 +14,6 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>trajectory_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
-  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <export>

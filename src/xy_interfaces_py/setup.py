@@ -14,6 +14,6 @@ setup(
     install_requires=["setuptools", "PyYAML"],
     zip_safe=True,
     maintainer="xy-contour developers",
-    description="xy-contour contract: parameters, typed configuration, topics, node runtime",
+    description="xy-contour contract: parameters, typed configuration, topics, topology",
     license="Apache-2.0",
 )

@@ -11,7 +11,7 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),
     ],
-    install_requires=["setuptools", "xy_interfaces_py"],
+    install_requires=["setuptools", "xy_interfaces_py", "xy_graph"],
     zip_safe=True,
     maintainer="xy-contour developers",
     description="X-Y PMLSM plant simulation",

@@ -10,6 +10,6 @@ Pure Python (no rclpy), the bottom of the layers:
 * ``contract``: topic names, message types and one write/read pair per topic;
 * ``stepping``: matching inputs by stamp; ``topology``: the node graph as one table.
 
-``ros/`` is the ROS side (imports rclpy): QoS and message objects, the lockstep node runtime
-the nodes of both node packages run on, and the parameter declarations.
+``ros/`` is the ROS side of the contract (imports rclpy): QoS and message objects. The node
+runtime, the launcher and the domain lease are ``xy_graph``'s.
 """

@@ -630,6 +630,10 @@ class GraphParams(Section):
                                  1, 1000)
     recorder_window_steps: int = param(1000, "steps the plant may run ahead of the recorder",
                                        "", 10, 3000)
+    autostart: bool = param(True, "configure and activate the node as it starts (a node "
+                            "started on its own); false: wait in the lifecycle's unconfigured "
+                            "state for a lifecycle manager (the launcher) to configure and "
+                            "activate it")
     realtime_rate_hz: float = param(0.0, "0: lockstep; else the plant steps on a steady "
                                     "wall-clock timer at this many steps per second and never "
                                     "waits, applying the newest command it holds for each axis "

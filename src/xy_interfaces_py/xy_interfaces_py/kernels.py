@@ -12,16 +12,29 @@ function whose globals map each such name to the compiled callee. Compilation is
 ``nopython`` and without ``fastmath``: IEEE 754 operations in the source order, no
 contraction into fused multiply-adds, the same libm (``exp``, ``tanh``, ``sin``) as CPython,
 so the compiled kernels round exactly as the interpreted ones (``tests/test_engine.py``
-checks it on whole runs). Compiled code is cached on disk beside the module (numba's
-``cache=True``), so only the first run after an install pays the compile time. A kernel may
-loop with ``prange`` (its module defines ``prange = range``): compiled with
-``parallel=True`` the iterations are shared among the cores.
+checks it on whole runs). A kernel may loop with ``prange`` (its module defines
+``prange = range``): compiled with ``parallel=True`` the iterations are shared among the
+cores.
+
+Compiled code is cached on disk (numba's ``cache=True``), so only the first run after a
+change pays the compile time. numba keys a cached function by its own file only, not by the
+kernels it calls: after an edit of ``ladrc.py`` alone it would load the engine's loop with
+the old law compiled in (seen here: the fast engine kept the old forces while the reference
+took the new ones). So each kernel's cache lives in a folder named by a digest of the files
+of every kernel it calls, its own included (:func:`cache_folder`): a change to any of them
+is a new folder, and the folders of the same kernel's older digests are removed.
 """
 
 from __future__ import annotations
 
+import hashlib
+import inspect
+import os
+import shutil
+import tempfile
 import types
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, TypeVar
 
 _COMPILED: dict[tuple[Any, ...], Any] = {}
@@ -34,9 +47,66 @@ def kernel(fn: F) -> F:
     return fn
 
 
+def callees(fn: Callable[..., Any]) -> dict[str, Callable[..., Any]]:
+    """The kernels ``fn`` names, by the global name it calls them by."""
+    found = {}
+    for name in fn.__code__.co_names:
+        callee = fn.__globals__.get(name)
+        if callable(callee) and getattr(callee, "__xyc_kernel__", False):
+            found[name] = callee
+    return found
+
+
+def source_digest(fn: Callable[..., Any]) -> str:
+    """A digest of the source files of ``fn`` and of every kernel it calls, transitively."""
+    seen: set[Any] = set()
+    files: set[str] = set()
+    todo = [fn]
+    while todo:
+        f = todo.pop()
+        if f in seen:
+            continue
+        seen.add(f)
+        source = inspect.getsourcefile(f)
+        if source:
+            files.add(source)
+        todo.extend(callees(f).values())
+    digest = hashlib.sha256()
+    for path in sorted(files):
+        digest.update(path.encode())
+        digest.update(Path(path).read_bytes())
+    return digest.hexdigest()[:16]
+
+
+def cache_folder(fn: Callable[..., Any]) -> Path | None:
+    """Where ``fn``'s compiled code is cached: ``xyc-<name>-<digest>`` (:func:`source_digest`)
+    under ``NUMBA_CACHE_DIR`` if the user set one, else under the module's ``__pycache__``,
+    else under the temporary folder (the first of them that can be written); the same
+    kernel's folders of other digests are removed. None: nowhere writable (no cache)."""
+    name = f"xyc-{fn.__module__}.{fn.__qualname__}"
+    source = inspect.getsourcefile(fn)
+    roots = [os.environ.get("NUMBA_CACHE_DIR", ""),
+             str(Path(source).parent / "__pycache__") if source else "",
+             os.path.join(tempfile.gettempdir(), "xyc-numba-cache")]
+    for root in filter(None, roots):
+        try:
+            Path(root).mkdir(parents=True, exist_ok=True)
+        except OSError:
+            continue
+        if not os.access(root, os.W_OK):
+            continue
+        folder = Path(root) / f"{name}-{source_digest(fn)}"
+        for old in Path(root).glob(f"{name}-*"):
+            if old != folder:
+                shutil.rmtree(old, ignore_errors=True)
+        return folder
+    return None
+
+
 def compiled(fn: Callable[..., Any], **options: Any) -> Any:
     """The numba dispatcher of the kernel ``fn``, whose calls to other kernels go to their
-    compiled versions (memoised: one dispatcher per kernel and options)."""
+    compiled versions (memoised: one dispatcher per kernel and options), cached on disk in
+    :func:`cache_folder`."""
     key = (fn, tuple(sorted(options.items())))
     if key in _COMPILED:
         return _COMPILED[key]
@@ -44,14 +114,20 @@ def compiled(fn: Callable[..., Any], **options: Any) -> Any:
 
     namespace = dict(fn.__globals__)
     namespace["prange"] = numba.prange  # a kernel's parallel loop (``range`` when interpreted)
-    for name in fn.__code__.co_names:
-        callee = namespace.get(name)
-        if callable(callee) and getattr(callee, "__xyc_kernel__", False):
-            namespace[name] = compiled(callee)
+    for name, callee in callees(fn).items():
+        namespace[name] = compiled(callee)
     clone = types.FunctionType(fn.__code__, namespace, fn.__name__, fn.__defaults__,
                                fn.__closure__)
     clone.__qualname__, clone.__module__ = fn.__qualname__, fn.__module__
     clone.__doc__ = fn.__doc__
-    dispatcher = numba.njit(cache=True, **options)(clone)
+    folder = cache_folder(fn)
+    # numba picks the cache folder when the dispatcher is made: NUMBA_CACHE_DIR's setting
+    config: Any = numba.config
+    previous = config.CACHE_DIR
+    config.CACHE_DIR = str(folder) if folder is not None else previous
+    try:
+        dispatcher = numba.njit(cache=folder is not None, **options)(clone)
+    finally:
+        config.CACHE_DIR = previous
     _COMPILED[key] = dispatcher
     return dispatcher

@@ -18,11 +18,14 @@ from dataclasses import dataclass
 
 @dataclass(frozen=True)
 class GraphNode:
-    """One node of the graph."""
+    """One node of the graph: its name, where ``ros2 run`` finds it (package, executable),
+    the class an in-process run builds (``module:Class``, imported only then: the table
+    names the node packages without depending on them) and its own parameters."""
 
     name: str
     package: str
     executable: str
+    node_class: str
     parameters: tuple[tuple[str, str], ...] = ()
 
     def ros_arguments(self) -> tuple[str, ...]:
@@ -43,13 +46,18 @@ PLANT = "plant"
 RECORDER = "recorder"
 
 #: Every node of the graph, in start order (the plant last: it starts the stepping).
+_CC = "xy_contour_control.ros."
 GRAPH: tuple[GraphNode, ...] = (
-    GraphNode(RECORDER, "xy_contour_control", "recorder"),
-    GraphNode("trajectory_node", "xy_contour_control", "trajectory_node"),
-    GraphNode("coupling_node", "xy_contour_control", "coupling_node"),
-    GraphNode("axis_x", "xy_contour_control", "axis_node", (("axis", "x"),)),
-    GraphNode("axis_y", "xy_contour_control", "axis_node", (("axis", "y"),)),
-    GraphNode(PLANT, "xy_plant_sim", "plant_node"),
+    GraphNode(RECORDER, "xy_contour_control", "recorder", _CC + "recorder_node:RecorderNode"),
+    GraphNode("trajectory_node", "xy_contour_control", "trajectory_node",
+              _CC + "trajectory_node:TrajectoryNode"),
+    GraphNode("coupling_node", "xy_contour_control", "coupling_node",
+              _CC + "coupling_node:CouplingNode"),
+    GraphNode("axis_x", "xy_contour_control", "axis_node", _CC + "axis_node:AxisNode",
+              (("axis", "x"),)),
+    GraphNode("axis_y", "xy_contour_control", "axis_node", _CC + "axis_node:AxisNode",
+              (("axis", "y"),)),
+    GraphNode(PLANT, "xy_plant_sim", "plant_node", "xy_plant_sim.ros.plant_node:PlantNode"),
 )
 
 #: What the plant waits for before it steps.

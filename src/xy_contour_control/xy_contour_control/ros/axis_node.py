@@ -14,11 +14,11 @@ from typing import Any
 
 from rclpy.parameter import Parameter
 
+from xy_graph.ros.node import LockstepNode, console_main
 from xy_interfaces_py import cdr, contract
 from xy_interfaces_py.contract import ZERO
 from xy_interfaces_py.errors import SafetyTrip
 from xy_interfaces_py.parameters import ParamSpec
-from xy_interfaces_py.ros.runtime import LockstepNode, console_main
 from xy_interfaces_py.stepping import StepJoin
 
 from ..core import limits
@@ -38,6 +38,8 @@ class AxisNode(LockstepNode):
         name = kwargs.pop("node_name", f"axis_{axis}" if axis else "axis_node")
         super().__init__(name, extra=[AXIS_PARAMETER], loader=load_experiment_values,
                          **kwargs)
+
+    def setup_run(self) -> None:
         self.axis = str(self.local["axis"])
         self.index = contract.AXES.index(self.axis)
         self.controller = axis_controller(self.config, self.axis)
@@ -65,7 +67,7 @@ class AxisNode(LockstepNode):
 
     @property
     def ready_name(self) -> str:
-        return f"axis_{self.axis}"
+        return f"axis_{self.local['axis']}"
 
     def writable(self) -> frozenset[str]:
         """This axis' gains of its controller (``control.ladrc.<axis>.*`` for M3,
@@ -104,7 +106,7 @@ class AxisNode(LockstepNode):
 
     def compute(self) -> None:
         inputs, period_s = self.inputs, self.experiment.period_s
-        while self.run_status is None and inputs.ready():
+        while self.taking and inputs.ready():
             k, (meas, (ref_p, ref_v, ref_a), comp) = inputs.pop()
             if self.pending_change is not None:
                 self.apply_changes(k)
@@ -121,7 +123,7 @@ class AxisNode(LockstepNode):
                 return
             self.pub.publish(contract.write_command(self.msg, k, self.experiment.period_ns,
                                                     force, self.controller.state()))
-            self.progress = k + 1
+            self.progressed(k + 1)
 
 
 main = console_main(AxisNode)

@@ -189,20 +189,21 @@ class BagWriter:
                 if timestamp > self.max_timestamp:
                     self.max_timestamp = timestamp
 
+        from rosbags.rosbag2 import WriterError
+
         self.path = Path(path)
-        if self.path.exists():
-            raise BagError(f"bag {self.path} exists already; choose a new path")
-        if not self.path.parent.is_dir():
-            raise BagError(f"cannot create bag {self.path}: {self.path.parent} is not a "
-                           "directory")
-        self._writer = RecorderWriter(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
-        if config_yaml:
-            self._writer.set_custom_data(CONFIG_KEY, config_yaml)
-        self._writer.set_custom_data(RUN_ID_KEY, run_id)
+        check_new_bag(self.path)
         try:
+            self._writer = RecorderWriter(self.path, version=9,
+                                          storage_plugin=StoragePlugin.MCAP)
+            if config_yaml:
+                self._writer.set_custom_data(CONFIG_KEY, config_yaml)
+            self._writer.set_custom_data(RUN_ID_KEY, run_id)
             self._writer.open()
         except OSError as exc:
             raise BagError(f"cannot create bag {self.path}: {exc.strerror or exc}") from None
+        except WriterError as exc:
+            raise BagError(f"cannot create bag {self.path}: {exc}") from None
         store = get_typestore(Stores.ROS2_JAZZY)
         self._connections = {
             topic: self._writer.add_connection(
@@ -213,13 +214,63 @@ class BagWriter:
         self.closed = False
 
     def write(self, topic: str, log_time_ns: int, data: bytes | memoryview) -> None:
-        self._writer.write(self._connections[topic], log_time_ns, bytes(data))
+        """Write one message; BagError if the file cannot take it (a full disk): the file
+        then holds every chunk written before (``xyc bag recover`` reads it)."""
+        try:
+            self._writer.write(self._connections[topic], log_time_ns, bytes(data))
+        except OSError as exc:
+            raise BagError(f"cannot write to bag {self.path}: {exc.strerror or exc}") from None
         self.count += 1
 
     def set_config(self, config_yaml: str) -> None:
         self._writer.set_custom_data(CONFIG_KEY, config_yaml)
 
     def close(self) -> None:
-        if not self.closed:
-            self.closed = True
+        """Finish the file (summary, footer) and write ``metadata.yaml``; BagError if the
+        disk cannot take them (the ``.mcap`` then stays as far as it got: unindexed, and
+        ``xyc bag recover`` makes a complete bag of it)."""
+        if self.closed:
+            return
+        self.closed = True
+        try:
             self._writer.close()
+        except OSError as exc:
+            self.abandon()
+            raise BagError(f"cannot close bag {self.path}: {exc.strerror or exc}") from None
+
+    def abandon(self) -> None:
+        """Close the file as it is (after a failed write): no summary, no metadata."""
+        self.closed = True
+        storage = getattr(self._writer, "storage", None)
+        if storage is not None:
+            storage.abort()
+
+
+def check_new_bag(path: Path, make_parent: bool = False) -> None:
+    """BagError (one line) unless a bag folder can be made at ``path``: nothing may be there
+    (a dangling symlink included), and its parent must be a folder this process can write
+    into (``make_parent``: made if missing, and a folder made and removed in it to be
+    sure)."""
+    if make_parent and not os.path.lexists(path.parent):
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise BagError(f"cannot create bag {path}: {exc.strerror or exc}") from None
+    if os.path.lexists(path):
+        if path.is_symlink() and not path.exists():
+            raise BagError(f"bag {path} exists already (a symlink to {os.readlink(path)}, "
+                           "which does not exist); choose a new path")
+        raise BagError(f"bag {path} exists already; choose a new path")
+    parent = path.parent
+    if not parent.is_dir():
+        what = "does not exist" if not os.path.lexists(parent) else "is not a directory"
+        raise BagError(f"cannot create bag {path}: {parent} {what}")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise BagError(f"cannot create bag {path}: {parent} is not writable")
+    if make_parent:  # a real try (root passes every access check; /proc refuses anyway)
+        import tempfile
+
+        try:
+            os.rmdir(tempfile.mkdtemp(prefix=".xyc_probe_", dir=parent))
+        except OSError as exc:
+            raise BagError(f"cannot create bag {path}: {exc.strerror or exc}") from None

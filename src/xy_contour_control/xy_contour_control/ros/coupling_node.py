@@ -12,8 +12,8 @@ from __future__ import annotations
 
 from typing import Any
 
+from xy_graph.ros.node import LockstepNode, console_main
 from xy_interfaces_py import cdr, contract
-from xy_interfaces_py.ros.runtime import LockstepNode, console_main
 from xy_interfaces_py.stepping import StepJoin
 
 from ..core import limits
@@ -23,6 +23,8 @@ from ..core.experiment import coupling_law, load_experiment_values, owned_gains
 class CouplingNode(LockstepNode):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("coupling_node", loader=load_experiment_values, **kwargs)
+
+    def setup_run(self) -> None:
         self.law = coupling_law(self.config)
         self.pub = self.publisher(contract.COMPENSATION)
         self.msg = cdr.trajectory(contract.COMPENSATION_NAMES, points=1, run_id=self.run_id)
@@ -61,7 +63,7 @@ class CouplingNode(LockstepNode):
     def compute(self) -> None:
         inputs, period_ns = self.inputs, self.experiment.period_ns
         bound = self.config.limits.contour_error_m
-        while self.run_status is None and inputs.ready():
+        while self.taking and inputs.ready():
             k, (r, (mx, my)) = inputs.pop()
             if self.pending_change is not None:
                 self.apply_changes(k)
@@ -71,7 +73,7 @@ class CouplingNode(LockstepNode):
                                           self.experiment.period_s)), k)
                 return
             self.pub.publish(contract.write_compensation(self.msg, k, period_ns, eps, cx, cy))
-            self.progress = k + 1
+            self.progressed(k + 1)
 
 
 main = console_main(CouplingNode)

@@ -26,11 +26,12 @@ from typing import Any
 
 from rclpy.serialization import serialize_message
 
+from xy_graph.core.phases import Phase
+from xy_graph.ros.node import SINGLE_WRITER, TICK_S, LockstepNode, console_main
 from xy_interfaces_py import contract
-from xy_interfaces_py.errors import MessageError
+from xy_interfaces_py.errors import BagError, MessageError
 from xy_interfaces_py.parameters import ParamSpec, dump_params_file
 from xy_interfaces_py.ros import messages
-from xy_interfaces_py.ros.runtime import SINGLE_WRITER, TICK_S, LockstepNode, console_main
 from xy_interfaces_py.topology import PLANT, RECORDER
 
 from ..core.experiment import load_experiment_values
@@ -57,12 +58,20 @@ QUIET_TICKS = 13
 
 class RecorderNode(LockstepNode):
     follows_run_end = False
+    closes_the_bag = True
 
     def __init__(self, bag_path: str | None = None, progress: bool = True,
                  **kwargs: Any) -> None:
         super().__init__(RECORDER, extra=[BAG_PARAMETER], loader=load_experiment_values,
                          **kwargs)
-        path = bag_path or str(self.local["bag.path"]) or time.strftime("xyc_%Y%m%d_%H%M%S")
+        self._bag_path, self._show_progress = bag_path, progress
+
+    def setup_run(self) -> None:
+        """The bag is created here (a path that cannot take it fails the configure: one
+        line, exit 5)."""
+        progress = self._show_progress
+        path = (self._bag_path or str(self.local["bag.path"])
+                or time.strftime("xyc_%Y%m%d_%H%M%S"))
         depths = {t: messages.qos_for(t).depth for t in contract.RECORDED_TOPICS}
         self.bag = BagWriter(path, depths, dump_params_file(self.config.values), self.run_id)
         self.show_progress = progress
@@ -80,6 +89,7 @@ class RecorderNode(LockstepNode):
         self._peer_lost_ticks: int | None = None
         self.expected_steps: dict[str, int] = {}
         self._ended_ticks = 0
+        self._own_marker = b""
         self._started_at = 0.0
         self._next_report = max(1, steps // 10)
         self._report_by = time.monotonic() + 10.0
@@ -98,10 +108,19 @@ class RecorderNode(LockstepNode):
         if self.bag.closed:
             return
         self._quiet_ticks = 0
+        try:
+            self.record(topic, data)
+        except BagError as exc:  # the disk is full: end the run, keep what the file holds
+            self.bag_failed(exc)
+
+    def record(self, topic: str, data: bytes) -> None:
+        """:meth:`on_message`'s work (BagError: the bag cannot take it)."""
         if topic == contract.CONFIG:
             if self.config_run(data) == self.run_id:
                 self.bag.write(topic, 0, data)
             return
+        if topic == contract.RUN_END and data == self._own_marker:
+            return  # this recorder's own marker, written when it was sent
         if topic != contract.CLOCK and not contract.of_run_cdr(data, self._frame_id):
             run = contract.frame_id_of(data)
             if run is None:
@@ -172,7 +191,7 @@ class RecorderNode(LockstepNode):
         if step == 0:
             self._started_at = time.monotonic()
             self._report_by = self._started_at + 10.0
-        self.progress = step + 1
+        self.progressed(step + 1)
         steps = self.experiment.steps
         if step - self._acked >= ACK_EVERY:
             self._acked = step
@@ -203,8 +222,11 @@ class RecorderNode(LockstepNode):
             if self._peer_lost_ticks > QUIET_TICKS:
                 self.record_own_end("peer lost: another process of the run ended (its "
                                     "launcher said so)")
-        if self.run_end_age_s() is None or self.bag.closed or not self.run_end_seen:
+        run = self.run
+        if run is None or not run.over or self.bag.closed or not self.run_end_seen:
             return
+        if run.phase is Phase.ENDED:
+            run.go(Phase.DRAINING)
         # ticks, not the clock: a recorder that was frozen has its whole time to drain
         self._ended_ticks += 1
         # (a real-time run ends complete with the controllers' last steps never sent)
@@ -219,9 +241,27 @@ class RecorderNode(LockstepNode):
     def close(self) -> None:
         if self.bag.closed:
             return
-        self.bag.close()
+        try:
+            self.bag.close()
+        except BagError as exc:
+            self.bag_failed(exc)
         self.done_pub.publish(messages.text(str(self.bag.path), self.run_id))
-        self.finished = True
+        self.finish()
+
+    def bag_failed(self, exc: BagError) -> None:
+        """The bag cannot take more (a full disk): the run ends as aborted with the reason,
+        the file keeps what it holds, and the recorder exits with the bag's code (5)."""
+        self.error = exc
+        print(f"{self.get_name()}: error: {exc}", file=sys.stderr, flush=True)
+        self.bag.abandon()
+        self.abort(f"{self.get_name()}: {exc} at step {max(self.last_step.values()) + 1}")
+        self.done_pub.publish(messages.text(str(self.bag.path), self.run_id))
+        self.finish()
+
+    def finish(self) -> None:
+        if self.run is not None and not self.run.over:
+            self._done = True  # (closed with no run end heard: a stop)
+        super().finish()
 
     def on_stop(self, peer_lost: bool = False) -> None:
         """Record an aborted run-end marker unless one came (a lost peer: unless a peer's
@@ -233,22 +273,39 @@ class RecorderNode(LockstepNode):
         else:
             self.record_own_end("stopped by a signal")
 
+    def on_shutdown(self, state: Any) -> Any:
+        """As every node's; one that was never active (the run did not start) closes its bag
+        at once, with its own aborted marker."""
+        if self.run is not None and not self._active:
+            self.record_own_end("shut down before the run started")
+            self.close()
+        return super().on_shutdown(state)
+
     def record_own_end(self, why: str) -> None:
-        """Write this recorder's aborted run-end marker (none came from the run)."""
-        if self.bag.closed or self.run_end_seen:
+        """Write this recorder's aborted run-end marker (none came from the run) and send it,
+        so that the other nodes end the run too."""
+        if self.bag.closed or self.run_end_seen or self.run is None:
             return
         step = max(self.last_step.values())
-        data = serialize_message(messages.run_end(
-            max(step, 0), self.experiment.period_ns, contract.RUN_ABORTED,
-            f"recorder: {why} at step {step + 1}", self.experiment.steps, self.run_id))
-        self.bag.write(contract.RUN_END, contract.stamp_ns(data), data)
+        reason = f"recorder: {why} at step {step + 1}"
+        marker = messages.run_end(max(step, 0), self.experiment.period_ns,
+                                  contract.RUN_ABORTED, reason, self.experiment.steps,
+                                  self.run_id, self.get_name())
+        data = serialize_message(marker)
+        self._own_marker = data
+        try:
+            self.bag.write(contract.RUN_END, contract.stamp_ns(data), data)
+        except BagError as exc:
+            self.bag_failed(exc)
+            return
         self.run_end_seen = True
-        if self.run_status is None:
-            self.run_status = contract.RUN_ABORTED
-            self._run_end_at = time.monotonic()
+        if self.run.end(contract.RUN_ABORTED, reason, step + 1, time.monotonic(),
+                        failure=True):
+            self.run_end_pub.publish(marker)
 
     def destroy_node(self) -> None:
-        self.close()
+        if self.run is not None:
+            self.close()
         super().destroy_node()
 
 

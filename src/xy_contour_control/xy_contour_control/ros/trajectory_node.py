@@ -18,10 +18,10 @@ from collections.abc import Callable
 from functools import partial
 from typing import Any
 
+from xy_graph.ros.node import LockstepNode, console_main
 from xy_interfaces_py import cdr, contract
 from xy_interfaces_py.contract import Reference
 from xy_interfaces_py.errors import MessageError
-from xy_interfaces_py.ros.runtime import LockstepNode, console_main
 
 from ..core.experiment import load_experiment_values, trajectory
 from ..core.trajectory import REFERENCE_CHUNK, reference_chunk
@@ -30,6 +30,8 @@ from ..core.trajectory import REFERENCE_CHUNK, reference_chunk
 class TrajectoryNode(LockstepNode):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("trajectory_node", loader=load_experiment_values, **kwargs)
+
+    def setup_run(self) -> None:
         self.trajectory = trajectory(self.config)
         self.pub = self.publisher(contract.REFERENCE)
         self.msg = cdr.trajectory(contract.AXES, run_id=self.run_id)
@@ -69,7 +71,7 @@ class TrajectoryNode(LockstepNode):
             self.reject(topic, str(exc))
             return
         self.set_sim_time(k * self.experiment.period_ns)
-        self.progress = max(self.progress, k + 1)
+        self.progressed(max(self.progress, k + 1))
         self.publish_until(k + self.ahead)
 
     def publish_until(self, last: int) -> None:

@@ -18,6 +18,7 @@ from typing import Any
 
 import yaml
 
+from xy_graph.core.environment import ensure_ros_environment
 from xy_interfaces_py import contract
 from xy_interfaces_py.config import (
     CASES,
@@ -28,9 +29,8 @@ from xy_interfaces_py.config import (
     ExperimentConfig,
     load_config,
 )
-from xy_interfaces_py.errors import InputError, SafetyTrip, XycError
+from xy_interfaces_py.errors import InputError, XycError
 from xy_interfaces_py.parameters import dump_params_file, load_yaml
-from xy_interfaces_py.ros.environment import ensure_ros_environment
 
 from ..core.experiment import load_experiment
 from .report import Metrics, format_compare, format_config, format_metrics, format_table3
@@ -218,19 +218,21 @@ def _check_disk(folder: Path, steps: int) -> None:
 
 
 def cmd_graph(args: argparse.Namespace) -> int:
-    from ..ros.graph import graph_values, run_multi_process, run_single_process
+    from xy_graph.ros.launcher import (
+        RunFailed,
+        graph_values,
+        run_multi_process,
+        run_single_process,
+    )
+
     from .rebuild import trace_from_bag
 
     _check_writable(args.json)
     config = _config_from(args)
+    from ..ros.bag_writer import check_new_bag
+
     bag = Path(args.bag or _default_bag(config))
-    if bag.exists():
-        raise InputError(f"bag {bag} exists already; choose another --bag")
-    try:
-        bag.parent.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise InputError(f"cannot create the bag's folder {bag.parent}: "
-                         f"{exc.strerror or exc}") from None
+    check_new_bag(bag, make_parent=True)
     mode = "single process" if args.single_process else "one process per node"
     steps = config.experiment.steps
     _check_disk(bag.parent, steps)
@@ -243,7 +245,7 @@ def cmd_graph(args: argparse.Namespace) -> int:
             run_single_process(config, bag, args.domain_id, graph=graph)
         else:
             run_multi_process(config, bag, args.domain_id, graph=graph)
-    except SafetyTrip:  # (tripped, aborted: the bag holds the run up to its end)
+    except RunFailed:  # (tripped, aborted, truncated: the bag holds the run up to its end)
         if bag.exists():
             written = ""
             if args.json:  # the metrics of what was run, with its status and reason

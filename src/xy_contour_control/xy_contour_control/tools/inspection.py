@@ -12,9 +12,9 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, TextIO
 
+from xy_graph.core.environment import ensure_ros_environment
 from xy_interfaces_py import contract
 from xy_interfaces_py.errors import BagError, InputError
-from xy_interfaces_py.ros.environment import ensure_ros_environment
 
 from .bag_reader import mcap_file, read_bag
 

@@ -24,12 +24,12 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from xy_graph.ros.node import LockstepNode, console_main
 from xy_interfaces_py import cdr, contract
 from xy_interfaces_py.contract import AxisTruth
 from xy_interfaces_py.errors import MessageError
 from xy_interfaces_py.parameters import dump_params_file
 from xy_interfaces_py.ros import messages
-from xy_interfaces_py.ros.runtime import LockstepNode, console_main
 from xy_interfaces_py.stepping import StepJoin
 from xy_interfaces_py.topology import PLANT, RECORDER
 
@@ -39,6 +39,8 @@ from ..core.plant import XyPlant
 class PlantNode(LockstepNode):
     def __init__(self, **kwargs: Any) -> None:
         super().__init__(PLANT, **kwargs)
+
+    def setup_run(self) -> None:
         self.plant = XyPlant.from_config(self.config)
         self.expected = set(self.graph.expect)
         if not self.graph.recorder:
@@ -70,9 +72,6 @@ class PlantNode(LockstepNode):
         self.subscribe(contract.READY, self.on_ready, watched=False)
         self.subscribe(contract.RECORDER_ACK, self.on_ack, watched=False)
 
-    def started(self) -> bool:
-        return self.running
-
     def before_ready(self) -> None:
         self.config_pub.publish(messages.text(dump_params_file(self.config.values),
                                               self.run_id))
@@ -94,10 +93,11 @@ class PlantNode(LockstepNode):
 
     def maybe_start(self) -> None:
         """Start stepping once every expected node is ready and both commands have writers."""
-        if (self.running or self.run_status is not None or not self.announced
+        if (self.running or not self.taking or not self.announced
                 or not (self.expected <= self.ready and self.handshake_done())):
             return
         self.running = True
+        self.begin_stepping()
         rate = (f" in real time at {self.graph.realtime_rate_hz:g} steps/s" if self.realtime
                 else "")
         self.get_logger().info(f"{', '.join(sorted(self.expected))} ready: stepping "
@@ -110,13 +110,13 @@ class PlantNode(LockstepNode):
 
     def realtime_tick(self) -> None:
         """Run every step whose deadline passed, each with the newest commands held."""
-        if self.run_status is not None:
+        if not self.taking:
             return
         now = time.monotonic()
         rate, steps = self.graph.realtime_rate_hz, self.experiment.steps
         due = min(int((now - self._t0) * rate), steps)
         period_ns = self.experiment.period_ns
-        while self.progress < due and self.run_status is None:
+        while self.progress < due and self.taking:
             k = self.progress
             late = now - (self._t0 + (k + 1) / rate)
             if late > 1.0 / rate:
@@ -126,7 +126,7 @@ class PlantNode(LockstepNode):
             self.applied_pub.publish(contract.write_applied(
                 self.applied_msg, k, period_ns,
                 contract.Applied((jx, jy), (fx, fy), late, now - self._t0)))
-            self.progress = k + 1
+            self.progressed(k + 1)
             if self.progress == steps:
                 self.end_run(contract.RUN_COMPLETE, f"all {steps} steps done in real time at "
                              f"{rate:g} steps/s ({self.deadline_misses} deadline misses)", k,
@@ -174,7 +174,7 @@ class PlantNode(LockstepNode):
     def advance(self) -> None:
         """Step while both commands of the current step are in (and the recorder keeps up)."""
         commands, experiment, step_plant = self.commands, self.experiment, self.step_plant
-        while (self.running and self.run_status is None and commands.ready()
+        while (self.running and self.taking and commands.ready()
                and (not self.graph.recorder
                     or commands.next_step - self.recorder_step
                     <= self.graph.recorder_window_steps)):
@@ -183,7 +183,7 @@ class PlantNode(LockstepNode):
                 self.abort(f"plant: non-finite command at step {k}: x {fx!r}, y {fy!r}")
                 return
             step_plant(k, fx, fy)
-            self.progress = k + 1
+            self.progressed(k + 1)
             if self.progress == experiment.steps:
                 self.end_run(contract.RUN_COMPLETE, f"all {experiment.steps} steps done", k)
                 return

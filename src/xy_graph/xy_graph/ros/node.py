@@ -1,21 +1,29 @@
-"""The lockstep node runtime: what every node of the graph shares (imports rclpy).
+"""The lockstep node runtime: what every node of the graph is (imports rclpy).
 
-* the configuration: every experiment parameter declared (:mod:`.parameters`) and loaded into
-  the typed :class:`~xy_interfaces_py.config.ExperimentConfig` by the loader the node is given
-  (the control nodes pass the one ``xyc sim`` uses, with the CEAM gate), plus the node-level
-  ``graph.*`` parameters (:class:`~xy_interfaces_py.config.GraphParams`);
+Every node is a managed node (``rclpy.lifecycle``): it starts ``unconfigured``;
+``configure`` loads and checks its parameters (the control nodes' loader adds the CEAM
+stability gate; the recorder creates its bag) and makes its publishers, subscriptions and
+core objects; ``activate`` starts its part of the run; ``deactivate`` and ``shutdown`` end
+the run (as aborted, unless it ended already). The standard lifecycle services and topic
+(``/<node>/change_state``, ``/<node>/get_state``, ``/<node>/transition_event``) work, so a
+lifecycle manager (the launcher, :mod:`.launcher`) or a user's tools drive a node; a node
+started on its own (``graph.autostart``, the default) configures and activates itself.
+Inside ``active`` the run follows :class:`~xy_graph.core.phases.Phase` (handshake, ready,
+stepping, ended, draining, finished):
+
 * the start-up handshake: a node announces itself on ``/xy/ready`` once each of its
   subscriptions has a publisher; the plant starts stepping when every expected node did. It
   polls on the steady clock: with ``use_sim_time`` a timer would not fire before ``/clock``;
-* the watchdog: once stepping, a node whose progress stalls for ``graph.timeout_s`` of steady
-  time trips (peers died, sim time stopped) and ends the run as aborted; before the first
-  step, ``graph.startup_timeout_s`` from the node's start does the same, naming who is
-  missing;
-* integrity (see :meth:`LockstepNode.take`): a message of another run (its
-  ``header.frame_id`` is not ``graph.run_id``) ends the run: before stepping as "the domain is
-  in use by another run", once stepping as a foreign writer; a message this run's protocol
-  cannot use (unreadable, a step already used, a second one for a step, a stamp too far
-  ahead) is rejected, counted and logged, never used, and ends the run past
+* the watchdog (:mod:`xy_graph.core.watchdog`): once stepping, a node whose progress stalls
+  for ``graph.timeout_s`` of steady time (peers died, sim time stopped) ends the run as
+  aborted; before the first step, ``graph.startup_timeout_s`` from the node's start does the
+  same, naming who is missing; a node started by a launcher also ends the run when that
+  launcher is gone;
+* integrity (:mod:`xy_graph.core.integrity`, :meth:`LockstepNode.take`): a message of another
+  run (its ``header.frame_id`` is not ``graph.run_id``) ends the run: before stepping as "the
+  domain is in use by another run", once stepping as a foreign writer; a message this run's
+  protocol cannot use (unreadable, a step already used, a second one for a step, a stamp too
+  far ahead) is rejected, counted and logged, never used, and ends the run past
   ``graph.max_rejected``; at the handshake, a second writer on a data topic the node reads or
   writes (graph introspection) makes it refuse to start; a QoS mismatch with a peer
   (rclpy's incompatible-QoS events) ends the run;
@@ -30,12 +38,13 @@
 * the end: a node is finished when the run ended and the recorder closed the bag (or, without a
   recorder, a short grace time after the run end), so that its last messages reach the bag.
 
-A node overrides the public hooks (:meth:`LockstepNode.on_tick`, :meth:`~LockstepNode.started`,
-:meth:`~LockstepNode.handshake_done`, :meth:`~LockstepNode.on_stop`), never the internals.
+A node class implements :meth:`LockstepNode.setup_run` and the public hooks, never the
+internals.
 """
 
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import time
@@ -46,12 +55,12 @@ import rclpy
 from rclpy.clock import Clock, ClockType
 from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.executors import ExternalShutdownException
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
 
-from .. import cdr, contract
-from ..config import (
+from xy_interfaces_py import cdr, contract
+from xy_interfaces_py.config import (
     GRAPH_PARAMETERS,
     PARAMETERS,
     ExperimentConfig,
@@ -59,11 +68,15 @@ from ..config import (
     build,
     load_config,
 )
-from ..errors import ConfigError, InputError, MessageError, SafetyTrip, XycError
-from ..parameters import ParamSpec
-from . import messages
-from .environment import ensure_ros_environment
-from .parameters import declare_experiment, declare_local, refuse_undeclared
+from xy_interfaces_py.errors import ConfigError, InputError, MessageError, SafetyTrip, XycError
+from xy_interfaces_py.parameters import ParamSpec
+from xy_interfaces_py.ros import messages
+
+from ..core.environment import ensure_ros_environment
+from ..core.integrity import IntegrityGate, Verdict
+from ..core.phases import Phase, Run
+from ..core.watchdog import Alarm, Watchdog
+from .parameters import current_values, declare_experiment, declare_local, refuse_undeclared
 from .rclpy_adapter import clock_from_stamps
 
 GRACE_S = 0.5
@@ -79,6 +92,9 @@ TICK_S = 0.02
 STALL_S = 1.0
 #: The topics with exactly one writer in a run (the topology's).
 SINGLE_WRITER = (*contract.PER_STEP_TOPICS, contract.REFERENCE)
+#: The environment variable a launcher sets to its pid in the processes it starts: each
+#: watches that it is still its parent (a node never outlives its launcher unsupervised).
+LAUNCHER_ENV = "XYC_LAUNCHER_PID"
 
 #: Builds the typed configuration from the declared raw values (checks everything).
 Loader = Callable[[Mapping[str, object]], ExperimentConfig]
@@ -105,17 +121,26 @@ class BytesPublisher:
         return getattr(self._publisher, name)
 
 
-class LockstepNode(Node):
-    """Base class of the graph's nodes; see the module docstring.
+class LockstepNode(LifecycleNode):
+    """Base class of the graph's nodes: a managed (lifecycle) node; see the module docstring.
 
-    ``self.config`` is the run's typed configuration (``self.experiment`` its experiment
-    section: period, steps, delay), ``self.graph`` the node's ``graph.*`` parameters,
-    ``self.local`` the values of the node's ``extra`` parameters by name. ``node_name``
-    (keyword) renames the node, as ``-r __node:=...`` does on the command line."""
+    After ``configure``, ``self.config`` is the run's typed configuration (``self.experiment``
+    its experiment section: period, steps, delay), ``self.graph`` the node's ``graph.*``
+    parameters, ``self.local`` the values of the node's ``extra`` parameters by name, and
+    ``self.run`` the run's :class:`~xy_graph.core.phases.Run`. ``node_name`` (keyword)
+    renames the node, as ``-r __node:=...`` does on the command line.
+
+    A node class implements :meth:`setup_run` (its core objects, publishers and
+    subscriptions) and the public hooks (:meth:`on_tick`, :meth:`handshake_done`,
+    :meth:`before_ready`, :meth:`missing`, :meth:`run_ended`, :meth:`on_stop`,
+    :meth:`writable`, :meth:`retune`); it reports its progress with :meth:`progressed`."""
 
     #: whether the node answers another node's run end with a follow-up marker (see
     #: :meth:`stood`); the recorder does not: it publishes nothing it records
     follows_run_end = True
+    #: whether the node itself closes the bag (the recorder): it then finishes when it has
+    #: closed it, instead of waiting for the recorder
+    closes_the_bag = False
 
     def __init__(self, name: str, extra: Sequence[ParamSpec] = (),
                  loader: Loader = load_interfaces_config, **kwargs: Any) -> None:
@@ -124,51 +149,136 @@ class LockstepNode(Node):
         if not any(p.name == "use_sim_time" for p in overrides):
             overrides = [*overrides, Parameter("use_sim_time", Parameter.Type.BOOL, True)]
         super().__init__(name, parameter_overrides=overrides, **kwargs)
-        raw = declare_experiment(self)
-        local = declare_local(self, (*GRAPH_PARAMETERS, *extra))
+        self._raw = declare_experiment(self)
+        self._local = declare_local(self, (*GRAPH_PARAMETERS, *extra))
         refuse_undeclared(self)
-        self.config = loader(raw)
-        self.experiment = self.config.experiment
-        self.graph = build(GraphParams, local, "graph.")
-        self.local = {spec.name: local[spec.name] for spec in extra}
-        self.run_id = self.graph.run_id
-        self._period_ns = self.experiment.period_ns
+        self._extra = tuple(extra)
+        self._loader = loader
+        #: configure (at start) and activate by itself, or wait for a lifecycle manager
+        self.autostart = bool(self._local["graph.autostart"])
         self.steady = Clock(clock_type=ClockType.STEADY_TIME)
         #: sets this node's sim-time clock to a stamp [ns] read off an input (no ``/clock``
         #: subscription per node: see :func:`.rclpy_adapter.clock_from_stamps`)
         self.set_sim_time = clock_from_stamps(self)
+        #: why ``configure`` failed (the node then exits with its code)
+        self.error: XycError | None = None
+        self.run: Run | None = None
         self.progress = 0
-        self.rejected: dict[str, int] = {}
-        self._born = time.monotonic()
-        self._last_tick = self._born
-        self._outputs: list[str] = []
-        self.finished = False
-        self.failure: str | None = None
-        self.run_status: str | None = None
         #: the launcher said the recorder is gone (:data:`RECORDER_LOST_SIGNAL`)
         self.recorder_lost = False
-        self._ready_sent = False
-        self._run_end_at: float | None = None
-        self._last_progress = (0, time.monotonic())
-        self._watching = False  # whether the watchdog runs (the run started)
+        self._active = False
+        self._announced = False
+        self._done = False  # no run to finish (shut down before one, or refused)
+        self._watchdog: Watchdog | None = None
+        self._gate: IntegrityGate | None = None
         self._inputs: list[Any] = []
+        self._outputs: list[str] = []
+        self._made: list[tuple[str, Any]] = []  # what setup made, to undo at cleanup
         self._usual: dict[str, Any] | None = None
-        self.ready_pub = self.publisher(contract.READY)
-        self.run_end_pub = self.publisher(contract.RUN_END)
-        self._loader = loader
+        #: the launcher that started this process (its pid; 0: none): if it dies, the run
+        #: ends (a node never outlives its launcher unsupervised)
+        self._launcher = _launcher_pid()
         #: a change accepted and not applied yet: the new configuration, the values set
         self.pending_change: tuple[ExperimentConfig, dict[str, object]] | None = None
         #: the changes this node applied (:class:`~xy_interfaces_py.contract.ParameterChange`)
         self.changes: list[contract.ParameterChange] = []
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.create_timer(TICK_S, self._tick, clock=self.steady)
+
+    # --- the lifecycle ---------------------------------------------------------------------
+    def start(self) -> bool:
+        """``configure`` and ``activate`` (what a node started on its own does at once);
+        False if configure failed (:attr:`error` says why)."""
+        if self.trigger_configure() != TransitionCallbackReturn.SUCCESS:
+            return False
+        return self.trigger_activate() == TransitionCallbackReturn.SUCCESS
+
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Load and check the parameters (the loader's checks: the CEAM gate for the control
+        nodes), make the run and what the node needs for it (:meth:`setup_run`)."""
+        try:
+            self._configure()
+        except XycError as exc:
+            self.error = exc
+            print(f"{self.get_name()}: error: {exc}", file=sys.stderr, flush=True)
+            self._teardown()
+            return TransitionCallbackReturn.FAILURE
+        self.error = None
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """The run starts for this node: its handshake, then the lockstep."""
+        self._watchdog = Watchdog(self.graph.timeout_s, self.graph.startup_timeout_s,
+                                  time.monotonic(), STALL_S)
+        self._active = True
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Leave the run: it ends as aborted unless it ended already."""
+        self._active = False
+        self.abort(f"{self.get_name()}: deactivated by its lifecycle manager at step "
+                   f"{self.progress}")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """Undo configure: the run's publishers and subscriptions go."""
+        self._teardown()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """The node is to exit: its run ends as aborted unless it ended already. A node that
+        was never active (the run did not start) finishes at once: it sent nothing a bag
+        would wait for."""
+        active, self._active = self._active, False
+        if self.run is None:
+            self._done = True
+            return TransitionCallbackReturn.SUCCESS
+        self.abort(f"{self.get_name()}: shut down by its lifecycle manager at step "
+                   f"{self.progress}")
+        if not active:
+            self.finish()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.get_logger().error(f"a lifecycle transition failed from {state.label}")
+        return TransitionCallbackReturn.SUCCESS
+
+    def _configure(self) -> None:
+        values = current_values(self, self._raw)
+        self.config = self._loader(values)
+        self.experiment = self.config.experiment
+        self.graph = build(GraphParams, self._local, "graph.")
+        self.local = {spec.name: self._local[spec.name] for spec in self._extra}
+        self.run_id = self.graph.run_id
+        self._period_ns = self.experiment.period_ns
+        self._gate = IntegrityGate(self.run_id, self.graph.max_rejected, SINGLE_WRITER)
+        self.run = Run()
+        self.progress = 0
+        self._announced = False
+        self.ready_pub = self.publisher(contract.READY)
+        self.run_end_pub = self.publisher(contract.RUN_END)
         if self.writable():
             self.change_pub = self.publisher(contract.PARAMETER_CHANGES)
-            self.add_on_set_parameters_callback(self._on_set_parameters)
         self.subscribe(contract.PARAMETER_CHANGES, self._on_parameter_change, watched=False)
         self.subscribe(contract.RUN_END, self._on_run_end, watched=False)
         self.subscribe(contract.RECORDER_DONE, self._on_recorder_done, watched=False)
-        self.create_timer(TICK_S, self._tick, clock=self.steady)
+        self.setup_run()
+
+    def _teardown(self) -> None:
+        for kind, entity in reversed(self._made):
+            if kind == "sub":
+                self.destroy_subscription(entity)
+            else:
+                self.destroy_publisher(entity)
+        self._made.clear()
+        self._inputs.clear()
+        self._outputs.clear()
+        self.run = None
 
     # --- hooks ---------------------------------------------------------------------------
+    def setup_run(self) -> None:
+        """Make the node's core objects, publishers and subscriptions (at configure)."""
+
     def watch(self, subscription: Any) -> Any:
         """Register a subscription the handshake waits for (returns it)."""
         self._inputs.append(subscription)
@@ -193,6 +303,7 @@ class LockstepNode(Node):
         sub = self.create_subscription(messages.message_type(topic), topic, callback,
                                        messages.qos_for(topic), raw=raw,
                                        event_callbacks=events)
+        self._made.append(("sub", sub))
         return self.watch(sub) if watched else sub
 
     def _decoded(self, topic: str, decode: Callable[[bytes], Any],
@@ -204,7 +315,7 @@ class LockstepNode(Node):
             try:
                 msg = decode(data)
             except MessageError as exc:
-                if self.run_status is None:
+                if self.taking:
                     run = contract.frame_id_of(data)
                     if run is not None and run != self.run_id:
                         self._other_run(topic, run)
@@ -223,6 +334,7 @@ class LockstepNode(Node):
             use_default_callbacks=False)
         pub = self.create_publisher(messages.message_type(topic), topic,
                                     messages.qos_for(topic), event_callbacks=events)
+        self._made.append(("pub", pub))
         codec = cdr.CODECS.get(contract.RECORDED_TOPICS.get(topic, ""))
         return pub if codec is None else BytesPublisher(pub, codec[0])
 
@@ -233,6 +345,19 @@ class LockstepNode(Node):
 
     def retune(self, config: ExperimentConfig) -> None:
         """Rebuild this node's core objects for a changed ``config``, keeping their state."""
+
+    def progressed(self, progress: int) -> None:
+        """This node has done ``progress`` steps (the run is under way for it)."""
+        self.progress = progress
+        run = self.run
+        if run is not None and run.phase is Phase.READY:
+            run.go(Phase.STEPPING)
+
+    def begin_stepping(self) -> None:
+        """The run is under way for this node although it has not done a step (the plant,
+        which starts the stepping)."""
+        if self.run is not None and self.run.phase is Phase.READY:
+            self.run.go(Phase.STEPPING)
 
     def apply_changes(self, step: int) -> None:
         """Apply the accepted change (if any) before computing ``step`` (a step boundary):
@@ -253,9 +378,13 @@ class LockstepNode(Node):
 
     def _on_set_parameters(self, params: Sequence[Parameter]) -> Any:
         """Check a ``set_parameters`` call as a whole; accept it for the next step or refuse
-        it with the reason (see the module docstring)."""
+        it with the reason (see the module docstring). Before configure nothing is owned
+        yet: rclpy's own checks (read-only, types) are all there is, and configure reads the
+        values then set."""
         from rcl_interfaces.msg import SetParametersResult
 
+        if self.run is None:
+            return SetParametersResult(successful=True)
         owned = self.writable()
         changes: dict[str, object] = {}
         try:
@@ -265,7 +394,7 @@ class LockstepNode(Node):
                                       f"change while the run goes ({', '.join(sorted(owned))})",
                                       param.value)
                 changes[param.name] = PARAMETERS[param.name].check(param.value)
-            if self.run_status is not None:
+            if self.run.over:
                 raise InputError("the run has ended: nothing changes any more")
             earlier = self.pending_change[1] if self.pending_change else {}
             merged = {**earlier, **changes}
@@ -282,7 +411,7 @@ class LockstepNode(Node):
         change = self.take(contract.PARAMETER_CHANGES, msg, contract.read_parameter_change)
         if change is None or change.node == self.get_name():
             return
-        from ..parameters import load_yaml
+        from xy_interfaces_py.parameters import load_yaml
 
         try:
             values = {k: load_yaml(v) for k, v in change.values.items()}
@@ -297,7 +426,7 @@ class LockstepNode(Node):
     @property
     def announced(self) -> bool:
         """Whether this node passed its handshake and announced itself on ``/xy/ready``."""
-        return self._ready_sent
+        return self._announced
 
     def before_ready(self) -> None:
         """Called once the handshake passed, just before the node announces itself (a node
@@ -320,11 +449,18 @@ class LockstepNode(Node):
         names = sorted(f"{i.node_namespace.rstrip('/')}/{i.node_name}" for i in infos)
         return ", ".join(names) or "none"
 
+    # --- the integrity gate ----------------------------------------------------------------
+    @property
+    def taking(self) -> bool:
+        """Whether the node takes messages: configured, and the run not over (once the run
+        ended nothing is taken, judged or logged)."""
+        return self.run is not None and not self.run.over
+
     def take(self, topic: str, msg: Any, read: Callable[[Any, int], Any]) -> Any:
         """``read(msg, period_ns)`` (a reader of the contract) if the message (one with a
-        header) is of this run and readable, else None (rejected, counted; see the module
-        docstring). Once the run ended nothing is taken (nor judged, nor logged)."""
-        if self.run_status is not None:
+        header) is of this run and readable, else None (rejected, counted; see
+        :mod:`xy_graph.core.integrity`). Once the run ended nothing is taken."""
+        if not self.taking:
             return None
         run = msg.header.frame_id
         if run != self.run_id:
@@ -337,9 +473,9 @@ class LockstepNode(Node):
             return None
 
     def _other_run(self, topic: str, run: str) -> None:
-        """A message of the run ``run`` came: foreign on a topic only this run writes;
-        another run's control message (ready, end) is simply not ours."""
-        if topic in SINGLE_WRITER:
+        """A message of the run ``run`` came (the gate's verdict: foreign or not ours)."""
+        assert self._gate is not None
+        if self._gate.judge(topic, run) is Verdict.FOREIGN:
             self.foreign(topic, run)
 
     def placed(self, topic: str, verdict: str | None, step: int) -> bool:
@@ -359,162 +495,125 @@ class LockstepNode(Node):
         return True
 
     def foreign(self, topic: str, run: str) -> None:
-        """A message of another run arrived: end this run, naming it."""
-        if self.run_status is not None:
+        """A message of another run arrived on a topic only this run writes: end this run,
+        naming it."""
+        if not self.taking:
             return
-        domain = self.context.get_domain_id()
-        if not self.started():
-            self.abort(f"{self.get_name()}: ROS_DOMAIN_ID {domain} is in use by another run "
-                       f"(a message of run '{run}' on {topic}, writers {self.writers(topic)}); "
-                       f"this run ('{self.run_id}') refuses to start")
-        else:
-            self.abort(f"{self.get_name()}: foreign writer on {topic}: a message of run "
-                       f"'{run}', not '{self.run_id}' (writers {self.writers(topic)})")
+        assert self.run is not None and self._gate is not None
+        self.abort(self._gate.foreign_reason(
+            self.get_name(), topic, run, self.run_id, self.run.stepping,
+            self.context.get_domain_id(), self.writers(topic)))
 
     def reject(self, topic: str, reason: str) -> None:
         """Count a message this node cannot use; past ``graph.max_rejected`` end the run."""
-        count = self.rejected[topic] = self.rejected.get(topic, 0) + 1
+        if self._gate is None:
+            return
+        past = self._gate.reject(topic)
         self.get_logger().warning(f"rejected a message on {topic}: {reason}")
-        total = sum(self.rejected.values())
-        if total > self.graph.max_rejected and self.run_status is None:
-            self.abort(f"{self.get_name()}: {total} message(s) rejected (limit "
-                       f"{self.graph.max_rejected}), the last on {topic} ({count} there): "
-                       f"{reason}")
+        if past and self.taking:
+            self.abort(f"{self.get_name()}: {self._gate.total} message(s) rejected (limit "
+                       f"{self.graph.max_rejected}), the last on {topic} "
+                       f"({self._gate.rejected[topic]} there): {reason}")
+
+    @property
+    def rejected(self) -> dict[str, int]:
+        """Messages rejected, by topic."""
+        return {} if self._gate is None else self._gate.rejected
 
     @property
     def ready_name(self) -> str:
         """The name this node announces on ``/xy/ready`` (what ``graph.expect`` lists)."""
         return self.get_name()
 
-    def started(self) -> bool:
-        """Whether the run is under way (the watchdog runs only then)."""
-        return self.progress > 0
+    # --- the run's end ---------------------------------------------------------------------
+    @property
+    def run_status(self) -> str | None:
+        """The run's status once it ended (None while it goes, or before configure)."""
+        return None if self.run is None else self.run.status
+
+    @property
+    def failure(self) -> str | None:
+        """Why this node ended the run on a fault (None if it did not)."""
+        return None if self.run is None else self.run.failure
+
+    @property
+    def finished(self) -> bool:
+        """Whether the node has nothing more to do (the process may exit)."""
+        return self._done or (self.run is not None and self.run.phase is Phase.FINISHED)
+
+    def finish(self) -> None:
+        """Nothing more to do: the run ended and its bag is closed (or will not be)."""
+        if self.run is None:
+            self._done = True
+        elif self.run.over:
+            self.run.finish()
 
     def on_tick(self) -> None:
-        """Called every 20 ms of steady time, after the handshake and watchdog checks."""
+        """Called every 20 ms of steady time while active, after the handshake and watchdog
+        checks."""
 
     def on_stop(self, peer_lost: bool = False) -> None:
         """A signal asked the process to stop: end the run as aborted (``peer_lost``: the
         launcher saw another process of the run end, :data:`PEER_LOST_SIGNAL`). A run that
         ended already keeps its status and reason. A lost peer ends the run as any fault
         does (the node waits for the bag to close, ``graph.close_timeout_s`` at most); a
-        stop by the user ends it now."""
-        if peer_lost:
-            if self.run_status is None:
-                self.abort(f"{self.get_name()}: peer lost: another process of the run ended "
-                           f"(its launcher said so) at step {self.progress}")
+        stop by the user ends it now, and tells the others (the run-end marker)."""
+        if self.run is None:
+            self._done = True
             return
-        if self.run_status is None:
-            self.abort(f"{self.get_name()}: stopped by a signal at step {self.progress}")
-        self.finished = True
+        if peer_lost:
+            self.abort(f"{self.get_name()}: peer lost: another process of the run ended "
+                       f"(its launcher said so) at step {self.progress}")
+            return
+        self.abort(f"{self.get_name()}: stopped by a signal at step {self.progress}")
+        self.finish()
 
     def end_run(self, status: str, reason: str, step: int,
-                values: tuple[tuple[str, str], ...] = ()) -> None:
-        """Publish the run-end marker (once), with further key-values ``values``."""
-        if self.run_status is not None:
+                values: tuple[tuple[str, str], ...] = (), failure: bool = False) -> None:
+        """End the run (once) and publish the run-end marker, with further key-values
+        ``values``."""
+        run = self.run
+        if run is None or not run.end(status, reason, step, time.monotonic(),
+                                      failure=failure):
             return
         self.run_end_pub.publish(messages.run_end(max(step, 0), self.experiment.period_ns,
                                                   status, reason, self.experiment.steps,
                                                   self.run_id, self.get_name(), values))
-        self.run_status = status
-        self._run_end_at = time.monotonic()
 
     def abort(self, reason: str) -> None:
         """End the run as aborted: the safe action of every trip in the simulation is to stop
         stepping (the plant holds no force: it is not advanced any more)."""
-        if self.failure is None:
-            self.failure = reason
+        if not self.taking:
+            return
         self.get_logger().error(reason)
-        self.end_run(contract.RUN_ABORTED, reason, self.progress)
+        self.end_run(contract.RUN_ABORTED, reason, self.progress, failure=True)
 
     def trip(self, reason: str, step: int) -> None:
         """A safety limit tripped at ``step``: latch it, end the run as tripped (the safe
         action: the plant is not advanced any further)."""
-        if self.run_status is not None:
+        if not self.taking:
             return
-        self.failure = reason
         self.get_logger().error(reason)
-        self.end_run(contract.RUN_TRIPPED, reason, step)
+        self.end_run(contract.RUN_TRIPPED, reason, step, failure=True)
 
     def run_end_age_s(self) -> float | None:
         """Steady seconds since the run ended (None while it runs)."""
-        return None if self._run_end_at is None else time.monotonic() - self._run_end_at
-
-    # --- internals ------------------------------------------------------------------------
-    def _second_writer(self) -> str | None:
-        """A data topic this node reads or writes that has more writers than the run's."""
-        for sub in self._inputs:
-            if sub.topic_name in SINGLE_WRITER and sub.get_publisher_count() > 1:
-                return sub.topic_name
-        for topic in self._outputs:
-            if self.count_publishers(topic) > 1:
-                return topic
-        return None
-
-    def _incompatible(self, topic: str, info: Any) -> None:
-        self.abort(f"{self.get_name()}: incompatible QoS with a peer on {topic} (policy "
-                   f"{getattr(info, 'last_policy_kind', '?')}, writers "
-                   f"{self.writers(topic)})")
-
-    def _tick(self) -> None:
-        now = time.monotonic()
-        gap, self._last_tick = now - self._last_tick, now
-        if gap > STALL_S:
-            # this process did not run (SIGSTOP, swapped out): the time it lost is not its
-            # peers' fault; the deadlines move by it (the next ticks read what came meanwhile)
-            progress, since = self._last_progress
-            self._last_progress = (progress, since + gap)
-            self._born += gap
-        if not self._ready_sent and self.run_status is None and self.handshake_done():
-            second = self._second_writer()
-            if second is not None:
-                domain = self.context.get_domain_id()
-                self.abort(f"{self.get_name()}: ROS_DOMAIN_ID {domain} is in use by another "
-                           f"run ({second} already has writers {self.writers(second)}); this "
-                           f"run refuses to start")
-            else:
-                self._ready_sent = True
-                self.before_ready()
-                self.ready_pub.publish(messages.text(self.ready_name, self.run_id))
-        if (self.run_status is None and not self.started()
-                and now - self._born > self.graph.startup_timeout_s):
-            self.abort(f"{self.get_name()}: the run did not start within "
-                       f"{self.graph.startup_timeout_s:g} s (steady clock): {self.missing()}")
-        if self.run_status is None and self.started():
-            progress, since = self._last_progress
-            if self.progress != progress or not self._watching:
-                # (from the run's start on: a slow start-up is the start-up deadline's)
-                self._watching = True
-                self._last_progress = (self.progress, now)
-            elif now - since > self.graph.timeout_s:
-                self.abort(f"{self.get_name()}: peer lost: no progress for "
-                           f"{self.graph.timeout_s:g} s (steady clock) after step "
-                           f"{self.progress}")
-        if self._run_end_at is not None and not self.finished:
-            # wait for the bag to close only where a recorder is there to close it, and not
-            # longer than graph.close_timeout_s (a dead recorder closes nothing)
-            recorder = (self.graph.recorder and not self.recorder_lost
-                        and self.count_publishers(contract.RECORDER_DONE))
-            if not recorder and now - self._run_end_at > GRACE_S:
-                self.finished = True
-            elif now - self._run_end_at > self.graph.close_timeout_s:
-                self.get_logger().error(f"the recorder did not close the bag within "
-                                        f"{self.graph.close_timeout_s:g} s of the run end")
-                self.finished = True
-        self.on_tick()
+        if self.run is None or self.run.ending is None:
+            return None
+        return time.monotonic() - self.run.ending.at_s
 
     def run_ended(self, end: contract.RunEnd) -> None:
         """Called once when another node's run-end marker ended the run (a hook)."""
 
     def _on_run_end(self, msg: Any) -> None:
-        if self.run_status is not None or contract.run_of(msg) != self.run_id:
+        if not self.taking or contract.run_of(msg) != self.run_id:
             return  # another run's end is not this run's
         try:
             end = contract.read_run_end(msg)
         except MessageError:
             end = contract.RunEnd(contract.RUN_ABORTED, "unreadable run-end marker", 0)
-        self.run_status = end.status
-        self._run_end_at = time.monotonic()
+        assert self.run is not None
+        self.run.end(end.status, end.reason, self.progress, time.monotonic(), by=end.node)
         if end.status != contract.RUN_COMPLETE:
             self.stood(end)
         self.run_ended(end)
@@ -533,8 +632,94 @@ class LockstepNode(Node):
                 ((contract.FOLLOWS_KEY, end.node),)))
 
     def _on_recorder_done(self, msg: Any) -> None:
-        if contract.read_tagged(msg)[0] == self.run_id:
-            self.finished = True  # the bag is closed: nothing this node sends is recorded
+        if contract.read_tagged(msg)[0] == self.run_id and self.run is not None:
+            # the bag is closed: nothing this node sends is recorded any more (the run's end
+            # may not have reached this node yet: the marker comes on another topic)
+            if self.run.over:
+                self.run.finish()
+            else:
+                self._done = True
+
+    # --- internals ------------------------------------------------------------------------
+    def _second_writer(self) -> str | None:
+        """A data topic this node reads or writes that has more writers than the run's."""
+        for sub in self._inputs:
+            if sub.topic_name in SINGLE_WRITER and sub.get_publisher_count() > 1:
+                return sub.topic_name
+        for topic in self._outputs:
+            if self.count_publishers(topic) > 1:
+                return topic
+        return None
+
+    def _incompatible(self, topic: str, info: Any) -> None:
+        self.abort(f"{self.get_name()}: incompatible QoS with a peer on {topic} (policy "
+                   f"{getattr(info, 'last_policy_kind', '?')}, writers "
+                   f"{self.writers(topic)})")
+
+    def _tick(self) -> None:
+        if self._launcher and os.getppid() != self._launcher:
+            self._launcher_lost()
+        run, watchdog = self.run, self._watchdog
+        if run is None or watchdog is None:
+            return
+        now = time.monotonic()
+        if self._active and run.phase is Phase.HANDSHAKE and self.handshake_done():
+            second = self._second_writer()
+            if second is not None:
+                domain = self.context.get_domain_id()
+                self.abort(f"{self.get_name()}: ROS_DOMAIN_ID {domain} is in use by another "
+                           f"run ({second} already has writers {self.writers(second)}); this "
+                           f"run refuses to start")
+            else:
+                self.before_ready()
+                if not run.over:
+                    run.go(Phase.READY)
+                    self._announced = True
+                    self.ready_pub.publish(messages.text(self.ready_name, self.run_id))
+        if self._active and not run.over:
+            alarm = watchdog.tick(now, run.stepping, self.progress)
+            if alarm is Alarm.STARTUP:
+                self.abort(f"{self.get_name()}: the run did not start within "
+                           f"{self.graph.startup_timeout_s:g} s (steady clock): "
+                           f"{self.missing()}")
+            elif alarm is Alarm.STALLED:
+                self.abort(f"{self.get_name()}: peer lost: no progress for "
+                           f"{self.graph.timeout_s:g} s (steady clock) after step "
+                           f"{self.progress}")
+        if run.phase is Phase.ENDED and not self.closes_the_bag and run.ending is not None:
+            # wait for the bag to close only where a recorder is there to close it, and not
+            # longer than graph.close_timeout_s (a dead recorder closes nothing)
+            waited = now - run.ending.at_s
+            recorder = (self.graph.recorder and not self.recorder_lost
+                        and self.count_publishers(contract.RECORDER_DONE))
+            if not recorder and waited > GRACE_S:
+                run.finish()
+            elif waited > self.graph.close_timeout_s:
+                self.get_logger().error(f"the recorder did not close the bag within "
+                                        f"{self.graph.close_timeout_s:g} s of the run end")
+                run.finish()
+        if self._active:
+            self.on_tick()
+
+    def _launcher_lost(self) -> None:
+        """The launcher that started this process is gone (its parent changed): the run
+        ends as aborted; a node that had no run yet simply ends."""
+        self._launcher = 0
+        if self.taking:
+            self.abort(f"{self.get_name()}: peer lost: its launcher is gone (the parent "
+                       f"process ended) at step {self.progress}")
+        elif self.run is None:
+            self._done = True
+
+
+def _launcher_pid() -> int:
+    """The pid of the launcher that started this process (:data:`LAUNCHER_ENV`), if this
+    process is still its child (else 0: no launcher to watch)."""
+    try:
+        pid = int(os.environ.get(LAUNCHER_ENV, "0"))
+    except ValueError:
+        return 0
+    return pid if pid > 0 and os.getppid() == pid else 0
 
 
 def spin_nodes(nodes: Sequence[LockstepNode], stop: Callable[[], bool] = lambda: False) -> None:
@@ -582,13 +767,14 @@ def spin_nodes(nodes: Sequence[LockstepNode], stop: Callable[[], bool] = lambda:
 
 
 class StopFlag:
-    """SIGINT/SIGTERM (and :data:`LOST_SIGNALS`) set a flag instead of raising inside a
-    callback."""
+    """SIGINT/SIGTERM/SIGHUP (and :data:`LOST_SIGNALS`) set a flag instead of raising inside
+    a callback."""
 
     def __init__(self) -> None:
         self.signal: int | None = None
         self._previous = {sig: signal.signal(sig, self._handle)
-                          for sig in (signal.SIGINT, signal.SIGTERM, *LOST_SIGNALS)}
+                          for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP,
+                                      *LOST_SIGNALS)}
 
     def restore(self) -> None:
         """Put the previous handlers back."""
@@ -608,7 +794,7 @@ def check_ros_arguments(argv: Sequence[str]) -> None:
     every ``-p NAME:=VALUE`` well formed, and every value of a known parameter (the
     experiment's, ``graph.*``) must pass its spec, so that a wrongly typed ``-p`` is refused
     even where a params file sets the same parameter."""
-    from ..parameters import load_yaml, read_params_file
+    from xy_interfaces_py.parameters import load_yaml, read_params_file
 
     values: dict[str, object] = {}
     args = list(argv)
@@ -660,6 +846,10 @@ def main_for(make_nodes: Callable[[], Sequence[LockstepNode]],
     code = 0
     try:
         nodes = make_nodes()
+        for node in nodes:  # a node started on its own configures and activates at once
+            if node.autostart and not node.start():
+                assert node.error is not None  # (its line is out: on_configure printed it)
+                return node.error.exit_code
         spin_nodes(nodes, stop)
         code = run_exit_code(nodes, stop.signal)
     except XycError as exc:
@@ -678,8 +868,12 @@ def main_for(make_nodes: Callable[[], Sequence[LockstepNode]],
 
 def run_exit_code(nodes: Sequence[LockstepNode], stopped_by: int | None) -> int:
     """The exit code of a process of the run, the same for every node whoever detected the
-    fault: 0 for a complete run, 128 + the signal when SIGINT/SIGTERM stopped it, else 4 (the
-    run ended tripped or aborted: a fault, a lost peer)."""
+    fault: 0 for a complete run, 128 + the signal when SIGINT/SIGTERM stopped it, the code of
+    the refusal when a node could not be configured (2 configuration, 3 input, 5 bag), else
+    4 (the run ended tripped or aborted: a fault, a lost peer)."""
+    errors = [n.error for n in nodes if n.error is not None]
+    if errors:
+        return errors[0].exit_code
     if stopped_by is not None and stopped_by not in LOST_SIGNALS:
         return 128 + stopped_by
     if stopped_by is not None or any(n.failure for n in nodes) or any(

@@ -18,9 +18,10 @@ from rclpy.exceptions import ParameterException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 
-from ..config import EVENT_PREFIX, PARAMETERS, RUNTIME_WRITABLE, DisturbanceEvent
-from ..errors import ConfigError
-from ..parameters import ParamSpec
+from xy_interfaces_py.config import EVENT_PREFIX, PARAMETERS, RUNTIME_WRITABLE, DisturbanceEvent
+from xy_interfaces_py.errors import ConfigError
+from xy_interfaces_py.parameters import ParamSpec
+
 from .rclpy_adapter import parameter_overrides
 
 _INF = float("inf")
@@ -95,3 +96,14 @@ def refuse_undeclared(node: Node) -> None:
         if name != "use_sim_time" and not node.has_parameter(name):
             raise ConfigError(name, "a parameter of the experiment or of this node",
                               param.value)
+
+
+def current_values(node: Node, names: Iterable[str]) -> dict[str, object]:
+    """The values the declared parameters ``names`` hold now (unset ones left out): what a
+    node configures with (a writable gain set before ``configure`` counts)."""
+    out: dict[str, object] = {}
+    for name in names:
+        value = node.get_parameter(name).value
+        if value is not None:
+            out[name] = value
+    return out

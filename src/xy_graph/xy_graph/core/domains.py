@@ -3,12 +3,12 @@
 A DDS participant of domain ``d`` binds UDP ports of ``7400 + 250 d`` to ``7400 + 250 d + 249``
 (the RTPS well-known ports: discovery and user traffic, ``+10 + 2 i`` and ``+11 + 2 i`` for
 participant ``i``), so ``/proc/net/udp`` tells whether any process on this machine, ours or
-not, is on a domain. Two launchers that pick at the same moment are kept apart by a lock file
-per domain (``<tmp>/xy-contour-domains/<d>.lock``, ``flock``), held for the whole run.
-
-``python -m xy_interfaces_py.domains [DOMAIN]`` prints the domains free by their ports, in a
-random order (the shell launcher takes the first whose lock it gets), or, given a domain,
-exits 3 with a line when it is in use.
+not, is on a domain. Ids outside what ROS 2 accepts on Linux (0-101, 215-232:
+:data:`VALID_DOMAINS`) are refused before anything starts. Two launchers that pick at the
+same moment are kept apart by a lock file per domain (``/tmp/xy-contour-domains/<d>.lock``,
+``flock``: one folder for the whole machine, whatever ``TMPDIR`` says), held for the whole
+run: the launcher hands the lock's file descriptor to every process of the run, so the
+domain stays locked until the last of them is gone, even if the launcher itself dies.
 
 A Fast DDS process killed by SIGKILL leaves its shared-memory files in ``/dev/shm``
 (``fastrtps_<id>``, ``fastrtps_<id>_el``, ``sem.fastrtps_<id>_mutex``). :func:`clean_shm`
@@ -16,8 +16,7 @@ removes those of one run only: the segments the run's processes mapped (read fro
 ``/proc/<pid>/maps`` of those alive when the fault is seen: every participant maps its peers'
 segments, so the live ones name the dead one's too) and the port files of the run's domain,
 each only when no live process maps it any more; ``fastdds shm clean`` instead removes every
-unused segment of the machine. From a shell: ``python -m xy_interfaces_py.domains --shm-of
-PID...`` prints the segments, ``--clean-shm DOMAIN FILE`` removes those listed in ``FILE``.
+unused segment of the machine.
 """
 
 from __future__ import annotations
@@ -25,17 +24,32 @@ from __future__ import annotations
 import fcntl
 import os
 import random
-import sys
-import tempfile
 from collections.abc import Iterable
 from pathlib import Path
 
-from .errors import InputError
+from xy_interfaces_py.errors import InputError
 
-#: The domains a launcher picks from (ROS 2 allows 0-101 and 215-232 on Linux; 0 is the
-#: default every other ROS program uses).
+#: The domains a launcher picks from (0 is the default every other ROS program uses).
 DOMAINS = range(1, 101)
-LOCK_DIR = Path(tempfile.gettempdir()) / "xy-contour-domains"
+#: The domain ids ROS 2 accepts on Linux (the RTPS port mapping of Fast DDS and the
+#: ephemeral port range leave these; rcl refuses others or a participant fails to start).
+VALID_DOMAINS = (range(0, 102), range(215, 233))
+#: The folder of the domains' lock files: fixed, so that every launcher on the machine sees
+#: the same locks (``TMPDIR`` differs between users and sessions).
+LOCK_DIR = Path("/tmp/xy-contour-domains")
+
+
+def check_domain(domain: object, source: str = "ROS_DOMAIN_ID") -> int:
+    """``domain`` as a domain id ROS 2 accepts (InputError with a line otherwise)."""
+    try:
+        value = int(str(domain).strip())
+    except ValueError:
+        raise InputError(f"{source} must be an integer domain id (0-101 or 215-232), got "
+                         f"{domain!r}") from None
+    if str(value) != str(domain).strip() or not any(value in r for r in VALID_DOMAINS):
+        raise InputError(f"{source} {domain} is outside what ROS 2 accepts on Linux (0-101, "
+                         "215-232)")
+    return value
 
 
 def ports_of(domain: int) -> range:
@@ -70,9 +84,18 @@ class DomainLease:
 
     def __init__(self, domain: int) -> None:
         self.domain = domain
-        LOCK_DIR.mkdir(parents=True, exist_ok=True)
-        self._fd: int | None = os.open(LOCK_DIR / f"{domain}.lock", os.O_CREAT | os.O_RDWR,
-                                       0o666)
+        if not LOCK_DIR.is_dir():
+            LOCK_DIR.mkdir(parents=True, exist_ok=True)
+            try:  # every user's launchers share it (as /tmp itself)
+                os.chmod(LOCK_DIR, 0o1777)
+            except OSError:
+                pass
+        path = LOCK_DIR / f"{domain}.lock"
+        self._fd: int | None = os.open(path, os.O_CREAT | os.O_RDWR, 0o666)
+        try:
+            os.fchmod(self._fd, 0o666)
+        except OSError:
+            pass  # (another user's file: it is theirs to set)
         try:
             fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
@@ -80,7 +103,16 @@ class DomainLease:
             self._fd = None
             raise
 
+    def fileno(self) -> int:
+        """The lock's file descriptor (hand it to the run's processes: the lock holds while
+        any of them has it open)."""
+        if self._fd is None:
+            raise ValueError("the lease was released")
+        return self._fd
+
     def release(self) -> None:
+        """Close this process's descriptor (the lock goes once no process of the run holds
+        one)."""
         if self._fd is not None:
             os.close(self._fd)
             self._fd = None
@@ -92,6 +124,7 @@ def lease(domain: int | None = None) -> DomainLease:
     :data:`DOMAINS` in a random order."""
     ports = bound_udp_ports()
     if domain is not None:
+        domain = check_domain(domain, "the domain id")
         if in_use(domain, ports):
             raise InputError(f"ROS_DOMAIN_ID {domain} is in use on this machine (a DDS "
                              "participant has its ports): name another, or none to get a "
@@ -168,38 +201,3 @@ def clean_shm(domain: int, segments: Iterable[str], shm: Path = SHM_DIR,
                 continue
             removed.append(entry.name)
     return sorted(removed)
-
-
-def main(argv: list[str] | None = None) -> int:
-    args = sys.argv[1:] if argv is None else argv
-    if args and args[0] == "--shm-of":
-        print("\n".join(sorted(mapped_shm(a for a in args[1:] if a.isdigit()))))
-        return 0
-    if args and args[0] == "--clean-shm":
-        try:
-            domain, listed = int(args[1]), Path(args[2]).read_text().split()
-        except (IndexError, ValueError, OSError):
-            print("domains: usage: --clean-shm DOMAIN FILE", file=sys.stderr)
-            return 2
-        clean_shm(domain, listed)
-        return 0
-    ports = bound_udp_ports()
-    if args:
-        try:
-            domain = int(args[0])
-        except ValueError:
-            print(f"domains: not a domain id: {args[0]!r}", file=sys.stderr)
-            return 2
-        if in_use(domain, ports):
-            print(f"ROS_DOMAIN_ID {domain} is in use on this machine (a DDS participant has "
-                  "its ports): name another, or none to get a free one", file=sys.stderr)
-            return InputError.exit_code
-        return 0
-    candidates = [d for d in DOMAINS if not in_use(d, ports)]
-    random.SystemRandom().shuffle(candidates)
-    print(" ".join(map(str, candidates)))
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
