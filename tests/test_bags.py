@@ -256,6 +256,7 @@ def test_unreadable_inputs_are_one_line_exit_5(fixtures: dict[str, Path], kind: 
         assert len(lines) == 1 and words in lines[0] and "Traceback" not in err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["good", "truncated", "crc_damaged", "topic_missing",
                                   "nan_values", "aborted"])
 def test_every_reader_handles_every_scorable_fixture(fixtures: dict[str, Path], kind: str,
@@ -335,6 +336,7 @@ def test_a_bag_recorded_before_the_floor_plan_still_scores(monkeypatch) -> None:
         assert np.array_equal(recorded.data[name], offline.data[name]), name
 
 
+@pytest.mark.slow
 def test_a_bag_cut_anywhere_reads_in_one_line_or_scores(fixtures: dict[str, Path],
                                                         tmp_path: Path, capsys) -> None:  # type: ignore
     """30 random cut points and 15 in the last kilobytes (inside the summary and the footer,
@@ -412,7 +414,8 @@ def test_an_offline_run_too_long_for_memory_is_refused_in_one_line(capsys) -> No
     assert len(err.strip().splitlines()) == 1
 
 
-@pytest.mark.parametrize("cut", [0.3, 0.6, 0.9, 0.999])
+@pytest.mark.parametrize("cut", [pytest.param(0.3, marks=pytest.mark.slow), 0.6,
+                                 pytest.param(0.9, marks=pytest.mark.slow), 0.999])
 def test_recover_makes_a_complete_bag_of_a_cut_one(fixtures: dict[str, Path], tmp_path: Path,
                                                    cut: float, capsys) -> None:  # type: ignore
     """A bag cut anywhere: `xyc bag recover` writes a complete, indexed bag of what precedes
@@ -450,6 +453,7 @@ def test_recover_makes_a_complete_bag_of_a_cut_one(fixtures: dict[str, Path], tm
         assert "exists already" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 @settings(max_examples=40, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(flips=st.lists(st.tuples(st.floats(0.0, 1.0, exclude_max=True),

@@ -163,6 +163,7 @@ def test_the_gate_refuses_an_unstable_parameter_set(capsys) -> None:  # type: ig
     assert "verdict: unstable" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_ceam_command_json_and_plots(tmp_path: Path, capsys) -> None:  # type: ignore
     out = tmp_path / "ceam.json"
     assert main(["ceam", "--json", str(out), "--plot", str(tmp_path / "plots")]) == 0

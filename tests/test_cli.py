@@ -138,6 +138,7 @@ def test_a_bag_path_that_cannot_take_a_bag_is_one_line_exit_5(tmp_path, capsys, 
     assert len(err) == 1 and words in err[0] and err[0].startswith("xyc: error:"), err
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", BAD_BAGS)
 def test_a_recorder_started_alone_refuses_a_bad_bag_path_in_one_line(tmp_path: Path,
                                                                      domain_id: int,

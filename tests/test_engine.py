@@ -68,7 +68,9 @@ MATRIX = list(itertools.product(VARIANTS, "012", (0, 1, 3), ("ideal", "electrica
                                 (False, True)))
 
 
-@pytest.mark.parametrize("variant", VARIANTS, ids=lambda v: "-".join(v))
+@pytest.mark.parametrize("variant", [
+    v if v == ("M3", "paper") else pytest.param(v, marks=pytest.mark.slow) for v in VARIANTS],
+    ids=lambda v: "-".join(v))
 def test_fast_trace_equals_the_reference_bit_for_bit(variant: tuple[str, str]) -> None:
     """Every combination of case (0, 1, 2), cross-axis delay (0, 1, 3 steps), current model
     (ideal, electrical) and user events, for one controller: every column, every step."""
@@ -226,6 +228,7 @@ def test_a_point_far_off_the_clover_finds_the_nearest_branch() -> None:
                                                  py[:1])[0])
 
 
+@pytest.mark.slow
 def test_xyc_sim_engines_print_the_same_metrics(tmp_path) -> None:  # type: ignore[no-untyped-def]
     out = {}
     for name in ("fast", "reference"):
@@ -237,6 +240,7 @@ def test_xyc_sim_engines_print_the_same_metrics(tmp_path) -> None:  # type: igno
     assert out["fast"] == out["reference"]
 
 
+@pytest.mark.slow
 def test_an_edit_of_a_called_kernel_reaches_the_compiled_caller(tmp_path) -> None:  # type: ignore[no-untyped-def]
     """numba caches a function by its own file only; the kernels' cache is keyed by the
     files of every kernel a kernel calls: edit the callee's file alone and the caller,

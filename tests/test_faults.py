@@ -7,115 +7,28 @@ printed a traceback. Every wait has a hard deadline, so a hang fails the test.
 
 from __future__ import annotations
 
-import json
 import os
 import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
 import pytest
 
-from xy_interfaces_py import contract
+from .tools.stops import (
+    DEADLINE_S,
+    MESSAGE_FAULTS,
+    VENV_BIN,
+    WATCHDOG_S,
+    Graph,
+    env_for,
+    message_fault,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
-VENV_BIN = Path(sys.executable).parent
-INJECT = Path(__file__).parent / "tools" / "inject.py"
-DEADLINE_S = 120.0
-WATCHDOG_S = 10.0
 
-
-def env_for(domain_id: int) -> dict[str, str]:
-    env = dict(os.environ)
-    env.update(ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST",
-               AMENT_PREFIX_PATH=sys.prefix)
-    return env
-
-
-class Graph:
-    """``xyc graph`` in its own process, its stderr read line by line with the steady time
-    each line came."""
-
-    def __init__(self, bag: Path, domain_id: int, *extra: str, duration: float = 1.0,
-                 script: bool = False) -> None:
-        """``script``: through ``scripts/run_experiment.sh`` (its own free domain) instead."""
-        self.lines: list[tuple[float, str]] = []
-        run = (["bash", str(ROOT / "scripts" / "run_experiment.sh")] if script else
-               [str(VENV_BIN / "xyc"), "graph", "--domain-id", str(domain_id)])
-        self.proc = subprocess.Popen(
-            [*run, "--duration", str(duration), "--set", "experiment.window_start_s=0.05",
-             "--bag", str(bag), *extra],
-            env=env_for(domain_id), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        self._reader = threading.Thread(target=self._read, daemon=True)
-        self._reader.start()
-
-    def _read(self) -> None:
-        assert self.proc.stderr is not None
-        for line in self.proc.stderr:
-            self.lines.append((time.monotonic(), line))
-
-    def wait(self) -> int:
-        try:
-            code = self.proc.wait(timeout=DEADLINE_S)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            raise
-        self._reader.join(timeout=10)
-        return code
-
-    def wait_for(self, words: str, timeout_s: float = 60.0) -> None:
-        """Until a line with ``words`` came (the graph holds its domain from the start, so a
-        foreign participant must come after it: else the graph refuses the busy domain)."""
-        deadline = time.monotonic() + timeout_s
-        while self.first(words) is None:
-            assert time.monotonic() < deadline and self.proc.poll() is None, self.stderr
-            time.sleep(0.05)
-
-    def first(self, words: str) -> float | None:
-        return next((t for t, line in self.lines if words in line), None)
-
-    @property
-    def stderr(self) -> str:
-        return "".join(line for _, line in self.lines)
-
-
-def inject(domain_id: int, *args: str, graph: Graph | None = None) -> tuple[float, str]:
-    done = subprocess.run([sys.executable, str(INJECT), *args], env=env_for(domain_id),
-                          capture_output=True, text=True, timeout=DEADLINE_S)
-    assert done.returncode == 0, done.stdout + done.stderr + (graph.stderr if graph else "")
-    line = next(li for li in done.stdout.splitlines() if li.startswith("injected"))
-    return float(line.split()[1]), done.stderr
-
-
-def score(bag: Path, tmp_path: Path) -> tuple[int, dict[str, object], str]:
-    out = tmp_path / "score.json"
-    done = subprocess.run([str(VENV_BIN / "xyc"), "score", str(bag), "--json", str(out)],
-                          capture_output=True, text=True, timeout=DEADLINE_S)
-    return done.returncode, json.loads(out.read_text()) if out.exists() else {}, done.stderr
-
-
-# (id, injector arguments, words of the fault in the run's reason)
-MESSAGE_FAULTS = [
-    ("foreign-command", [contract.COMMAND["x"], "--values", "1e6,0,0,0"],
-     "foreign writer on /xy/x/command"),
-    ("forged-duplicate-command", [contract.COMMAND["x"], "--run", "own", "--offset", "0",
-                                  "--values", "1e6,0,0,0"], "/xy/x/command"),
-    ("state-ahead", [contract.STATE, "--run", "own", "--offset", "1000",
-                     "--values", "0.001,0.0"], "further ahead than the protocol"),
-    ("state-at-the-last-step", [contract.STATE, "--run", "own", "--at", "9999",
-                                "--values", "0.5,0.5"], "further ahead than the protocol"),
-    ("off-grid-command", [contract.COMMAND["y"], "--run", "own", "--offset", "1",
-                          "--off-grid", "7"], "not on the 100000 ns step grid"),
-    ("empty-effort", [contract.COMMAND["x"], "--run", "own", "--offset", "1", "--values", ""],
-     "effort holds 0 values, not 4"),
-    ("empty-position", [contract.STATE, "--run", "own", "--offset", "1", "--values", ""],
-     "position holds 0 values, not 2"),
-    ("negative-stamp", [contract.STATE, "--run", "own", "--offset", "-10000000",
-                        "--values", "0.001,0.0"], "before step 0"),
-    ("incompatible-qos", [contract.COMMAND["x"], "--best-effort"],
-     "incompatible QoS with a peer on /xy/x/command"),
-]
+#: Every test here starts processes: the slow tier.
+pytestmark = pytest.mark.slow
 
 
 @pytest.mark.parametrize("mode", ["single", "multi"])
@@ -125,22 +38,8 @@ def test_a_bad_message_ends_the_run_with_a_named_fault(tmp_path: Path, domain_id
                                                        words: str) -> None:
     if mode == "multi" and case not in ("foreign-command", "state-ahead", "empty-position"):
         pytest.skip("multi-process: three representative faults (each takes ~15 s)")
-    bag = tmp_path / "bag"
-    graph = Graph(bag, domain_id, *(["--single-process"] if mode == "single" else []))
-    graph.wait_for("ready: stepping")
-    injected, _ = inject(domain_id, *args, "--after", "2000", graph=graph)
-    code = graph.wait()
-    assert code == 4, graph.stderr  # the run ended on a fault (SafetyTrip)
-    assert "Traceback" not in graph.stderr
-    detected = graph.first(words)
-    assert detected is not None, graph.stderr
-    print(f"{case} ({mode}): detected {detected - injected:.3f} s after the injection")
-    assert detected - injected < WATCHDOG_S
-    scored, result, err = score(bag, tmp_path)
-    assert "Traceback" not in err
-    assert scored == 6 and result["status"] == "aborted", (scored, result, err)
-    assert words in str(result["reason"])
-    assert 0 < int(result["steps_scored"]) < int(result["steps_expected"])  # type: ignore[call-overload]
+    outcome = message_fault(args, words, single=mode == "single")(tmp_path, domain_id)
+    print(f"{case} ({mode}): detected {outcome.detect_s:.3f} s after the injection")
 
 
 def test_a_second_run_on_a_named_busy_domain_refuses_to_start(tmp_path: Path,
@@ -192,20 +91,6 @@ def test_a_hand_started_second_plant_refuses_and_the_first_run_completes(
     assert "Traceback" not in plant.stderr
     assert first.wait() == 0, first.stderr
     assert "the bag's trace equals xyc sim's" in first.proc.stdout.read()  # type: ignore[union-attr]
-
-
-def test_a_node_alone_ends_at_its_startup_deadline_naming_who_is_missing(
-        domain_id: int) -> None:
-    started = time.monotonic()
-    plant = subprocess.run(
-        [str(VENV_BIN / "python"), "-m", "xy_plant_sim.ros.plant_node", "--ros-args", "-p",
-         "graph.startup_timeout_s:=2.0", "-p", "graph.run_id:=alone"],
-        env=env_for(domain_id), capture_output=True, text=True, timeout=DEADLINE_S)
-    took = time.monotonic() - started
-    assert plant.returncode == 4, plant.stderr
-    assert "did not start within 2 s" in plant.stderr and "axis_x" in plant.stderr
-    assert "Traceback" not in plant.stderr
-    print(f"a lone plant ended {took:.1f} s after its start (deadline 2 s)")
 
 
 def test_a_bag_nobody_may_create_is_refused_before_the_run() -> None:

@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import contextlib
 import os
 import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
@@ -19,9 +17,12 @@ from xy_contour_control.core.trace import TRACE_COLUMNS
 from xy_contour_control.tools.bag_reader import read_bag
 from xy_contour_control.tools.rebuild import trace_from_bag
 from xy_contour_control.tools.scoring import score_bag
-from xy_graph.ros.launcher import command_line, executable
+from xy_graph.ros.launcher import executable
 from xy_interfaces_py import contract
 from xy_interfaces_py.topology import GRAPH
+
+#: Every test here starts processes or runs against the wall clock: the slow tier.
+pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent
@@ -171,84 +172,13 @@ def test_colcon_build_installs_where_ros2_run_looks(tmp_path: Path, domain_id: i
     env["PYTHONPATH"] = os.pathsep.join(
         str(p) for p in sorted(install.glob("*/lib/python3*/site-packages")))
     env["AMENT_PREFIX_PATH"] = os.pathsep.join(
-        [*(str(install / p) for p in ("xy_interfaces_py", "xy_plant_sim",
+        [*(str(install / p) for p in ("xy_interfaces_py", "xy_graph", "xy_plant_sim",
                                       "xy_contour_control")), sys.prefix])
     run = subprocess.run([sys.executable, str(install / "xy_contour_control" / "lib" /
                                               "xy_contour_control" / "axis_node"),
                           "--ros-args", "-p", "plant.x.mass_kg:=-1.0"],
                          env=env, capture_output=True, text=True, timeout=60)
     assert run.returncode == 2 and "plant.x.mass_kg" in run.stderr
-
-
-@contextlib.contextmanager
-def node_processes(tmp_path: Path, domain_id: int, duration: float, timeout_s: float,
-                   plant_alone_s: float = 0.0) -> Iterator[tuple[dict[str, subprocess.Popen[str]],
-                                                                 Path]]:
-    """Every node of the graph as ``ros2 run`` starts it, on a ``duration`` s experiment
-    with ``graph.timeout_s``, the plant first (alone for ``plant_alone_s``): the processes
-    by name and the bag; whatever still runs at the end is killed."""
-    env = env_for(domain_id)
-    params = tmp_path / "experiment.yaml"
-    subprocess.run([str(VENV_BIN / "xyc"), "config", "--duration", str(duration), "-o",
-                    str(params)], env=env, check=True, timeout=60)
-    bag = tmp_path / "bag"
-    procs: dict[str, subprocess.Popen[str]] = {}
-    try:
-        for node in sorted(GRAPH, key=lambda n: n.name != "plant"):
-            args = [*command_line(node, params, bag), "-p", f"graph.timeout_s:={timeout_s}"]
-            procs[node.name] = subprocess.Popen(args, env=env, stdout=subprocess.DEVNULL,
-                                                stderr=subprocess.PIPE, text=True)
-            if node.name == "plant":
-                time.sleep(plant_alone_s)
-        yield procs, bag
-    finally:
-        for proc in procs.values():
-            if proc.poll() is None:
-                proc.kill()
-                proc.wait()
-
-
-def test_a_slow_start_up_is_not_a_lost_peer(tmp_path: Path, domain_id: int) -> None:
-    """The watchdog (``graph.timeout_s``) times the run from its start, not from the node's
-    birth: a plant started well before its peers (longer than its watchdog) still runs the
-    whole experiment once they come (the start-up has its own deadline)."""
-    # the plant alone for more than its watchdog
-    with node_processes(tmp_path, domain_id, 0.5, 1.0, plant_alone_s=2.5) as (procs, bag):
-        for label, proc in procs.items():
-            _, err = proc.communicate(timeout=60)
-            assert proc.returncode == 0, (label, err)
-        scored = score_bag(bag).result
-        assert scored["status"] == "complete", scored["reason"]
-
-
-def test_a_dead_peer_trips_the_watchdog_and_the_bag_says_aborted(tmp_path: Path,
-                                                                  domain_id: int) -> None:
-    """SIGKILL one axis mid-run: the others stop on their steady-clock watchdog, the run-end
-    marker says aborted and why, the recorder closes the bag, and scoring says 'aborted'."""
-    try:
-        with node_processes(tmp_path, domain_id, 2.0, 2.0) as (procs, bag):
-            recorder = procs["recorder"]
-            assert recorder.stderr is not None
-            seen = []
-            for line in recorder.stderr:
-                seen.append(line)
-                if line.startswith("recorder:"):
-                    break
-            assert seen and seen[-1].startswith("recorder:"), seen  # under way when killed
-            procs["axis_y"].kill()
-            procs["axis_y"].wait(timeout=10)
-            recorder.wait(timeout=60)
-            for label, proc in procs.items():
-                if label != "axis_y":
-                    proc.wait(timeout=60)
-                    assert proc.returncode == 4, (label, proc.returncode)  # every node alike
-            scored = score_bag(bag).result
-            assert scored["status"] == "aborted", (scored["status"], scored["reason"])
-            assert "no progress for 2 s" in scored["reason"]
-            assert 0 < scored["steps_scored"] < scored["steps_expected"]
-    finally:
-        subprocess.run([str(VENV_BIN / "fastdds"), "shm", "clean"], capture_output=True,
-                       check=False)
 
 
 def test_a_hand_started_node_is_driven_through_the_standard_lifecycle_services(

@@ -20,7 +20,10 @@ from xy_graph.ros.launcher import run_single_process
 from xy_interfaces_py import contract
 
 from .conftest import short_config
-from .test_faults import DEADLINE_S, VENV_BIN, env_for
+from .tools.stops import DEADLINE_S, VENV_BIN, env_for
+
+#: Every test here starts processes or runs against the wall clock: the slow tier.
+pytestmark = pytest.mark.slow
 
 
 def check_bookkeeping(bag: Path) -> dict[str, object]:

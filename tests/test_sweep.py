@@ -77,6 +77,7 @@ def test_points_are_gated_recorded_and_replayable(tmp_path: Path,
     assert json.loads(replay.read_text()) == ok["metrics"]
 
 
+@pytest.mark.slow
 def test_local_workers_give_the_results_of_one_process(tmp_path: Path) -> None:
     base = load_config(None, {"experiment.duration_s": 0.05,
                               "experiment.window_start_s": 0.01}).values
@@ -112,6 +113,7 @@ def test_resume_keeps_finished_points_and_runs_the_rest(tmp_path: Path) -> None:
     assert all(p["status"] == "ok" for p in resumed["points"])
 
 
+@pytest.mark.slow
 def test_ctrl_c_leaves_a_valid_partial_result_that_resume_finishes(tmp_path: Path) -> None:
     out = tmp_path / "sweep.json"
     argv = [str(VENV_BIN / "xyc"), "sweep", *SHORT, "--vary",
@@ -163,6 +165,7 @@ def test_sweep_plots(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     assert (tmp_path / "p2" / "sweep_map.png").stat().st_size > 0
 
 
+@pytest.mark.slow
 def test_a_dask_cluster_gives_the_local_results(tmp_path: Path,
                                                 capsys: pytest.CaptureFixture[str]) -> None:
     """A real distributed.LocalCluster (scheduler and two worker processes on loopback) runs

@@ -41,6 +41,7 @@ def test_the_objective_refuses_unstable_and_saturating_gains() -> None:
     assert Objective(low, "M2", ("0",))(start_vector("M2", base)) == INFEASIBLE
 
 
+@pytest.mark.slow
 def test_tune_improves_and_writes_a_params_file_every_entry_point_takes(
         tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
     """(capfd, not capsys: rclpy's EventsExecutor needs a real stderr file descriptor.)"""
@@ -73,6 +74,7 @@ def test_bad_tunes_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[st
     assert len(err) == 1 and words in err[0]
 
 
+@pytest.mark.slow
 def test_calibration_fits_plant_parameters_to_given_figures(
         tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     """Fit the encoder resolution so that M1's estimated eps rms comes near 1.3x its default;

@@ -272,9 +272,11 @@ def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
-def _interrupted(sig: int, bag: str | Path) -> Interrupted:
+def _interrupted(sig: int, bag: str | Path, exits: Mapping[str, int] | None = None
+                 ) -> Interrupted:
+    listed = f" ({', '.join(f'{n} exited {c}' for n, c in exits.items())})" if exits else ""
     error = Interrupted(f"stopped by {signal.Signals(sig).name}; bag {bag} closed with an "
-                        "aborted run-end marker")
+                        f"aborted run-end marker{listed}")
     error.exit_code = 128 + sig
     return error
 
@@ -478,7 +480,8 @@ def run_multi_process(config: ExperimentConfig, bag: str | Path, domain_id: int 
             sig = stopped[0] if stopped else signal.SIGINT
             procs.signal(signal.SIGINT if sig == signal.SIGINT else signal.SIGTERM)
             procs.wait_all(time.monotonic() + bound)
-            raise _interrupted(sig, bag) from None
+            procs.kill_left()
+            raise _interrupted(sig, bag, procs.exits()) from None
         procs.signal(signal.SIGINT)
         procs.wait_all(time.monotonic() + 10.0)
         for _ in range(5):  # the last markers still on the wire
