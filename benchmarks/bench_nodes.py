@@ -18,6 +18,7 @@ from collections.abc import Callable
 from typing import Any
 
 from xy_graph.core.environment import ensure_ros_environment
+from xy_graph.core.phases import Phase
 from xy_interfaces_py import cdr, contract
 from xy_interfaces_py.contract import Reference
 
@@ -99,9 +100,13 @@ def main() -> int:
         ("coupling node", lambda: CouplingNode(parameter_overrides=overrides), coupling_step),
         ("plant node", lambda: PlantNode(parameter_overrides=overrides), plant_step)]
     for label, make, step in cases:
-        node = wire(make())  # one at a time: a publisher with no subscriber in this process
+        made = make()  # one at a time: a publisher with no subscriber in this process
+        made.trigger_configure()
+        made.run.go(Phase.READY)  # as after its handshake
+        node = wire(made)
         if isinstance(node, PlantNode):
             node.running = True  # as if every peer had announced itself
+            node.begin_stepping()
         print(f"{label:14} {per_step_us(n - 1, node, step):6.1f} us/step")
         node.destroy_node()
     rclpy.shutdown()

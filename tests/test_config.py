@@ -17,6 +17,7 @@ from xy_contour_control.tools.cli import main
 from xy_interfaces_py.config import (
     GRAPH_PARAMETERS,
     PARAMETERS,
+    CouplingGains,
     ExperimentConfig,
     GraphParams,
     Section,
@@ -254,3 +255,102 @@ def test_the_observer_bandwidth_bound_is_exact(axis: str) -> None:
             LadrcAxisController(axis, LadrcGains(300.0, 1.0, above, 20.0), 200.0, 1e-4)
         assert core.value.parameter == "omega_o"
         assert load_config(None, {name: above, "experiment.controller": "M1"})
+
+
+def refused(overrides: dict[str, object]) -> ConfigError:
+    with pytest.raises(ConfigError) as err:
+        load_config(None, overrides)
+    return err.value
+
+
+def test_the_section_rules_at_their_boundaries() -> None:
+    """Each rule between fields, at equality and one step past it: peak >= continuous force,
+    static >= coulomb friction, a period of whole nanoseconds, a window that starts before
+    the last sample."""
+    for axis in ("x", "y"):
+        cont = getattr(load_config().plant, axis).continuous_force_n
+        assert getattr(load_config(None, {f"plant.{axis}.peak_force_n": cont}).plant,
+                       axis).peak_force_n == cont
+        err = refused({f"plant.{axis}.peak_force_n": math.nextafter(cont, 0.0)})
+        assert err.parameter == f"plant.{axis}.peak_force_n" and ">= continuous" in err.expected
+        coulomb = getattr(load_config().plant, axis).coulomb_n
+        assert getattr(load_config(None, {f"plant.{axis}.static_n": coulomb}).plant,
+                       axis).static_n == coulomb
+        err = refused({f"plant.{axis}.static_n": math.nextafter(coulomb, 0.0)})
+        assert err.parameter == f"plant.{axis}.static_n"
+    assert load_config(None, {"experiment.period_s": 1.5e-6}).experiment.period_ns == 1500
+    assert load_config(None, {"experiment.period_s": 1e-6}).experiment.period_ns == 1000
+    for bad in (1.0000005e-4, 1.5e-9 + 1e-4):
+        assert refused({"experiment.period_s": bad}).parameter == "experiment.period_s"
+    # the window: 0.3 s at 100 us is 3,000 steps, the last sample at 0.2999 s
+    exp = load_config(None, {"experiment.duration_s": 0.3,
+                             "experiment.window_start_s": 0.2998}).experiment
+    assert exp.steps == 3000 and exp.last_sample_s == 0.2999
+    assert exp.window() == (0.2998, 0.2999)
+    err = refused({"experiment.duration_s": 0.3, "experiment.window_start_s": 0.2999})
+    assert err.parameter == "experiment.window_start_s" and "0.2999 s" in err.expected
+
+
+@pytest.mark.parametrize("duration, period, steps, last", [
+    (0.3, 1e-4, 3000, 0.2999), (0.00016, 1e-4, 2, 0.0001), (0.00024, 1e-4, 2, 0.0001),
+    (0.00036, 1e-4, 4, 0.0003), (2.0, 2.5e-4, 8000, 1.99975)])
+def test_steps_round_and_the_last_sample(duration: float, period: float, steps: int,
+                                         last: float) -> None:
+    """``steps = max(1, round(duration / period))``; the last sample is ``(steps - 1) T``."""
+    exp = load_config(None, {"experiment.duration_s": duration, "experiment.period_s": period,
+                             "experiment.window_start_s": 0.0}).experiment
+    assert exp.steps == steps and exp.last_sample_s == last
+
+
+def event(**fields: object) -> dict[str, object]:
+    base: dict[str, object] = {"kind": "force_step", "axis": "x", "value": 1.0}
+    base.update(fields)
+    return {"disturbance.events": ["e"], **{f"disturbance.event.e.{k}": v
+                                            for k, v in base.items()}}
+
+
+@pytest.mark.parametrize("fields, parameter", [
+    ({"axis": "z"}, "axis"), ({"kind": "kick"}, "kind"), ({"value": math.nan}, "value"),
+    ({"frequency_hz": math.inf}, "frequency_hz"), ({"phase_rad": "a"}, "phase_rad"),
+    ({"start_time_s": -math.inf}, "start_time_s"),
+    ({"start_position_m": math.nan}, "start_position_m"),
+    ({"duration_s": 0.0}, "duration_s"), ({"duration_s": -1.0}, "duration_s"),
+    ({"duration_s": "long"}, "duration_s"),
+    ({"kind": "added_mass", "value": -1e-9}, "value"),
+    ({"kind": "force_sine", "frequency_hz": 0.0}, "frequency_hz"),
+])
+def test_an_event_is_refused_naming_its_field(fields: dict[str, object], parameter: str) -> None:
+    err = refused(event(**fields))
+    assert err.parameter == f"disturbance.event.e.{parameter}", err
+
+
+def test_an_event_at_its_boundaries_and_its_required_fields() -> None:
+    """An added mass of 0, a sine of the smallest frequency, a duration of ``.inf`` (as YAML
+    text too), a position trigger: taken. A missing kind, axis or value: refused, named."""
+    for spec in ({"kind": "added_mass", "value": 0.0},
+                 {"kind": "force_sine", "frequency_hz": 5e-324},
+                 {"duration_s": ".inf"}, {"duration_s": "inf"}, {"duration_s": 1e-9},
+                 {"start_position_m": 0.0}):
+        (ev,) = load_config(None, event(**spec)).disturbance.user_events
+        assert ev.name == "e"
+        if spec.get("duration_s") in (".inf", "inf"):
+            assert ev.duration_s == math.inf
+    for missing in ("kind", "axis", "value"):
+        values = event()
+        del values[f"disturbance.event.e.{missing}"]
+        err = refused(values)
+        assert err.parameter == f"disturbance.event.e.{missing}" and err.received is None
+    err = refused({**event(), "disturbance.event.e.colour": "red"})
+    assert err.parameter == "disturbance.event.e.colour"
+    err = refused({**event(), "disturbance.event.f.kind": "force_step"})
+    assert err.parameter == "disturbance.event.f.kind"
+
+
+def test_each_controller_couples_with_its_own_gains() -> None:
+    config = load_config()
+    m1 = load_config(None, {"experiment.controller": "M1"})
+    m2 = load_config(None, {"experiment.controller": "M2"})
+    assert m1.coupling_gains() == CouplingGains(0.0, 0.0, 0.0)
+    assert m2.coupling_gains() == m2.control.m2 and config.coupling_gains() == config.control.m3
+    assert (m1.coupling_prefix(), m2.coupling_prefix(), config.coupling_prefix()) == (
+        "control.", "control.m2.", "control.m3.")

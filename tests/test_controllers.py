@@ -178,3 +178,102 @@ def test_gains_refused_when_not_positive() -> None:
                               1.0)
     with pytest.raises(ConfigError):
         LadrcAxisController("x", LadrcGains(-1.0, 1.0, 100.0, 1.0), 1.0, T)
+
+
+def test_cascade_law_by_hand() -> None:
+    """One period of the cascade, computed by hand: the velocity filter, the position P,
+    the velocity PI and the integrator's update."""
+    from xy_contour_control.core.cascade import cascade_law
+
+    kp, kvp, kvk, alpha, dt = 100.0, 50.0, 2000.0, 0.25, 1e-3
+    # previous reading 1 mm, now 1.2 mm: raw velocity 0.2 m/s, filtered from 0.1 m/s
+    force, velocity, integral, v_ref = cascade_law(kp, kvp, kvk, alpha, 1e3, dt, 0.1, 3.0,
+                                                   1e-3, 2e-3, 1.2e-3, 0.01)
+    assert velocity == pytest.approx(0.25 * 0.1 + 0.75 * 0.2)
+    assert v_ref == pytest.approx(100.0 * 0.8e-3 + 0.01)
+    error = v_ref - velocity
+    assert force == pytest.approx(50.0 * error + 3.0)
+    assert integral == pytest.approx(3.0 + 2000.0 * 1e-3 * error)
+    # the first step (no previous reading: NaN) has no raw velocity
+    _, velocity, _, _ = cascade_law(kp, kvp, kvk, alpha, 1e3, dt, 0.1, 0.0, math.nan, 0.0,
+                                    5.0, 0.0)
+    assert velocity == pytest.approx(0.025)
+
+
+@pytest.mark.parametrize("sign", [1.0, -1.0])
+def test_cascade_integrates_conditionally_at_the_force_limit(sign: float) -> None:
+    """Saturated: the integrator stops while the error pushes further into the limit, and
+    integrates again as soon as the error pulls back out; at the limit exactly (not beyond)
+    it integrates as usual. Both limits."""
+    from xy_contour_control.core.cascade import cascade_law
+
+    kp, kvp, kvk, dt, limit = 10.0, 100.0, 1000.0, 1e-3, 5.0
+
+    def law(integral: float, v_ref: float) -> tuple[float, float]:
+        # velocity 0, reading == reference: the error is the velocity offset v_ref
+        force, _, integral, _ = cascade_law(kp, kvp, kvk, 0.0, limit, dt, 0.0, integral,
+                                            0.0, 0.0, 0.0, v_ref)
+        return force, integral
+
+    # deep into the limit, the error pushing on: the integrator holds
+    assert law(sign * 1.0, sign * 1.0) == (sign * limit, sign * 1.0)
+    # beyond the limit (the integrator holds it there) but the error pulls back: integrates
+    force, integral = law(sign * 10.0, -sign * 0.001)
+    assert force == sign * limit and integral == pytest.approx(sign * 10.0 - sign * 1e-3)
+    # exactly at the limit: not beyond it, integrates as usual
+    force, integral = law(sign * 4.0, sign * 0.01)
+    assert force == sign * limit and integral == pytest.approx(sign * (4.0 + 1e-2))
+    # inside: integrates
+    force, integral = law(0.0, sign * 0.01)
+    assert force == pytest.approx(sign * 1.0) and integral == pytest.approx(sign * 1e-2)
+
+
+def test_cascade_controller_state_filter_and_checks() -> None:
+    """A new controller is at rest; its filter pole is exp(-T / tau_v) at any step (1 s
+    included); a step of 0 or NaN seconds is refused; 10 bad inputs are held by default,
+    the 11th trips; a gains' tuning with a current loop's lag adds it to the velocity
+    loop's equivalent lag (eq. T_eq = tau_v + T / 2 + lag)."""
+    from xy_interfaces_py.errors import InputError
+
+    gains = CascadeGains(kp=100.0, kvp=50.0, kvk=2000.0, tau_v_s=2e-4)
+    ctrl = CascadeAxisController("x", gains, 200.0)
+    assert ctrl.state() == (0.0, 0.0, 0.0) and math.isnan(ctrl.previous_p)
+    assert ctrl.alpha(1.0) == math.exp(-1.0 / 2e-4)
+    assert ctrl.alpha(1e-4) == math.exp(-0.5)
+    for bad in (0.0, -1e-4, math.nan, math.inf):
+        with pytest.raises(InputError, match="dt"):
+            CascadeAxisController("x", gains, 200.0).step(0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                                                          0.0, bad)
+    # at rest with no error, the first step commands nothing
+    assert ctrl.step(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1e-4) == 0.0
+    assert ctrl.guard.max_bad_steps == 10 and ctrl.guard.last_good == (0.0,) * 5
+    for _ in range(10):
+        ctrl.step(math.nan, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1e-4)
+    with pytest.raises(SafetyTrip, match="11 consecutive"):
+        ctrl.step(math.nan, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1e-4)
+    plain = CascadeGains.from_tuning(21.0, 1e-4, 5e-4, 5.0, 0.25, 0.0)
+    lagged = CascadeGains.from_tuning(21.0, 1e-4, 5e-4, 5.0, 0.25, 3e-4)
+    t_eq = 5e-4 + 0.5e-4 + 3e-4
+    assert lagged.kvp == pytest.approx(velocity_pi_oscillation_index(21.0, t_eq, 5.0)[0])
+    assert lagged.kp == pytest.approx(position_p_gain(velocity_loop_time_constant(t_eq, 5.0),
+                                                      0.25))
+    assert lagged.kp < plain.kp and lagged.tau_v_s == 5e-4
+
+
+@pytest.mark.parametrize("values", [
+    (math.nan, 0.0, 0.0, 0.0, 0.0), (0.0, math.inf, 0.0, 0.0, 0.0),
+    (0.0, 0.0, -math.inf, 0.0, 0.0), (0.0, 0.0, 0.0, math.nan, 0.0),
+    (0.0, 0.0, 0.0, 0.0, math.nan)])
+def test_the_cascade_guard_sees_every_input(values: tuple[float, ...]) -> None:
+    """A non-finite value in any one input (p*, p, dv, v*, a*) is held, counted, and never
+    reaches the state; huge finite values are data."""
+    ref_p, meas_p, comp_v, ref_v, ref_a = values
+    ctrl = CascadeAxisController("y", CascadeGains(100.0, 50.0, 2000.0, 2e-4), 200.0)
+    ctrl.step(1e-3, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1e-4)
+    before = ctrl.guard.last_good
+    ctrl.step(ref_p, ref_v, ref_a, meas_p, 0.0, comp_v, 0.0, 1e-4)
+    assert ctrl.guard.bad_steps == 1 and ctrl.guard.last_good == before
+    assert all(math.isfinite(v) for v in ctrl.state())
+    huge = CascadeAxisController("y", CascadeGains(100.0, 50.0, 2000.0, 2e-4), 200.0)
+    huge.step(1e308, 1e308, 1e308, 1e308, 0.0, 1e308, 0.0, 1e-4)  # the sum overflows
+    assert huge.guard.bad_steps == 0 and huge.guard.last_good == (1e308,) * 5

@@ -1,4 +1,5 @@
 import math
+import re
 from pathlib import Path
 
 import pytest
@@ -117,3 +118,82 @@ def test_every_parameter_but_the_run_time_gains_is_read_only_on_a_node() -> None
     finally:
         node.destroy_node()
         rclpy.try_shutdown(context=context)
+
+
+def every_spec() -> list[ParamSpec]:
+    from xy_interfaces_py.config import GRAPH_PARAMETERS
+
+    return [*PARAMETERS, *GRAPH_PARAMETERS]
+
+
+@pytest.mark.parametrize("spec", [s for s in every_spec() if s.kind in (int, float)
+                                  and (s.minimum is not None or s.maximum is not None)],
+                         ids=lambda s: s.name)
+def test_every_numeric_bound_holds_on_both_sides(spec: ParamSpec) -> None:
+    """At a bound and one step past it (the next float, or the next integer), each way: an
+    inclusive bound takes its value, an exclusive one refuses it; NaN, the infinities,
+    ``True`` and text are refused; the refusal names the parameter and the range."""
+    step_out = ((lambda v, d: v + d) if spec.kind is int else
+                (lambda v, d: math.nextafter(v, d * math.inf)))
+    as_kind = spec.kind
+    if spec.minimum is not None:
+        low = as_kind(spec.minimum)
+        inside = step_out(low, +1)
+        assert spec.check(inside) == inside
+        if spec.exclusive_minimum:
+            with pytest.raises(ConfigError, match=re.escape(f"> {spec.minimum:g}")):
+                spec.check(low)
+        else:
+            assert spec.check(low) == low
+            with pytest.raises(ConfigError, match=re.escape(f">= {spec.minimum:g}")):
+                spec.check(step_out(low, -1))
+    if spec.maximum is not None:
+        high = as_kind(spec.maximum)
+        assert spec.check(high) == high
+        assert spec.check(step_out(high, -1)) == step_out(high, -1)
+        with pytest.raises(ConfigError, match=re.escape(f"<= {spec.maximum:g}")) as err:
+            spec.check(step_out(high, +1))
+        assert err.value.parameter == spec.name
+    for bad in (math.nan, math.inf, -math.inf, True, "1"):
+        with pytest.raises(ConfigError):
+            spec.check(bad)
+
+
+@pytest.mark.parametrize("spec", [s for s in every_spec() if s.kind is float],
+                         ids=lambda s: s.name)
+def test_integers_are_numbers_and_numbers_are_floats(spec: ParamSpec) -> None:
+    value = spec.check(spec.default)
+    assert type(value) is float
+    if float(spec.default).is_integer():
+        converted = spec.check(int(spec.default))
+        assert type(converted) is float and converted == spec.default
+
+
+def test_integers_refuse_fractions_and_choices_refuse_strangers() -> None:
+    count = ParamSpec("n", 3, "a count", minimum=0, maximum=10)
+    assert count.check(4) == 4 and type(count.check(4)) is int
+    for bad in (4.0, 4.5, False):
+        with pytest.raises(ConfigError, match="an integer >= 0 and <= 10"):
+            count.check(bad)
+    assert count.expected() == "an integer >= 0 and <= 10"
+    above = ParamSpec("x", 1.0, "d", "m", minimum=0.0, exclusive_minimum=True)
+    assert above.expected() == "a finite number > 0 [m]"
+    choice = ParamSpec("case", "0", "c", choices=("0", "1", "2"))
+    assert choice.check(1) == "1" and choice.check("2") == "2"  # YAML reads 1 as an int
+    for bad in ("3", 3, True, None, 1.0):
+        with pytest.raises(ConfigError, match="one of 0, 1, 2"):
+            choice.check(bad)
+    text = ParamSpec("name", "", "t")
+    assert text.check("abc") == "abc" and text.expected() == "a string"
+    with pytest.raises(ConfigError, match="a string"):
+        text.check(1.5)
+    names = ParamSpec("names", ["a"], "l")
+    assert names.check(("b", "c")) == ["b", "c"] and names.expected() == "a list of strings"
+    for bad in ("abc", ["a", 1], [None]):
+        with pytest.raises(ConfigError, match="a list of strings"):
+            names.check(bad)
+    flag = ParamSpec("flag", True, "f")
+    assert flag.check(False) is False and flag.expected() == "true or false"
+    for bad in (1, 0, "true", None):
+        with pytest.raises(ConfigError, match="true or false"):
+            flag.check(bad)

@@ -111,3 +111,45 @@ def test_clean_shm_removes_only_the_runs_unmapped_files(tmp_path: Path) -> None:
     assert sorted(p.name for p in tmp_path.iterdir()) == sorted(
         [f"fastrtps_port{base + 13}", f"fastrtps_port{ports_of(8)[0] + 11}",
          "fastrtps_fedcba9876543210", "unrelated"])
+
+
+def test_a_disk_that_fills_during_the_run_ends_it_with_exit_5(tmp_path: Path,
+                                                              domain_id: int) -> None:
+    """The bag's disk fills while the run goes (an 8 MB tmpfs, another writer takes what is
+    left once the run is under way): the recorder ends the run as aborted with the reason,
+    one error line of the launcher, exit 5; the bag keeps what fit: it scores, and
+    `xyc bag recover` makes a complete bag of it."""
+    disk = tmp_path / "disk"
+    disk.mkdir()
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=8m", "tmpfs", str(disk)],
+                             capture_output=True, text=True)
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a small tmpfs here: {mounted.stderr.strip()}")
+    try:
+        bag = disk / "bag"
+        graph = Graph(bag, domain_id, duration=1.5)
+        graph.wait_for("recorder: ", timeout_s=DEADLINE_S)
+        with open(disk / "filler", "wb") as filler:
+            try:
+                while True:
+                    filler.write(b"\0" * 65536)
+                    filler.flush()
+            except OSError:
+                pass
+        code = graph.wait()
+        assert code == 5, graph.stderr
+        errors = [line for _, line in graph.lines if line.startswith("xyc: error:")]
+        assert len(errors) == 1 and "No space left on device" in errors[0], graph.stderr
+        assert "Traceback" not in graph.stderr
+        (disk / "filler").unlink()
+        rc, result, _ = score(bag, tmp_path)
+        assert rc == 6 and result["status"] in ("truncated", "aborted"), result
+        out = tmp_path / "recovered"
+        done = subprocess.run([sys.executable, "-m", "xy_contour_control.tools.cli", "bag",
+                               "recover", str(bag / "bag.mcap"), "--out", str(out)],
+                              capture_output=True, text=True, timeout=DEADLINE_S)
+        assert done.returncode == 0, done.stderr
+        rc, recovered, _ = score(out, tmp_path)
+        assert rc == 6 and recovered["steps_scored"] == result["steps_scored"], recovered
+    finally:
+        subprocess.run(["umount", str(disk)], capture_output=True)

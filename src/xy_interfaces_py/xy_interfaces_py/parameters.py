@@ -258,7 +258,8 @@ def read_params_file(path: str | Path, node: str = WILDCARD_NODE) -> dict[str, o
 
 
 def dump_params_file(values: Mapping[str, object], table: ParameterTable | None = None) -> str:
-    """Render flat parameters as a params-file YAML; with ``table``, add one comment per value."""
+    """Render flat parameters as a params-file YAML; with ``table``, add one comment per value:
+    its description and what it accepts (type, range, unit)."""
     tree = unflatten(values)
     if table is None:
         return yaml.safe_dump({WILDCARD_NODE: {"ros__parameters": tree}}, sort_keys=False)
@@ -276,10 +277,7 @@ def dump_params_file(values: Mapping[str, object], table: ParameterTable | None 
             if rendered.endswith("\n...") or rendered.endswith("..."):
                 rendered = rendered.split("\n")[0]
             spec = table[name] if name in table else None
-            comment = ""
-            if spec is not None:
-                unit = f" [{spec.unit}]" if spec.unit else ""
-                comment = f"  # {spec.description}{unit}"
+            comment = f"  # {spec.description}: {spec.expected()}" if spec is not None else ""
             lines.append(f"{pad}{key}: {rendered}{comment}")
 
     emit(tree, "", 4)

@@ -254,7 +254,7 @@ class RecorderNode(LockstepNode):
         self.error = exc
         print(f"{self.get_name()}: error: {exc}", file=sys.stderr, flush=True)
         self.bag.abandon()
-        self.abort(f"{self.get_name()}: {exc} at step {max(self.last_step.values()) + 1}")
+        self.abort(f"{self.get_name()}: {exc} at step {self.progress}")
         self.done_pub.publish(messages.text(str(self.bag.path), self.run_id))
         self.finish()
 
