@@ -277,3 +277,79 @@ def test_the_cascade_guard_sees_every_input(values: tuple[float, ...]) -> None:
     huge = CascadeAxisController("y", CascadeGains(100.0, 50.0, 2000.0, 2e-4), 200.0)
     huge.step(1e308, 1e308, 1e308, 1e308, 0.0, 1e308, 0.0, 1e-4)  # the sum overflows
     assert huge.guard.bad_steps == 0 and huge.guard.last_good == (1e308,) * 5
+
+
+@pytest.mark.parametrize("tracking", [False, True], ids=["paper", "tracking"])
+def test_ladrc_law_by_hand(tracking: bool) -> None:
+    """One period of the LESO and the unified law (31), by hand: correct with the reading,
+    the law of the form, saturation at either limit, predict with the applied command."""
+    from xy_contour_control.core.ladrc import ladrc_law
+
+    kp, kd, b0, l1, l2, l3, dt = 9e4, 600.0, 0.25, 0.5, 800.0, 2e5, 1e-4
+    half = 0.5 * dt * dt
+    z1, z2, z3 = 1e-3, 0.02, -0.3
+    ref_p, ref_v, ref_a, meas, comp_p, comp_a = 1.2e-3, 0.05, 0.7, 1.1e-3, 1e-5, 0.2
+    innovation = meas - z1
+    e1, e2, e3 = z1 + l1 * innovation, z2 + l2 * innovation, z3 + l3 * innovation
+    if tracking:
+        u0 = kp * (ref_p - e1 + comp_p) + kd * (ref_v - e2) + ref_a + comp_a
+    else:
+        u0 = kp * (ref_p - e1 + comp_p) - kd * e2 + comp_a
+    force = (u0 - e3) / b0
+    for limit, applied in ((1e6, force), (abs(force) / 2, math.copysign(abs(force) / 2, force))):
+        out = ladrc_law(kp, kd, b0, l1, l2, l3, dt, half, limit, tracking, z1, z2, z3, ref_p,
+                        ref_v, ref_a, meas, comp_p, comp_a)
+        bu = b0 * applied
+        assert out == pytest.approx((applied, e1 + dt * e2 + half * (e3 + bu),
+                                     e2 + dt * (e3 + bu), e3, e1, e2, e3), rel=1e-12)
+    # the other limit
+    low = ladrc_law(kp, kd, b0, l1, l2, l3, dt, half, 1.0, tracking, z1, z2, z3, -1.0, 0.0,
+                    0.0, meas, 0.0, 0.0)
+    high = ladrc_law(kp, kd, b0, l1, l2, l3, dt, half, 1.0, tracking, z1, z2, z3, 1.0, 0.0,
+                     0.0, meas, 0.0, 0.0)
+    assert (low[0], high[0]) == (-1.0, 1.0)
+
+
+def test_ladrc_controller_gains_state_and_checks() -> None:
+    """A new M3 axis: at rest (zero estimate), the gains of the tuning rules and b0 = 1 / M,
+    the step given to it checked, a new step size re-derives the observer, 10 bad inputs
+    held by default, 7 held inputs."""
+    from xy_interfaces_py.errors import InputError
+
+    gains = LadrcGains(omega_c=300.0, xi=0.9, omega_o=1500.0, mass_kg=4.0, form="tracking")
+    ctrl = LadrcAxisController("y", gains, 88.0, T)
+    assert ctrl.state() == (0.0, 0.0, 0.0) and (ctrl.z1, ctrl.z2, ctrl.z3) == (0.0, 0.0, 0.0)
+    assert (ctrl.kp, ctrl.kd) == ladrc_gains(300.0, 0.9) and ctrl.b0 == 0.25 and ctrl.tracking
+    assert (ctrl.l1, ctrl.l2, ctrl.l3) == leso_gains_discrete(1500.0, T)
+    assert ctrl.half_t2 == 0.5 * T * T
+    assert ctrl.guard.max_bad_steps == 10 and len(ctrl.guard.last_good) == 7
+    ctrl.step(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 2e-4)
+    assert ctrl.period_s == 2e-4 and (ctrl.l1, ctrl.l2, ctrl.l3) == leso_gains_discrete(
+        1500.0, 2e-4)
+    for bad in (0.0, -T, math.nan):
+        with pytest.raises(InputError, match="dt"):
+            ctrl.step(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, bad)
+    with pytest.raises(ConfigError, match="form"):
+        LadrcAxisController("y", LadrcGains(300.0, 0.9, 1500.0, 4.0, form="fast"), 88.0, T)
+    for field in ("omega_c", "xi", "omega_o", "mass_kg"):
+        values = {"omega_c": 300.0, "xi": 0.9, "omega_o": 1500.0, "mass_kg": 4.0, field: 0.0}
+        with pytest.raises(ConfigError, match=field):
+            LadrcAxisController("y", LadrcGains(**values), 88.0, T)  # type: ignore[arg-type]
+    with pytest.raises(ConfigError, match="force_limit_n"):
+        LadrcAxisController("y", gains, 0.0, T)
+
+
+@pytest.mark.parametrize("index", range(6))
+def test_the_ladrc_guard_sees_every_input_it_uses(index: int) -> None:
+    """A non-finite value in p*, v*, a*, p, dp or da is held; dv (M3 does not use it) is not
+    looked at."""
+    gains = LadrcGains(omega_c=300.0, xi=1.0, omega_o=1500.0, mass_kg=4.0)
+    ctrl = LadrcAxisController("y", gains, 88.0, T)
+    ctrl.step(1e-5, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, T)
+    values = [1e-5, 0.0, 0.0, 0.0, 0.0, 0.0]
+    values[index] = math.nan
+    ref_p, ref_v, ref_a, meas, comp_p, comp_a = values
+    ctrl.step(ref_p, ref_v, ref_a, meas, comp_p, 0.0, comp_a, T)
+    assert ctrl.guard.bad_steps == 1
+    ctrl.step(1e-5, 0.0, 0.0, 0.0, 0.0, math.nan, 0.0, T)  # dv alone: not an input of M3
+    assert ctrl.guard.bad_steps == 0

@@ -92,3 +92,50 @@ def test_true_error_near_the_centre_uses_the_other_branch() -> None:
     assert abs(s.vx[0]) < 1e-12 and s.vy[0] > 0 and s.vx[1] < 0 and abs(s.vy[1]) < 1e-12
     err = true_contour_error(clover, np.array([1.0]), np.array([1e-6]), np.array([-5e-6]))
     assert abs(err[0]) == pytest.approx(1e-6, rel=1e-2)
+
+
+@pytest.mark.parametrize("traj", [Clover(), Circle(0.01, 2.0), Clover(0.01, 2 * math.pi)],
+                         ids=["clover", "circle", "small-fast-clover"])
+def test_the_foot_point_search_agrees_with_the_direct_method(traj) -> None:  # type: ignore[no-untyped-def]
+    """The dense-table search with its clearance test against the direct method (a k-d
+    tree over the whole curve and Newton on the closed form), on 3,000 points scattered up
+    to about 1 mm around the whole path (each with a reference time that may be far from
+    its foot) and 400 around the clover's centre crossing, where another branch is nearer:
+    equal to rounding, signs included. (This found both searches wrong there: each seeded
+    its global search with the nearest dense sample only, which can lie on a pass of the
+    curve 24 nm farther than another.)"""
+    from xy_contour_control.core.contour import true_contour_error_newton
+
+    rng = np.random.default_rng(11)
+    period = traj.repeats_after_s
+    tt = rng.uniform(0.0, period, 3000)
+    s = traj.sample(tt)
+    px = s.x + rng.normal(0.0, 3e-4, tt.size)
+    py = s.y + rng.normal(0.0, 3e-4, tt.size)
+    lagged = (tt + rng.normal(0.0, 0.02, tt.size)) % period
+    cx = rng.normal(0.0, 2e-5, 400)  # around the origin, where the clover crosses itself
+    cy = rng.normal(0.0, 2e-5, 400)
+    ct = rng.uniform(0.0, period, 400)
+    for times, xs, ys in ((lagged, px, py), (ct, cx, cy)):
+        fast = true_contour_error(traj, times, xs, ys)
+        direct = true_contour_error_newton(traj, times, xs, ys)
+        assert np.max(np.abs(fast - direct)) < 1e-14, np.argmax(np.abs(fast - direct))
+        assert np.all(np.abs(fast) <= np.hypot(xs - traj.sample(times).x,
+                                               ys - traj.sample(times).y) + 1e-15)
+    # and against brute force near the crossing: the nearest of 2 million samples of the
+    # curve (spaced gap = |v| T apart, so at most gap^2 / 8 / d farther than the curve itself
+    # for a point d away from it, gap / 2 on it) and the side that sample lies on
+    from scipy.spatial import cKDTree
+
+    tau = np.linspace(0.0, period, 2_000_000, endpoint=False)
+    dense = traj.sample(tau)
+    gap = float(np.max(np.hypot(dense.vx, dense.vy))) * (tau[1] - tau[0])
+    nearest, at = cKDTree(np.column_stack([dense.x, dense.y])).query(np.column_stack([cx, cy]))
+    side = -np.sin(dense.theta[at]) * (dense.x[at] - cx) + np.cos(dense.theta[at]) * (
+        dense.y[at] - cy)
+    slack = np.minimum(gap / 2, gap * gap / 8 / np.maximum(nearest - gap / 2, 1e-300))
+    fast = true_contour_error(traj, ct, cx, cy)
+    assert np.all(np.abs(fast) <= nearest + 1e-15)
+    assert np.all(np.abs(fast) >= nearest - slack - 1e-15), np.max(nearest - np.abs(fast))
+    clear = nearest > 4 * gap  # (the side of a point on the curve is a matter of rounding)
+    assert clear.sum() > 300 and np.array_equal(np.sign(fast[clear]), np.sign(side[clear]))

@@ -111,6 +111,10 @@ def feet(dense: Array, spacing_s: float, periodic: bool, seeds: NDArray[np.int64
 #: Points per task of :func:`local_feet`; inside a task each point starts from its
 #: predecessor's foot.
 BLOCK = 4096
+#: Dense samples nearest a doubtful point that seed its global foot search: near the clover's
+#: centre four passes of the curve meet, their samples 1.2 um apart, and the nearest sample
+#: can belong to a pass farther than another by less than that (seen: 24 nm).
+GLOBAL_SEEDS = 16
 
 
 @kernel
@@ -249,12 +253,15 @@ def true_contour_error(trajectory: Trajectory, t: Array, px: Array, py: Array,
     flat, fx, fy = out.reshape(-1), rows_x.reshape(-1), rows_y.reshape(-1)
     check = np.flatnonzero(doubtful.reshape(-1) & np.isfinite(flat))
     if check.size:
-        _, seeds = table.tree.query(np.column_stack([fx[check], fy[check]]))
-        other = np.empty(check.size)
-        compiled(feet, parallel=True)(table.dense, table.spacing_s, periodic,
-                                      np.asarray(seeds, dtype=np.int64), fx[check], fy[check],
-                                      other, np.empty(check.size, dtype=np.int64))
-        flat[check] = np.where(np.abs(other) < np.abs(flat[check]), other, flat[check])
+        # the nearest samples, not only the nearest: where two branches pass the point at
+        # nearly the same distance, the nearest sample may lie on the farther one
+        _, seeds = table.tree.query(np.column_stack([fx[check], fy[check]]), k=GLOBAL_SEEDS)
+        search = compiled(feet, parallel=True)
+        for column in np.asarray(seeds, dtype=np.int64).T:
+            other = np.empty(check.size)
+            search(table.dense, table.spacing_s, periodic, np.ascontiguousarray(column),
+                   fx[check], fy[check], other, np.empty(check.size, dtype=np.int64))
+            flat[check] = np.where(np.abs(other) < np.abs(flat[check]), other, flat[check])
     return out.reshape(px.shape)
 
 
@@ -267,10 +274,10 @@ def _line_distance(trajectory: Line, t: Array, px: Array, py: Array) -> Array:
 def true_contour_error_newton(trajectory: Trajectory, t: Array, px: Array, py: Array,
                               horizon_s: float | None = None) -> Array:
     """The direct method (kept as the check of :func:`true_contour_error`): a k-d tree finds
-    the nearest dense sample of every point (globally, so at the clover's centre crossing the
-    other branch counts too), and Newton's method on the closed-form curve,
-    ``(r(tau) - p) . r'(tau) = 0``, refines it from that sample and from the point's own
-    reference time."""
+    the :data:`GLOBAL_SEEDS` nearest dense samples of every point (globally, so at the
+    clover's centre crossing the other passes count too), and Newton's method on the
+    closed-form curve, ``(r(tau) - p) . r'(tau) = 0``, refines each of them and the point's
+    own reference time; the nearest foot wins."""
     t = np.asarray(t, dtype=float)
     px = np.asarray(px, dtype=float)
     py = np.asarray(py, dtype=float)
@@ -279,9 +286,9 @@ def true_contour_error_newton(trajectory: Trajectory, t: Array, px: Array, py: A
     tau = dense_times(_span(trajectory, t, horizon_s), trajectory.repeats_after_s is None)
     dense = trajectory.sample(tau)
     tree = cKDTree(np.column_stack([dense.x, dense.y]))
-    _, index = tree.query(np.column_stack([px, py]))
+    _, index = tree.query(np.column_stack([px, py]), k=GLOBAL_SEEDS)
     best = None
-    for seed in (tau[index], t):
+    for seed in (*(tau[column] for column in np.atleast_2d(index.T)), t):
         tau_star = _newton(trajectory, seed.copy(), px, py)
         ref = trajectory.sample(tau_star)
         dx, dy = ref.x - px, ref.y - py
