@@ -19,12 +19,24 @@ if [ ! -x "$venv/bin/python" ]; then
   "$python" -m venv "$venv"
 fi
 export PIP_DISABLE_PIP_VERSION_CHECK=1
-echo "setup: installing $(basename "$requirements")" >&2
-"$venv/bin/python" -m pip install --quiet -r "$requirements" -c "$root/constraints.txt"
-echo "setup: installing ${packages[*]} (editable)" >&2
-args=()
-for package in "${packages[@]}"; do args+=(-e "$root/src/$package"); done
-"$venv/bin/python" -m pip install --quiet --no-deps --no-build-isolation "${args[@]}"
+# pip is asked again only when what it installs from changed: the requirement files, the
+# constraints, the packages' build files, this script or the interpreter (a stamp per file set)
+inputs=("$requirements" "$root/requirements.txt" "$root/constraints.txt" "${BASH_SOURCE[0]}")
+for package in "${packages[@]}"; do inputs+=("$root/src/$package/setup.py" "$root/src/$package/setup.cfg"); done
+stamp="$venv/.xyc-setup-$(basename "$requirements" .txt)"
+digest="$( { "$venv/bin/python" -VV; cat "${inputs[@]}"; } | sha256sum | cut -d' ' -f1)"
+if [ "$(cat "$stamp" 2>/dev/null)" = "$digest" ]; then
+  echo "setup: $(basename "$requirements") and ${packages[*]} up to date" >&2
+else
+  rm -f "$stamp"
+  echo "setup: installing $(basename "$requirements")" >&2
+  "$venv/bin/python" -m pip install --quiet -r "$requirements" -c "$root/constraints.txt"
+  echo "setup: installing ${packages[*]} (editable)" >&2
+  args=()
+  for package in "${packages[@]}"; do args+=(-e "$root/src/$package"); done
+  "$venv/bin/python" -m pip install --quiet --no-deps --no-build-isolation "${args[@]}"
+  echo "$digest" > "$stamp"
+fi
 # what a copied (non-editable) install of ours left behind in site-packages when pip replaced
 # it (numba's caches, which pip does not know of) would shadow the editable packages
 site="$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')"

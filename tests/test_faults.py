@@ -28,7 +28,7 @@ from .tools.stops import (
 ROOT = Path(__file__).resolve().parents[1]
 
 #: Every test here starts processes: the slow tier.
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.alone]
 
 
 @pytest.mark.parametrize("mode", ["single", "multi"])

@@ -3,7 +3,6 @@ executor, stepped in lockstep over topics), and its bag is a valid rosbag2 MCAP 
 
 from __future__ import annotations
 
-import uuid
 from pathlib import Path
 
 import numpy as np
@@ -179,7 +178,7 @@ def test_the_ramp_safe_action_brings_the_force_to_zero_after_a_trip(tmp_path: Pa
         assert forces[-1] == 0.0
 
 
-def test_nodes_keep_sim_time_without_a_clock_subscription() -> None:
+def test_nodes_keep_sim_time_without_a_clock_subscription(tmp_path: Path) -> None:
     """Every node runs with use_sim_time, its clock set from the stamps it reads: an axis
     node's clock reads the stamp of the last state it took, and no node but the recorder
     (and the trajectory node without a recorder) subscribes to /clock."""
@@ -198,7 +197,7 @@ def test_nodes_keep_sim_time_without_a_clock_subscription() -> None:
     trajectory = TrajectoryNode(**common)
     alone = TrajectoryNode(context=context, node_name="alone", parameter_overrides=[
         Parameter("graph.run_id", value="rt"), Parameter("graph.recorder", value=False)])
-    recorder = RecorderNode(bag_path=f"/tmp/xyc_clock_test_{uuid.uuid4().hex}", progress=False,
+    recorder = RecorderNode(bag_path=str(tmp_path / "bag"), progress=False,
                             **common)
     try:
         for node in (axis, trajectory, alone, recorder):

@@ -22,7 +22,7 @@ from xy_interfaces_py import contract
 from xy_interfaces_py.topology import GRAPH
 
 #: Every test here starts processes or runs against the wall clock: the slow tier.
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.alone]
 
 ROOT = Path(__file__).resolve().parents[1]
 VENV_BIN = Path(sys.executable).parent

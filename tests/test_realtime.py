@@ -23,7 +23,7 @@ from .conftest import short_config
 from .tools.stops import DEADLINE_S, VENV_BIN, env_for
 
 #: Every test here starts processes or runs against the wall clock: the slow tier.
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.alone]
 
 
 def check_bookkeeping(bag: Path) -> dict[str, object]:

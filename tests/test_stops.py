@@ -24,7 +24,7 @@ from xy_graph.core.domains import clean_shm, ports_of
 from .tools.stops import DEADLINE_S, ROWS, Graph, Row, env_for, score
 
 #: Every test here starts processes: the slow tier.
-pytestmark = pytest.mark.slow
+pytestmark = [pytest.mark.slow, pytest.mark.alone]
 SET_PARAM = Path(__file__).parent / "tools" / "set_param.py"
 
 

@@ -178,7 +178,7 @@ def test_a_dask_cluster_gives_the_local_results(tmp_path: Path,
             "--chunk", "1"]
     assert main([*argv, "--workers", "1", "--json", str(tmp_path / "local.json")]) == 0
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                      dashboard_address=None) as cluster:
+                      dashboard_address=None, local_directory=str(tmp_path / "dask")) as cluster:
         assert main([*argv, "--scheduler", cluster.scheduler_address,
                      "--json", str(tmp_path / "dask.json")]) == 0
         executor = DaskExecutor(cluster.scheduler_address)
