@@ -40,11 +40,13 @@ import argparse
 import ast
 import dataclasses
 import fnmatch
+import functools
 import hashlib
 import io
 import json
 import math
 import os
+import random
 import shutil
 import signal
 import subprocess
@@ -99,14 +101,21 @@ class Mutant:
     original: str
     replacement: str
     source_line: str
+    column: int = -1  # of the change in its line (the stripped line), -1 unknown
 
     @property
     def key(self) -> str:
         """An identity that survives edits elsewhere in the file (for :data:`EQUIVALENT`)."""
         return f"{self.path}: {self.source_line.strip()} | {self.original} -> {self.replacement}"
 
+    @property
+    def key_at(self) -> str:
+        """:attr:`key` and the column: one of several equal changes on a line."""
+        return f"{self.key} @{self.column}"
+
     def describe(self) -> str:
-        return (f"{self.path}:{self.line}: {self.original!r} -> {self.replacement!r}   "
+        return (f"{self.path}:{self.line}:{self.column}: {self.original!r} -> "
+                f"{self.replacement!r}   "
                 f"({self.source_line.strip()})")
 
 
@@ -218,8 +227,11 @@ def mutants(path: str, functions: Sequence[str] | None = None) -> list[Mutant]:
     def add(node_line: int, a: int, b: int, replacement: str) -> None:
         if node_line in skip_lines:
             return
-        out.append(Mutant(path, node_line, a, b, text[a:b], replacement,
-                          off.lines[node_line - 1].rstrip("\n")))
+        line = off.lines[node_line - 1]
+        indent = len(line) - len(line.lstrip())
+        column = a - off.at(node_line, 0) - indent
+        out.append(Mutant(path, node_line, a, b, text[a:b], replacement, line.rstrip("\n"),
+                          column))
 
     def operator_between(left: ast.AST, right: ast.AST, token: str) -> tuple[int, int] | None:
         a = off.at(left.end_lineno, left.end_col_offset)  # type: ignore[arg-type]
@@ -307,6 +319,106 @@ def scope_mutants(scopes: Iterable[str]) -> dict[str, list[Mutant]]:
 # --- the equivalent mutants, each with its reason -----------------------------------------
 #: ``Mutant.key -> why no test can tell it from the original``.
 EQUIVALENT: dict[str, str] = {}
+
+
+def _equivalent(path: str, source: str, changes: Iterable[tuple[str, str] | tuple[str, str, int]],
+                why: str) -> None:
+    """``changes``: ``(original, replacement)`` wherever on the line, or with the column
+    (in the stripped line) of one of them."""
+    for change in changes:
+        at = f" @{change[2]}" if len(change) == 3 else ""  # type: ignore[misc]
+        EQUIVALENT[f"{path}: {source} | {change[0]} -> {change[1]}{at}"] = why
+
+
+#: ``(source line, original, replacement) -> why`` for every file.
+EQUIVALENT_ANYWHERE: dict[tuple[str, str, str], str] = {
+    ("assert self.run is not None and self._gate is not None", "and", "or"):
+        "an assertion for the type checker: where it stands (after `taking`, or once "
+        "configured) both are set, so 'or' holds as 'and' does",
+    ("@dataclass(frozen=True)", "True", "False"):
+        "frozen only refuses assignment to a value's fields, and no code assigns to them "
+        "(it builds a new value instead: a run-time gain change makes new gains); the "
+        "program behaves the same",
+}
+
+
+def equivalence(mutant: Mutant) -> str | None:
+    """Why ``mutant`` is equivalent to the original, if it is."""
+    return EQUIVALENT.get(mutant.key_at) or EQUIVALENT.get(mutant.key) or EQUIVALENT_ANYWHERE.get(
+        (mutant.source_line.strip(), mutant.original, mutant.replacement))
+
+
+_NONFINITE = ("the sum is a one-operation test for a non-finite input: a NaN or an infinity "
+              "among the inputs makes any sum or difference of them non-finite, and with "
+              "every input finite both paths give the same outputs (the guard's filter "
+              "passes finite values through and records them as good, as the fast path does)")
+for _path, _line in ((CC + "core/cascade.py", "check = ref_p + meas_p + comp_v + ref_v + ref_a"),
+                     (CC + "core/ladrc.py",
+                      "check = ref_p + ref_v + ref_a + meas_p + comp_p + comp_a")):
+    _equivalent(_path, _line, [("+", "-")], _NONFINITE)
+    _equivalent(_path, "if check - check != 0.0:", [("-", "+"), ("0.0", "1.0")],
+                _NONFINITE + "; 'check + check != 0' or '!= 1' only send finite inputs "
+                "down the filter's path too")
+_equivalent(CC + "core/engine.py", "check = rp + rv + ra + meas + cp + ca", [("+", "-")],
+            _NONFINITE)
+_equivalent(CC + "core/engine.py", "check = rp + meas + cv + rv + ra", [("+", "-")],
+            _NONFINITE)
+_equivalent(CC + "core/engine.py",
+            "NO_EVENT = (0.0, 0.0, 0.0, math.inf, math.nan, math.inf, 0.0, 0.0)",
+            [("0.0", "1.0")], "the row that pads a batch's event table never starts: its "
+            "state's start time is infinite, so no field of it is ever read")
+_equivalent(CC + "core/engine.py",
+            'scalars = np.array([1.0 if config.experiment.controller == "M3" else 0.0,',
+            [("1.0", "2.0", 20)], "a flag: read only as zero or not")
+_HELD = ("the held tangent is read only while the reference stands still (|v*| = 0), and "
+         "every trajectory the loader accepts starts moving (the clover and the circle at "
+         "once, a line's speed is > 0): its first value is never read")
+_equivalent(CC + "core/engine.py", "coupling[0], coupling[1], scalars[5], scalars[6], "
+            "scalars[7], scalars[8],", [("0", "1", 9)], _HELD)
+_equivalent(CC + "core/engine.py", "self.coupling[:, 0] = 1.0  # the held tangent before the "
+            "first |v*| > 0", [("0", "1", 17), ("1.0", "2.0", 22)], _HELD)
+_equivalent(CC + "core/engine.py", "coupling[2] = (head + 1) % delay", [("+", "-", 20)],
+            "a ring read before it is written at the same slot gives the value of `delay` "
+            "steps before whichever way it turns")
+_CEAM = CC + "core/ceam.py"
+_equivalent(_CEAM, "f_w = np.array([kp, track * kd, track, kp, 0, 1.0, 0]) / b0   "
+            "# F from inputs", [("0", "1", 43)],
+            "the column of the velocity compensation, which M3's coupling vector leaves at 0 "
+            "(coupling_vectors: (C_c m, 0, C_c C)): it multiplies 0")
+for _col in (35, 50):
+    _equivalent(_CEAM, "bm[1] = [cg.kvp * cg.kp / m, 0, 0, 0, cg.kvp / m, 0, 1.0 / m]",
+                [("0", "1", _col)], "the column of the position or acceleration "
+                "compensation of the cascade, which M2's coupling vector leaves at 0 "
+                "(coupling_vectors: (0, C_c C, 0)): it multiplies 0")
+for _col in (23, 39, 59, 75):
+    _equivalent(_CEAM, 'return {"x": np.array([0, g.cc * g.cx, 0]), "y": np.array([0, '
+                'g.cc * g.cy, 0])}', [("0", "1", _col)],
+                "the position and acceleration parts of M2's coupling vector meet the "
+                "cascade's columns for them, which are 0 (the cascade takes only a velocity "
+                "offset)")
+_equivalent(_CEAM, "o, k = offset[ax], parts[ax][0].shape[0]", [("0", "1")],
+            "A is square and B has A's rows: shape[1] of A and shape[0] of B are shape[0]")
+_equivalent(_CEAM, "s = 1e-9", [("1e-9", "2e-09")],
+            "the final value at s -> 0 evaluated at s = 1e-9 rad/s or 2e-9: the responses are "
+            "smooth there, the value moves by about 1e-9 of itself")
+_LIM = CC + "core/limits.py"
+_equivalent(_LIM, "FOLLOWING, TRAVEL, SATURATION, CONTOUR = 1, 2, 3, 4", [("4", "5", 50)],
+            "the codes are names: any distinct non-zero values below 10 do (5 is distinct)")
+_equivalent(_LIM, "return 0, saturated, 0.0, 0.0", [("0.0", "1.0")],
+            "the value and the limit of code 0 (within) are never read")
+_equivalent(_LIM, "if allowed < min_ferror:", [("<", "<=")],
+            "at equality allowed is min_ferror either way")
+_equivalent(CC + "core/routh.py", "size = max(abs(v) for v in new) or 1.0",
+            [("or", "and"), ("1.0", "2.0")],
+            "the derivative row's first entry is above[0] * power with above[0] != 0 (a zero "
+            "is replaced by eps before) and power >= 1: its size is never 0 ('or 2.0' never "
+            "taken); 'and 1.0' leaves that row unnormalised (entries of at most the degree, "
+            "20) and its scale 1: the reported row, entry times scale, is the same to "
+            "rounding")
+_equivalent(CC + "core/cascade.py", "if error > 0.0:", [(">", ">=")],
+            "at error == 0 the integrator adds kvk * dt * 0: nothing")
+_equivalent(CC + "core/cascade.py", "if error < 0.0:", [("<", "<=")],
+            "at error == 0 the integrator adds kvk * dt * 0: nothing")
 
 
 # --- the named faults ------------------------------------------------------------------------
@@ -432,17 +544,65 @@ class CoverageMap:
     seconds: dict[str, float]
     passed: dict[str, bool]
     imported: set[str] = dataclasses.field(default_factory=set)
+    _reach: dict[str, dict[str, int]] = dataclasses.field(default_factory=dict)
 
     def tests_for(self, mutant: Mutant) -> list[str]:
         key = f"{mutant.path}:{mutant.line}"
         found = self.lines.get(key)
-        if found is None and key in self.imported:  # every test that runs the module
+        if mutant.line in _import_time_lines(mutant.path) or (
+                found is None and key in self.imported):
+            # every test that runs the module: the line ran when the module was imported,
+            # inside whichever test imported it first (or in none)
             prefix = f"{mutant.path}:"
             found = [t for k, tests in self.lines.items() if k.startswith(prefix)
                      for t in tests]
         tests = [t for t in found or [] if self.passed.get(t, False)
                  and not t.startswith(SLOW_TESTS)]
-        return sorted(set(tests), key=lambda t: (self.seconds.get(t, 0.0), t))
+        # the cheapest per line of the mutated file it runs first: a test that runs most of
+        # the file (the module's own tests) before the many that pass through one line of it
+        # (every configuration load runs the stability gate)
+        reach = self.reach(mutant.path)
+        return sorted(set(tests), key=lambda t: (
+            (self.seconds.get(t, 0.0) + 0.01) / reach.get(t, 1), t))
+
+    def reach(self, path: str) -> dict[str, int]:
+        """How many lines of ``path`` each test runs."""
+        if path not in self._reach:
+            counts: dict[str, int] = {}
+            prefix = f"{path}:"
+            for key, tests in self.lines.items():
+                if key.startswith(prefix):
+                    for test in tests:
+                        counts[test] = counts.get(test, 0) + 1
+            self._reach[path] = counts
+        return self._reach[path]
+
+
+@functools.cache
+def _import_time_lines(path: str) -> frozenset[int]:
+    """The lines of ``path`` that run when it is imported: its top-level statements and
+    those of its classes' bodies, but not what is inside a function."""
+    tree = ast.parse((TREE / path).read_text(encoding="utf-8"))
+    found: set[int] = set()
+
+    def walk(body: list[ast.stmt]) -> None:
+        for node in body:
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                for dec in node.decorator_list:
+                    found.update(range(dec.lineno, (dec.end_lineno or dec.lineno) + 1))
+                for default in (*node.args.defaults, *node.args.kw_defaults):
+                    if default is not None:
+                        found.update(range(default.lineno, (default.end_lineno or 0) + 1))
+                continue
+            if isinstance(node, ast.ClassDef):
+                for dec in node.decorator_list:
+                    found.update(range(dec.lineno, (dec.end_lineno or dec.lineno) + 1))
+                walk(node.body)
+                continue
+            found.update(range(node.lineno, (node.end_lineno or node.lineno) + 1))
+
+    walk(tree.body)
+    return frozenset(found)
 
 
 def _cover_file(scratch: Scratch, test_file: str, out: Path) -> dict[str, Any]:
@@ -576,7 +736,8 @@ class Result:
 
 def run_mutants(batch: Sequence[Mutant], cover: CoverageMap, workers: int,
                 log: Path | None = None, budget_s: float = math.inf) -> list[Result]:
-    """Every mutant of ``batch`` against the tests that run its line, the fastest first, up
+    """Every mutant of ``batch`` against the tests that run its line, the cheapest per line of
+    the file they run first (:meth:`CoverageMap.tests_for`), up
     to ``budget_s`` of their own time (a mutant that passes them but not all of its covering
     tests is *unjudged*), ``workers`` scratch copies at a time."""
     scratches = [Scratch(f"w{i}") for i in range(workers)]
@@ -591,9 +752,9 @@ def run_mutants(batch: Sequence[Mutant], cover: CoverageMap, workers: int,
         if not covering:
             return Result(mutant, "uncovered", 0)
         tests, spent = [], 0.0
-        for test in covering:  # the fastest first, up to the budget
+        for test in covering:  # in that order, as many as the budget takes
             if tests and spent + cover.seconds.get(test, 1.0) > budget_s:
-                break
+                continue
             tests.append(test)
             spent += cover.seconds.get(test, 1.0)
         worker = free.pop()
@@ -610,7 +771,7 @@ def run_mutants(batch: Sequence[Mutant], cover: CoverageMap, workers: int,
         verdict = {"failed": "killed", "timeout": "timeout", "passed": "survived"}[outcome]
         if verdict == "survived" and len(tests) < len(covering):
             verdict = "unjudged"  # passed the tests within the budget; the rest not run
-        if verdict in ("survived", "unjudged") and mutant.key in EQUIVALENT:
+        if verdict in ("survived", "unjudged") and equivalence(mutant):
             verdict = "equivalent"
         last = out.strip().splitlines()[-1] if out.strip() else ""
         return Result(mutant, verdict, len(tests), f"{last} ({len(tests)} of "
@@ -640,7 +801,9 @@ def _result_doc(result: Result) -> dict[str, object]:
     m = result.mutant
     return {"path": m.path, "line": m.line, "original": m.original,
             "replacement": m.replacement, "source": m.source_line.strip(),
-            "outcome": result.outcome, "tests": result.tests, "detail": result.detail}
+            "column": m.column, "outcome": result.outcome, "tests": result.tests,
+            "detail": result.detail,
+            "file_sha256": _digest_file(TREE / m.path)}
 
 
 def summarise(by_scope: dict[str, list[Result]]) -> str:
@@ -720,6 +883,11 @@ def _run(args: argparse.Namespace, cover: CoverageMap) -> int:
         if again is not None:
             found = [m for m in found if (m.path, m.source_line.strip(), m.original,
                                           m.replacement) in again]
+        if args.sample and args.sample < len(found):
+            print(f"mutation: {scope}: a sample of {args.sample} of its {len(found)} mutants "
+                  f"(seed {args.seed})", file=sys.stderr)
+            found = sorted(random.Random(args.seed).sample(found, args.sample),
+                           key=lambda m: (m.path, m.start, m.replacement))
         print(f"mutation: {scope}: {len(found)} mutants", file=sys.stderr)
         by_scope[scope] = run_mutants(found, cover, args.workers, log, args.budget)
     report = summarise(by_scope)
@@ -728,6 +896,49 @@ def _run(args: argparse.Namespace, cover: CoverageMap) -> int:
         Path(args.json).write_text(json.dumps(
             {scope: [_result_doc(r) for r in results] for scope, results in by_scope.items()},
             indent=1))
+    return 0
+
+
+def cmd_report(args: argparse.Namespace) -> int:
+    """The summary of one run's ``--json`` file and of the reruns after it: a rerun's
+    verdicts replace the earlier ones of the mutants it ran; the equivalent mutants are
+    judged again from :data:`EQUIVALENT` as it is now."""
+    merged: dict[str, dict[tuple[str, str, str, str], list[dict[str, Any]]]] = {}
+    for name in args.json:
+        for scope, docs in json.loads(Path(name).read_text()).items():
+            rerun: dict[tuple[str, str, str, str], list[dict[str, Any]]] = {}
+            for doc in docs:
+                key = (doc["path"], doc["source"], doc["original"], doc["replacement"])
+                rerun.setdefault(key, []).append(doc)
+            earlier = merged.setdefault(scope, {})
+            for key, docs in rerun.items():
+                before = earlier.get(key)
+                if before is not None and len(docs) > len(before):
+                    # a sampled run: the rerun ran every mutant of the key, keep as many as
+                    # the run had, line for line
+                    lines = [d["line"] for d in before]
+                    docs = [d for d in docs if d["line"] in lines][:len(before)] or docs
+                earlier[key] = docs
+    by_scope: dict[str, list[Result]] = {}
+    for scope, groups in merged.items():
+        results = by_scope.setdefault(scope, [])
+        for docs in groups.values():
+            for doc in docs:
+                mutant = Mutant(doc["path"], doc["line"], 0, 0, doc["original"],
+                                doc["replacement"], doc["source"], doc.get("column", -1))
+                outcome = doc["outcome"]
+                if outcome in ("survived", "unjudged") and equivalence(mutant):
+                    outcome = "equivalent"
+                results.append(Result(mutant, outcome, doc["tests"], doc["detail"]))
+        results.sort(key=lambda r: (r.mutant.path, r.mutant.line))
+    print(summarise(by_scope))
+    if args.why:
+        for scope, results in by_scope.items():
+            same = [r for r in results if r.outcome == "equivalent"]
+            if same:
+                print(f"\n{scope}: equivalent ({len(same)})")
+                for r in same:
+                    print(f"  {r.mutant.describe()}\n      {equivalence(r.mutant)}")
     return 0
 
 
@@ -777,7 +988,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--budget", type=float, default=math.inf, metavar="S",
                    help="the covering tests' own time a mutant gets at most (the fastest "
                    "first; default: all of them)")
+    p.add_argument("--sample", type=int, metavar="N", help="a seeded random sample of N of "
+                   "each scope's mutants (its kill rate estimates the scope's)")
+    p.add_argument("--seed", type=int, default=0)
     p.set_defaults(run=cmd_run)
+    p = sub.add_parser("report", help="the summary of a run's --json file and its reruns")
+    p.add_argument("json", nargs="+", help="the run's file first, then each rerun's")
+    p.add_argument("--why", action="store_true", help="each equivalent mutant's reason")
+    p.set_defaults(run=cmd_report)
     p = sub.add_parser("faults", help="the named faults, one at a time")
     p.add_argument("name", nargs="*")
     p.set_defaults(run=cmd_faults)

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -419,9 +420,12 @@ def test_an_offline_run_too_long_for_memory_is_refused_in_one_line(capsys) -> No
 def test_recover_makes_a_complete_bag_of_a_cut_one(fixtures: dict[str, Path], tmp_path: Path,
                                                    cut: float, capsys) -> None:  # type: ignore
     """A bag cut anywhere: `xyc bag recover` writes a complete, indexed bag of what precedes
-    the cut (summary, footer, metadata.yaml) that scores `truncated` (the run end was cut
-    off) or, cut inside the summary, `complete`, its steps equal to the original's; a bag
-    with a bad chunk CRC recovers up to it."""
+    the cut (summary, footer, metadata.yaml with the run's id) that scores `truncated` (the
+    run end was cut off) or, cut inside the summary, `complete`, its steps equal to the
+    original's; a bag with a bad chunk CRC recovers up to it; it says how many messages it
+    kept."""
+    from xy_contour_control.tools.rebuild import run_id_of
+
     data = mcap_file(fixtures["good"]).read_bytes()
     cut_file = tmp_path / "cut.mcap"
     cut_file.write_bytes(data[:int(len(data) * cut)])
@@ -441,6 +445,12 @@ def test_recover_makes_a_complete_bag_of_a_cut_one(fixtures: dict[str, Path], tm
         assert {t: len(m) for t, m in recovered.messages.items()} == {
             t: len(m) for t, m in damaged.messages.items()}
         assert recovered.log_times == damaged.log_times
+        total = sum(len(m) for m in damaged.messages.values())
+        assert (f"recovered {total} messages ({len(damaged.messages[contract.STATE])} steps "
+                f"of {contract.STATE})") in printed.out, printed.out
+        meta = yaml.safe_load((out / "metadata.yaml").read_text())
+        assert meta["rosbag2_bagfile_information"]["custom_data"]["xy_contour.run_id"] == (
+            run_id_of(read_bag(fixtures["good"])))
         scored = score_bag(out)
         assert scored.result["steps_scored"] == score_bag(source).result["steps_scored"]
         original = score_bag(fixtures["good"]).trace.data
@@ -506,3 +516,100 @@ def test_the_lean_message_path_writes_the_libraries_bytes() -> None:
         files.append(stream.getvalue())
     assert len(files[0]) > 100_000
     assert files[1] == files[0]
+
+
+@pytest.mark.parametrize("step", [0, 1])
+def test_a_non_finite_value_at_the_first_steps(fixtures: dict[str, Path], tmp_path: Path,
+                                               step: int) -> None:
+    """A non-finite reading at step 0 leaves nothing to score (one BagError); at step 1 the
+    one step before it is scored, `corrupt`."""
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import JointState
+
+    from xy_interfaces_py.errors import BagError
+
+    def poison(topic: str, t: int, d: bytes) -> bytes:
+        if topic == contract.STATE and t == step * 100_000:
+            msg = deserialize_message(d, JointState)
+            msg.position = [math.nan, msg.position[1]]
+            return serialize_message(msg)
+        return d
+
+    bag = rewrite(fixtures["good"], tmp_path / "nan.mcap", poison)
+    if step == 0:
+        with pytest.raises(BagError, match="nothing to score: non-finite meas_x at step 0"):
+            score_bag(bag)
+        return
+    r = score_bag(bag).result
+    assert (r["status"], r["steps_scored"]) == ("corrupt", 1), r
+    assert "non-finite meas_x at step 1" in r["reason"]
+
+
+def test_a_run_that_ended_after_its_first_step_misses_what_was_due(
+        fixtures: dict[str, Path], tmp_path: Path) -> None:
+    """As the run ended before its first step, but one step later (two states: the plant
+    made step 0): step 0's truth and commands were due, and their absence is damage:
+    `corrupt`, the topics named."""
+    from rclpy.serialization import serialize_message
+
+    from xy_contour_control.tools.rebuild import run_id_of
+    from xy_interfaces_py.ros import messages
+
+    run = run_id_of(read_bag(fixtures["good"]))
+    marker = serialize_message(messages.run_end(1, 100_000, contract.RUN_ABORTED,
+                                                "plant: peer lost", 500, run, "plant"))
+
+    def at_step_1(topic: str, t: int, d: bytes) -> bytes | None:
+        if topic == contract.RUN_END:
+            return marker
+        if topic in (contract.TRUTH, contract.COMMAND["y"]):
+            return None
+        return d if t <= 100_000 or topic in (contract.REFERENCE, contract.CONFIG) else None
+
+    r = score_bag(rewrite(fixtures["good"], tmp_path / "step1.mcap", at_step_1)).result
+    assert r["status"] == "corrupt", r
+    assert "topics missing: /xy/plant/truth, /xy/y/command" in r["reason"], r["reason"]
+
+
+def test_the_damage_comes_first_in_the_reason(fixtures: dict[str, Path], tmp_path: Path) -> None:
+    """A bag both cut short and holding a non-finite value: the reason names the damage to
+    the file first, then the value, then the count."""
+    data = mcap_file(fixtures["nan_values"]).read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: int(len(data) * 0.8)])
+    r = score_bag(cut).result
+    parts = r["reason"].split("; ")
+    assert r["status"] == "truncated" and "ends early" in parts[0], r["reason"]
+    assert parts[1].startswith("non-finite meas_x at step 100") and parts[2] == (
+        "100 of 500 steps scored"), r["reason"]
+
+
+def test_the_realtime_figures_of_hand_built_records() -> None:
+    """The ``realtime`` section from five hand-built records (a free-running plant at 1 kHz
+    asked, 4 ms of wall time): the achieved rate is records over the last wall time, a
+    deadline miss is a step late by more than a period (exactly one period is not), a late
+    step applied an older command, ages are step minus the command's step (-1: none yet);
+    without a marker the rate asked is the one achieved; no records, no division."""
+    from xy_contour_control.tools.scoring import realtime_metrics
+
+    applied = [contract.Applied((-1, -1), (0.0, 0.0), 0.0, 0.0),
+               contract.Applied((1, 0), (1.0, 1.0), 0.0005, 0.001),
+               contract.Applied((2, 2), (1.0, 1.0), 0.001, 0.002),
+               contract.Applied((3, 2), (1.0, 1.0), 0.0015, 0.003),
+               contract.Applied((4, 4), (1.0, 1.0), 0.0, 0.004)]
+    marker = contract.RunEnd(contract.RUN_COMPLETE, "", 5, "plant",
+                             (("realtime_rate_hz", "1000.0"),))
+    r = realtime_metrics(applied, marker)
+    assert (r["rate_hz"], r["achieved_hz"], r["wall_s"]) == (1000.0, 1250.0, 0.004)
+    assert r["deadline_misses"] == 1
+    assert r["late_steps"] == {"x": 1, "y": 3}
+    ages_y = [1, 1, 0, 1, 0]  # k - command step: 0 - -1, 1 - 0, 2 - 2, 3 - 2, 4 - 4
+    assert r["command_age_steps"]["y"]["mean"] == pytest.approx(np.mean(ages_y))
+    assert r["command_age_steps"]["y"]["max"] == 1
+    assert r["command_age_steps"]["x"] == {"mean": pytest.approx(0.2), "max": 1,
+                                           "p99": pytest.approx(np.percentile([1, 0, 0, 0, 0],
+                                                                              99))}
+    assert realtime_metrics(applied, None)["rate_hz"] == 1250.0
+    empty = realtime_metrics([], None)
+    assert (empty["rate_hz"], empty["achieved_hz"], empty["deadline_misses"]) == (0.0, 0.0, 0)
+    assert empty["command_age_steps"]["x"] == {"mean": 0.0, "p99": 0.0, "max": 0}

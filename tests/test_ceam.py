@@ -14,10 +14,12 @@ from hypothesis import strategies as st
 
 from xy_contour_control.core import ceam, routh
 from xy_contour_control.core.experiment import load_experiment as load_config
+from xy_contour_control.core.gains import cascade_gains as configured_cascade_gains
 from xy_contour_control.core.gains import ladrc_gains as configured_ladrc_gains
 from xy_contour_control.core.simulator import simulate
 from xy_contour_control.core.tuning import ladrc_gains
 from xy_contour_control.tools.cli import main
+from xy_interfaces_py.config import ExperimentConfig
 from xy_interfaces_py.errors import ConfigError
 
 
@@ -48,6 +50,26 @@ def test_routh_zero_in_the_first_column() -> None:
 def test_routh_table_entries() -> None:
     rows = routh.routh([1.0, 6.0, 11.0, 6.0]).rows  # (s+1)(s+2)(s+3)
     np.testing.assert_allclose([r[0] for r in rows], [1.0, 6.0, 10.0, 6.0])
+
+
+@pytest.mark.parametrize("poly, row, expected, changes", [
+    # (s - 1)(s + 1)(s + 2): the s^1 row vanishes; aux 2 s^2 - 2, its derivative 4 s
+    ([1.0, 2.0, -1.0, -2.0], 2, [4.0, 0.0], 1),
+    # (s^2 - 1)(s^2 - 4): the s^3 row is zero from the start; aux s^4 - 5 s^2 + 4 -> 4 s^3 - 10 s
+    ([1.0, 0.0, -5.0, 0.0, 4.0], 1, [4.0, -10.0, 0.0], 2),
+])
+def test_routh_rows_of_zeros_by_hand(poly: list[float], row: int, expected: list[float],
+                                     changes: int) -> None:
+    """A row of zeros is replaced by the derivative of the auxiliary polynomial above it
+    (by hand; a positive factor is free, so compared up to one) and the verdict is never
+    better than marginal; the sign changes count the RHP roots."""
+    table = routh.routh(poly)
+    got = np.asarray(table.rows[row][:len(expected)])
+    factor = got[0] / expected[0]
+    assert factor > 0
+    np.testing.assert_allclose(got, factor * np.asarray(expected), atol=1e-12 * abs(factor))
+    assert table.sign_changes == changes == rhp(np.array(poly)) and table.verdict == "unstable"
+    assert any("auxiliary polynomial" in note for note in table.notes)
 
 
 @settings(max_examples=60)
@@ -95,6 +117,119 @@ def test_ideal_observer_polynomial_from_the_time_domain_equations() -> None:
         for j, other in enumerate(("x", "y")):
             a[2 * i + 1, 2 * j] += -q * n[axis] * n[other]
     np.testing.assert_allclose(ceam.ceam_m3_ideal(config, theta), np.poly(a), rtol=1e-9)
+
+
+M3_APART = {"experiment.controller": "M3",  # every pair a formula combines set apart
+            "plant.x.mass_kg": 23.0, "control.x.nominal_mass_kg": 19.0,
+            "plant.y.mass_kg": 4.5, "control.y.nominal_mass_kg": 3.5,
+            "plant.x.viscous_n_s_per_m": 12.0, "plant.y.viscous_n_s_per_m": 3.0,
+            "control.ladrc.x.omega_c_rad_s": 520.0, "control.ladrc.x.xi": 0.9,
+            "control.ladrc.x.omega_o_rad_s": 2600.0,
+            "control.ladrc.y.omega_c_rad_s": 430.0, "control.ladrc.y.xi": 1.2,
+            "control.ladrc.y.omega_o_rad_s": 2100.0,
+            "control.m3.cc": 0.8, "control.m3.cx": 1.2e5, "control.m3.cy": 1.6e5,
+            "control.m3.mx": 0.3, "control.m3.my": 0.7}
+
+
+def _m3_derivative(values: dict[str, object], theta: float, x: np.ndarray,
+                   w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The ACPDC loop written out from the paper's equations, state by state, with none of
+    the module's code: plant (1)-(2) with viscous friction, LESO (23) with the bandwidth gains
+    (28), law (29)/(31) (+ the tracking form's feedforward), APC/CCC along the normal on a line.
+    States ``[p, v, z1, z2, z3]`` per axis (X then Y); ``w`` = ``ceam.INPUTS``. Returns
+    ``(dx/dt, [eps, e_x, e_y])``."""
+    r = {"x": w[0:3], "y": w[3:6]}
+    load = {"x": w[6], "y": w[7]}
+    normal = {"x": -math.sin(theta), "y": math.cos(theta)}
+    state = {"x": x[0:5], "y": x[5:10]}
+    eps = sum(normal[a] * (r[a][0] - state[a][0]) for a in ("x", "y"))
+    tracking = values.get("control.ladrc.form") == "tracking"
+    out = []
+    for a in ("x", "y"):
+        p, v, z1, z2, z3 = state[a]
+        m, b = float(values[f"plant.{a}.mass_kg"]), float(values[f"plant.{a}.viscous_n_s_per_m"])
+        b0 = 1.0 / float(values[f"control.{a}.nominal_mass_kg"])
+        wc, xi = float(values[f"control.ladrc.{a}.omega_c_rad_s"]), \
+            float(values[f"control.ladrc.{a}.xi"])
+        wo = float(values[f"control.ladrc.{a}.omega_o_rad_s"])
+        cc = float(values["control.m3.cc"])
+        dp = cc * float(values[f"control.m3.m{a}"]) * normal[a] * eps   # APC: position
+        da = cc * float(values[f"control.m3.c{a}"]) * normal[a] * eps   # CCC: acceleration
+        u0 = wc ** 2 * (r[a][0] + dp - z1) - 2.0 * xi * wc * z2 + da
+        if tracking:
+            u0 += 2.0 * xi * wc * r[a][1] + r[a][2]
+        force = (u0 - z3) / b0
+        error = p - z1
+        out += [v, (force - b * v + load[a]) / m,
+                z2 + 3.0 * wo * error, z3 + b0 * force + 3.0 * wo ** 2 * error, wo ** 3 * error]
+    outputs = [eps, r["x"][0] - state["x"][0], r["y"][0] - state["y"][0]]
+    return np.array(out), np.array(outputs)
+
+
+@pytest.mark.parametrize("form", ["paper", "tracking"])
+@pytest.mark.parametrize("theta", [0.0, 0.7, 2.3])
+def test_m3_state_space_is_the_loop_written_out(form: str, theta: float) -> None:
+    """The state space the CEAM analyses for M3 (the gate, the frequency responses) is the
+    loop of the paper's equations, written out independently above: A, B, C, D equal, with
+    the plant's and the controller's masses, both axes' gains and the coupling gains apart."""
+    values = {**M3_APART, "control.ladrc.form": form}
+    ss = ceam.coupled_system(load_config(None, values), theta)
+    n, m = 10, len(ceam.INPUTS)
+    columns = [_m3_derivative(values, theta, np.eye(n)[k], np.zeros(m)) for k in range(n)]
+    inputs = [_m3_derivative(values, theta, np.zeros(n), np.eye(m)[k]) for k in range(m)]
+    np.testing.assert_allclose(ss.A, np.column_stack([c[0] for c in columns]), rtol=1e-12)
+    np.testing.assert_allclose(ss.B, np.column_stack([c[0] for c in inputs]), rtol=1e-12,
+                               atol=1e-9)
+    np.testing.assert_allclose(ss.C, np.column_stack([c[1] for c in columns]), atol=1e-15)
+    np.testing.assert_allclose(ss.D, np.column_stack([c[1] for c in inputs]), atol=1e-15)
+
+
+def _cascade_derivative(config: ExperimentConfig, theta: float, x: np.ndarray,
+                        w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The P-PI-PI cascade of M1/M2 written out (the module docstring's loop: P position
+    loop plus the CCC velocity offset, PI velocity loop on the filtered velocity, ideal
+    current loop (2), viscous friction), with none of the module's code. States
+    ``[p, v, v_f, I]`` per axis; no feedforward, so ``rv`` and ``ra`` enter nowhere."""
+    r = {"x": w[0], "y": w[3]}
+    load = {"x": w[6], "y": w[7]}
+    normal = {"x": -math.sin(theta), "y": math.cos(theta)}
+    state = {"x": x[0:4], "y": x[4:8]}
+    eps = sum(normal[a] * (r[a] - state[a][0]) for a in ("x", "y"))
+    coupling = config.coupling_gains()
+    ccc = {"x": coupling.cc * coupling.cx, "y": coupling.cc * coupling.cy} \
+        if config.experiment.controller == "M2" else {"x": 0.0, "y": 0.0}
+    out = []
+    for a in ("x", "y"):
+        p, v, vf, integral = state[a]
+        g = configured_cascade_gains(config, a)
+        plant = config.plant.axis(a)
+        v_ref = g.kp * (r[a] - p) + ccc[a] * normal[a] * eps
+        force = g.kvp * (v_ref - vf) + integral
+        out += [v, (force - plant.viscous_n_s_per_m * v + load[a]) / plant.mass_kg,
+                (v - vf) / g.tau_v_s, g.kvk * (v_ref - vf)]
+    return np.array(out), np.array([eps, r["x"] - state["x"][0], r["y"] - state["y"][0]])
+
+
+@pytest.mark.parametrize("controller", ["M1", "M2"])
+def test_cascade_state_space_is_the_loop_written_out(controller: str) -> None:
+    """As for M3: the cascade's state space (every input, the feedforward ones included)
+    equals the loop written out, masses and the two axes' gains apart."""
+    config = load_config(None, {"experiment.controller": controller,
+                                "plant.x.mass_kg": 23.0, "control.x.nominal_mass_kg": 19.0,
+                                "plant.y.viscous_n_s_per_m": 3.0,
+                                "control.cascade.y.position_kt": 0.15,
+                                "control.m2.cc": 0.8, "control.m2.cx": 300.0,
+                                "control.m2.cy": 200.0})
+    theta = 0.7
+    ss = ceam.coupled_system(config, theta)
+    n, m = 8, len(ceam.INPUTS)
+    columns = [_cascade_derivative(config, theta, np.eye(n)[k], np.zeros(m)) for k in range(n)]
+    inputs = [_cascade_derivative(config, theta, np.zeros(n), np.eye(m)[k]) for k in range(m)]
+    np.testing.assert_allclose(ss.A, np.column_stack([c[0] for c in columns]), rtol=1e-12)
+    np.testing.assert_allclose(ss.B, np.column_stack([c[0] for c in inputs]), rtol=1e-12,
+                               atol=1e-9)
+    np.testing.assert_allclose(ss.C, np.column_stack([c[1] for c in columns]), atol=1e-15)
+    np.testing.assert_allclose(ss.D, np.column_stack([c[1] for c in inputs]), atol=1e-15)
 
 
 LINE = {"experiment.trajectory": "line", "trajectory.line.angle_rad": 0.6,
@@ -177,3 +312,8 @@ def test_ceam_command_json_and_plots(tmp_path: Path, capsys) -> None:  # type: i
         "ceam_bode.png", "ceam_fig3.png"]
     text = capsys.readouterr().out
     assert "Routh table, order 10" in text and "ideal observer (38)-(39)" in text
+
+
+def test_the_closed_form_of_the_cascade_refuses_m3() -> None:
+    with pytest.raises(ValueError, match="cascade"):
+        ceam.ceam_m12(load_config(None, {"experiment.controller": "M3"}), 0.5, np.array([1.0]))

@@ -180,6 +180,24 @@ def test_gains_refused_when_not_positive() -> None:
         LadrcAxisController("x", LadrcGains(-1.0, 1.0, 100.0, 1.0), 1.0, T)
 
 
+@pytest.mark.parametrize("bad", [0.0, -1.0, math.nan, math.inf])
+def test_every_gain_is_checked_by_name(bad: float) -> None:
+    """Each gain of each controller, and its force limit, refused by name when it is not a
+    finite positive number (the others good)."""
+    good_cascade = {"kp": 100.0, "kvp": 2000.0, "kvk": 1e5, "tau_v_s": 1e-3}
+    for name in good_cascade:
+        with pytest.raises(ConfigError, match=name):
+            CascadeAxisController("x", CascadeGains(**{**good_cascade, name: bad}), 1.0)
+    with pytest.raises(ConfigError, match="force_limit_n"):
+        CascadeAxisController("x", CascadeGains(**good_cascade), bad)
+    good_ladrc = {"omega_c": 300.0, "xi": 1.0, "omega_o": 1500.0, "mass_kg": 4.0}
+    for name in good_ladrc:
+        with pytest.raises(ConfigError, match=name):
+            LadrcAxisController("x", LadrcGains(**{**good_ladrc, name: bad}), 1.0, T)
+    with pytest.raises(ConfigError, match="force_limit_n"):
+        LadrcAxisController("x", LadrcGains(**good_ladrc), bad, T)
+
+
 def test_cascade_law_by_hand() -> None:
     """One period of the cascade, computed by hand: the velocity filter, the position P,
     the velocity PI and the integrator's update."""
@@ -353,3 +371,70 @@ def test_the_ladrc_guard_sees_every_input_it_uses(index: int) -> None:
     assert ctrl.guard.bad_steps == 1
     ctrl.step(1e-5, 0.0, 0.0, 0.0, 0.0, math.nan, 0.0, T)  # dv alone: not an input of M3
     assert ctrl.guard.bad_steps == 0
+
+
+def test_the_input_guard_holds_counts_and_trips_by_its_bounds() -> None:
+    """The guard on its own: before any good input it holds zeros; a bad step holds the last
+    good inputs, a good one resets the run of bad steps (the total keeps counting); one bad
+    step more than ``max_bad_steps`` in a row trips, naming its source; 0 trips at the first
+    bad step; a negative or non-integer bound is refused."""
+    from xy_contour_control.core.guard import InputGuard
+
+    guard = InputGuard("x axis", 2, max_bad_steps=2)
+    assert guard.filter((math.nan, 1.0)) == (0.0, 0.0) and guard.bad_steps == 1
+    assert guard.filter((3.0, 4.0)) == (3.0, 4.0) and guard.bad_steps == 0
+    assert guard.total_bad_steps == 1
+    for _ in range(2):
+        assert guard.filter((math.inf, 4.0)) == (3.0, 4.0)
+    assert guard.bad_steps == 2 and guard.total_bad_steps == 3
+    with pytest.raises(SafetyTrip, match="x axis.*3 consecutive steps \\(limit 2\\)"):
+        guard.filter((5.0, -math.inf))
+    strict = InputGuard("y axis", 1, max_bad_steps=0)
+    assert strict.filter((1.0,)) == (1.0,)
+    with pytest.raises(SafetyTrip):
+        strict.filter((math.nan,))
+    for bad in (-1, 1.5, "3"):
+        with pytest.raises(ConfigError, match="max_bad_steps"):
+            InputGuard("z", 1, max_bad_steps=bad)  # type: ignore[arg-type]
+
+
+def _tuning_calls() -> list[tuple[str, object, dict[str, float]]]:
+    from xy_contour_control.core import tuning
+    from xy_plant_sim.core.pmlsm import siemens_optimum_current_pi
+
+    return [
+        ("velocity_pi_oscillation_index", tuning.velocity_pi_oscillation_index,
+         {"mass_kg": 21.0, "t_eq_s": 5.5e-4, "h": 5.0}),
+        ("position_p_gain", tuning.position_p_gain, {"t_velocity_s": 1e-3, "kt": 0.25}),
+        ("ladrc_gains", tuning.ladrc_gains, {"omega_c": 550.0, "xi": 1.0}),
+        ("leso_gains_continuous", tuning.leso_gains_continuous, {"omega_o": 2750.0}),
+        ("leso_gains_discrete", tuning.leso_gains_discrete,
+         {"omega_o": 2750.0, "period_s": 1e-4}),
+        ("siemens_optimum_current_pi", siemens_optimum_current_pi,
+         {"resistance_ohm": 19.2, "inductance_h": 4e-3, "sigma_s": 1.5e-4}),
+    ]
+
+
+@pytest.mark.parametrize("bad", [0.0, -1.0, math.nan])
+def test_every_tuning_rule_refuses_a_non_positive_argument_by_name(bad: float) -> None:
+    """Each tuning rule checks each of its arguments (a refusal naming it: the rule is also
+    a library function), k_L may be 0 but not negative, and the plant's substeps are a
+    positive integer."""
+    from xy_contour_control.core.tuning import leso_gains_continuous
+    from xy_plant_sim.core.pmlsm import PmlsmAxis
+
+    names = {"sigma_s": "current_loop_sigma_s"}
+    for _, rule, good in _tuning_calls():
+        rule(**good)  # type: ignore[operator]
+        for name in good:
+            with pytest.raises(ConfigError, match=names.get(name, name)):
+                rule(**{**good, name: bad})  # type: ignore[operator]
+    assert leso_gains_continuous(100.0, 0.0) == (300.0, 30000.0, 1e6)
+    if bad < 0 or bad != bad:
+        with pytest.raises(ConfigError, match="k_l"):
+            leso_gains_continuous(100.0, bad)
+    params = load_config().plant.x
+    PmlsmAxis(params, substeps=1)
+    for substeps in (0, -2, 1.5, "2"):
+        with pytest.raises(ConfigError, match="substeps"):
+            PmlsmAxis(params, substeps=substeps)  # type: ignore[arg-type]

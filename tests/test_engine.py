@@ -79,6 +79,26 @@ def test_fast_trace_equals_the_reference_bit_for_bit(variant: tuple[str, str]) -
         assert_same_trace(fast, reference)
 
 
+SHORT_EVENTS = {**USER_EVENTS, "disturbance.event.kick.start_position_m": 0.0002,
+                "disturbance.event.kick.duration_s": 0.01,
+                "disturbance.event.shake.start_time_s": 0.01}
+
+
+@pytest.mark.parametrize("model", ["ideal", "electrical"])
+def test_short_runs_of_every_kind_agree_bit_for_bit(model: str) -> None:
+    """The fast tier's version of the matrix above: 600 steps of each controller and law
+    form with everything on at once (Case 2's weights landing at 20 ms, a 3-step cross-axis
+    delay, both user events, Stribeck friction): every column, every step."""
+    for variant in VARIANTS:
+        fast, reference = both({
+            "experiment.controller": variant[0], "control.ladrc.form": variant[1],
+            "experiment.case": "2", "disturbance.case2_time_s": 0.02,
+            "experiment.coupling_delay_steps": 3, "plant.current_model": model,
+            "plant.x.static_n": 6.0, "experiment.duration_s": 0.06,
+            "experiment.window_start_s": 0.01, **SHORT_EVENTS})
+        assert_same_trace(fast, reference)
+
+
 def test_stribeck_friction_and_a_long_delay_agree_too() -> None:
     fast, reference = both({"experiment.controller": "M2", "plant.x.static_n": 6.0,
                             "plant.y.static_n": 9.0, "experiment.coupling_delay_steps": 40,
@@ -97,6 +117,36 @@ def test_a_trip_is_the_same_trip(controller: str) -> None:
         "disturbance.event.boom.start_time_s": 0.1})
     assert isinstance(fast, str) and "non-finite input for 11 consecutive steps" in fast
     assert fast == reference
+
+
+@pytest.mark.parametrize("controller", ["M2", "M3"])
+def test_a_held_bad_input_is_held_alike(controller: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Non-finite references for a few steps (a NaN X velocity at steps 1000-1003, an
+    infinite Y acceleration at 2000-2001) are held by both engines' input guards, which
+    replace every input of the step (references, reading, compensation) by the last good
+    ones, without a trip: the same trace, bit for bit, finite, and not the run without them."""
+    import xy_contour_control.core.engine as engine_module
+    import xy_contour_control.core.simulator as simulator_module
+    from xy_contour_control.core.trajectory import reference_table
+
+    def damaged(*args: object) -> object:
+        table = reference_table(*args)  # type: ignore[arg-type]
+        table.vx[1000:1004] = math.nan
+        table.ay[2000:2002] = math.inf
+        return table
+
+    over = {"experiment.controller": controller, "experiment.duration_s": 0.3}
+    clean = simulate(experiment.load_experiment(None, over))
+    monkeypatch.setattr(engine_module, "reference_table", damaged)
+    monkeypatch.setattr(simulator_module, "reference_table", damaged)
+    fast, reference = both(over)
+    assert not isinstance(fast, str) and not isinstance(reference, str), (fast, reference)
+    for name in TRACE_COLUMNS:  # (the damaged references are in the trace as they came)
+        assert np.array_equal(fast.data[name], reference.data[name], equal_nan=True), name
+    force = fast.data["cmd_x"]  # type: ignore[union-attr]
+    assert np.all(np.isfinite(force))
+    assert np.array_equal(force[:1000], clean.data["cmd_x"][:1000])
+    assert not np.array_equal(force[1000:], clean.data["cmd_x"][1000:])
 
 
 #: (overrides, words of the trip) for each limit

@@ -155,3 +155,21 @@ def test_unusable_messages_of_the_run_are_rejected_and_counted_up_to_the_limit(
         assert node.progress == 1
     finally:
         node.destroy_node()
+
+
+@pytest.mark.parametrize("path", ["bytes", "typed"])
+def test_a_reference_window_stops_at_its_first_refused_value(context: Any, path: str) -> None:
+    """A window of references repeated (its steps already held): refused at its first value,
+    counted once for the message, the rest of it not looked at; what was held is kept."""
+    node = axis_node(context)
+    try:
+        deliver = as_bytes(node) if path == "bytes" else typed(node)
+        step_once(node, deliver)
+        deliver(contract.REFERENCE, reference(RUN, 4, count=8))  # (step 0 held 0-3)
+        assert node.rejected == {}
+        held = node.inputs.held()
+        deliver(contract.REFERENCE, reference(RUN, 4, count=8))
+        assert node.rejected == {contract.REFERENCE: 1} and node.run_status is None
+        assert node.inputs.held() == held
+    finally:
+        node.destroy_node()

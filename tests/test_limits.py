@@ -176,3 +176,45 @@ def test_saturation_trips_after_its_time_at_either_peak(engine: str, force: floa
         scenario, {"limits.saturation_s": 2e-3}, engine)
     assert (code, axis, k, value, bound) == (limits.SATURATION, "x", at_peak[0] + 20, 21.0,
                                              20.0)
+
+
+def test_each_rule_at_its_bound_and_one_ulp_past_it() -> None:
+    """The limit kernels themselves at their bounds, both signs: a value at the bound is
+    within, the next float past it trips with the value and the bound; the following error's
+    bound is ``max(MIN_FERROR, FERROR |v| / vmax)`` on either side of the speed where the two
+    meet; saturation counts a force at the peak (either sign) and trips on the step after
+    ``max_saturated`` of them in a row; a non-finite reading is the guard's, not a limit's."""
+    up, down = math.inf, -math.inf
+    axis = limits.axis_limit
+    wide = dict(min_ferror=2e-3, ferror=5e-3, vmax=0.1, travel=1.0, max_saturated=3.0)
+
+    def check(ref_p: float, ref_v: float, meas_p: float, force: float = 0.0,
+              saturated: float = 0.0) -> tuple[int, float, float, float]:
+        return axis(ref_p, ref_v, meas_p, force, 100.0, saturated, wide["min_ferror"],
+                    wide["ferror"], wide["vmax"], wide["travel"], wide["max_saturated"])
+
+    for sign in (1.0, -1.0):
+        # at rest and slow: MIN_FERROR binds (2 mm); at 0.08 m/s: FERROR * 0.8 = 4 mm
+        for speed, bound in ((0.0, 2e-3), (0.03, 2e-3), (0.08, 5e-3 * 0.08 / 0.1)):
+            assert check(0.0, sign * speed, sign * bound)[0] == 0
+            past = math.nextafter(sign * bound, sign * up)
+            code, _, value, allowed = check(0.0, sign * speed, past)
+            assert (code, allowed) == (limits.FOLLOWING, bound) and value == -past
+        assert check(sign * 1.0, 0.0, sign * 1.0)[0] == 0
+        past = math.nextafter(sign * 1.0, sign * up)
+        code, _, value, bound = check(past, 0.0, past)
+        assert (code, value, bound) == (limits.TRAVEL, past, 1.0)
+        saturated = 0.0
+        for step in range(3):
+            code, saturated, _, _ = check(0.0, 0.0, 0.0, sign * 100.0, saturated)
+            assert code == 0 and saturated == step + 1
+        assert check(0.0, 0.0, 0.0, sign * 100.0, saturated) == (
+            limits.SATURATION, 4.0, 4.0, 3.0)
+        below = math.nextafter(sign * 100.0, 0.0)
+        assert check(0.0, 0.0, 0.0, below, saturated)[:2] == (0, 0.0)
+        assert limits.contour_beyond(sign * 1e-3, 1e-3) is False
+        assert limits.contour_beyond(math.nextafter(sign * 1e-3, sign * up), 1e-3) is True
+    for bad in (math.nan, up, down):
+        assert check(0.0, 0.0, bad)[0] == 0
+        assert limits.contour_beyond(bad, 1e-3) is False
+    assert len({limits.FOLLOWING, limits.TRAVEL, limits.SATURATION, limits.CONTOUR, 0}) == 5

@@ -218,3 +218,53 @@ def test_inlined_friction_matches_friction_n_bit_for_bit() -> None:
             p += h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4)
             v += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
         assert (axis.position_m, axis.velocity_mps) == (p, v)
+
+
+@pytest.mark.parametrize("electrical", [False, True])
+def test_one_period_matches_an_independent_integrator(electrical: bool) -> None:
+    """One control period of each model against scipy's adaptive RK45 on the same ODE,
+    written out here: ``M v' = F - B v + load`` with the force held (ideal) or ``L i' = u - R i
+    - K_e v`` with ``F = K_f i`` and the voltage of the current PI held over the period
+    (``e = F*/K_f - i``, ``I += k_i T e``, ``u = k_p e + I``, inside the bus). The model's RK4
+    (two substeps) is within its truncation error, far below what a wrong coefficient
+    gives; the reported force is the period's mean (the current's trapezoid)."""
+    from scipy.integrate import solve_ivp
+
+    prm = axis_params(coulomb_n=0.0, static_n=0.0, viscous_n_s_per_m=14.0)
+    axis = PmlsmAxis(prm, electrical=electrical)
+    axis.reset(position_m=0.01, velocity_mps=0.05)
+    axis.current_a = 0.3
+    axis._current_integral_v = 1.5
+    command, load, period = 40.0, -6.0, 1e-4
+    if electrical:
+        error = command / prm.force_constant_n_per_a - 0.3
+        voltage = axis.current_kp * error + 1.5 + axis.current_ki * period * error
+        assert abs(voltage) < axis.bus_voltage_v
+
+        def ode(_t: float, x: list[float]) -> list[float]:
+            p, v, i = x
+            return [v, (prm.force_constant_n_per_a * i - prm.viscous_n_s_per_m * v + load)
+                    / prm.mass_kg,
+                    (voltage - prm.resistance_ohm * i - prm.emf_constant_v_s_per_m * v)
+                    / prm.inductance_h]
+        start = [0.01, 0.05, 0.3]
+    else:
+        def ode(_t: float, x: list[float]) -> list[float]:
+            p, v = x
+            return [v, (command - prm.viscous_n_s_per_m * v + load) / prm.mass_kg]
+        start = [0.01, 0.05]
+    exact = solve_ivp(ode, (0.0, period), start, method="RK45", rtol=1e-13, atol=1e-16).y[:, -1]
+    axis.step(command, load, 0.0, period)
+    # the change over the period, relative: the current's time constant L / R is close to
+    # the substep, where RK4 is good to about 1e-6 of the change
+    tolerance = 1e-5 if electrical else 1e-10
+    moved = [axis.position_m - 0.01, axis.velocity_mps - 0.05]
+    expected = [exact[0] - 0.01, exact[1] - 0.05]
+    if electrical:
+        moved.append(axis.current_a - 0.3)
+        expected.append(exact[2] - 0.3)
+        assert axis.force_n == pytest.approx(
+            prm.force_constant_n_per_a * 0.5 * (0.3 + axis.current_a), rel=1e-12)
+    else:
+        assert axis.force_n == command
+    assert moved == pytest.approx(expected, rel=tolerance)

@@ -74,7 +74,7 @@ def ticks(dog: Watchdog, start: float, seconds: float, stepping: bool, progress:
 
 
 def test_the_startup_deadline_counts_from_the_nodes_start() -> None:
-    dog = Watchdog(timeout_s=2.0, startup_timeout_s=5.0, now_s=100.0)
+    dog = Watchdog(timeout_s=2.0, startup_timeout_s=5.0, now_s=100.0, stall_s=1.0)
     t, alarm = ticks(dog, 100.0, 4.9, stepping=False, progress=0)
     assert alarm is None
     t, alarm = ticks(dog, t, 0.2, stepping=False, progress=0)
@@ -84,7 +84,7 @@ def test_the_startup_deadline_counts_from_the_nodes_start() -> None:
 def test_a_slow_start_up_is_not_a_stall() -> None:
     """The progress watchdog times the run from its start: 4 s of start-up, then progress,
     then none for 2 s: the stall is seen 2 s after the last progress, not before."""
-    dog = Watchdog(timeout_s=2.0, startup_timeout_s=60.0, now_s=0.0)
+    dog = Watchdog(timeout_s=2.0, startup_timeout_s=60.0, now_s=0.0, stall_s=1.0)
     t, alarm = ticks(dog, 0.0, 4.0, stepping=False, progress=0)
     assert alarm is None
     t, alarm = ticks(dog, t, 1.0, stepping=True, progress=1)
@@ -99,7 +99,7 @@ def test_a_slow_start_up_is_not_a_stall() -> None:
 def test_a_node_that_was_stopped_itself_does_not_blame_its_peers() -> None:
     """A gap of 7 s between two ticks (the process was stopped): the deadlines move by it;
     without progress after that, the watchdog still trips, 2 s of running time later."""
-    dog = Watchdog(timeout_s=2.0, startup_timeout_s=60.0, now_s=1000.0)
+    dog = Watchdog(timeout_s=2.0, startup_timeout_s=60.0, now_s=1000.0, stall_s=1.0)
     assert dog.tick(1000.02, True, 5) is None  # the watchdog starts
     assert dog.tick(1007.02, True, 5) is None  # back after 7 s
     t, alarm = ticks(dog, 1007.02, 1.9, True, 5)
@@ -107,16 +107,26 @@ def test_a_node_that_was_stopped_itself_does_not_blame_its_peers() -> None:
     t, alarm = ticks(dog, t, 0.3, True, 5)
     assert alarm is Alarm.STALLED and 1009.0 < t < 1009.3
     # the start-up deadline moves too
-    dog = Watchdog(timeout_s=2.0, startup_timeout_s=5.0, now_s=0.0)
+    dog = Watchdog(timeout_s=2.0, startup_timeout_s=5.0, now_s=0.0, stall_s=1.0)
     assert dog.tick(4.0, False, 0) is None  # a gap of 4 s counts as lost: 0 s used
     t, alarm = ticks(dog, 4.0, 4.9, False, 0)
     assert alarm is None and dog.started_s(t) == pytest.approx(4.9, abs=0.03)
 
 
-@pytest.mark.parametrize("args", [(0.0, 1.0), (1.0, 0.0), (float("nan"), 1.0)])
-def test_a_watchdog_needs_positive_timeouts(args: tuple[float, float]) -> None:
+@pytest.mark.parametrize("args", [(0.0, 1.0, 1.0), (1.0, 0.0, 1.0), (float("nan"), 1.0, 1.0),
+                                  (1.0, 1.0, 0.0), (1.0, 1.0, float("nan"))])
+def test_a_watchdog_needs_positive_timeouts(args: tuple[float, float, float]) -> None:
     with pytest.raises(ValueError):
-        Watchdog(*args, now_s=0.0)
+        Watchdog(args[0], args[1], now_s=0.0, stall_s=args[2])
+
+
+@pytest.mark.parametrize("stall_s, lost", [(1.4, True), (1.6, False)])
+def test_a_gap_counts_as_lost_beyond_the_stall_bound(stall_s: float, lost: bool) -> None:
+    """A gap of 1.5 s between two ticks moves the deadline only past ``stall_s``."""
+    dog = Watchdog(timeout_s=2.0, startup_timeout_s=60.0, now_s=0.0, stall_s=stall_s)
+    assert dog.tick(0.02, True, 5) is None
+    assert dog.tick(1.52, True, 5) is None
+    assert (dog.tick(2.1, True, 5) is None) is lost
 
 
 def test_the_gate_takes_its_run_refuses_foreign_writers_and_ignores_the_rest() -> None:
@@ -145,3 +155,19 @@ def test_the_gate_names_a_foreign_writer_by_the_phase() -> None:
                       "'r2' on /xy/state, writers /p); this run ('r1') refuses to start")
     assert during == ("axis_x: foreign writer on /xy/state: a message of run 'r2', not 'r1' "
                       "(writers /p)")
+
+
+def test_the_watchdogs_bounds_exactly() -> None:
+    """Each deadline at its value is not yet passed, a step past it is (binary-exact times);
+    a gap equal to ``stall_s`` is not a stall; any positive bounds are taken."""
+    dog = Watchdog(timeout_s=2.0, startup_timeout_s=4.0, now_s=0.0, stall_s=0.5)
+    for t in (0.5, 1.0, 1.5, 2.0, 2.5, 3.0, 3.5, 4.0):  # gaps of exactly stall_s
+        assert dog.tick(t, False, 0) is None
+    assert dog.tick(4.25, False, 0) is Alarm.STARTUP
+    dog = Watchdog(timeout_s=2.0, startup_timeout_s=60.0, now_s=0.0, stall_s=0.5)
+    assert dog.tick(0.25, True, 1) is None  # stepping from here
+    for t in (0.5, 1.0, 1.5, 2.0, 2.25):
+        assert dog.tick(t, True, 1) is None
+    assert dog.tick(2.5, True, 1) is Alarm.STALLED
+    assert dog.started_s(2.5) == 2.5
+    Watchdog(timeout_s=0.25, startup_timeout_s=0.25, now_s=0.0, stall_s=0.25)

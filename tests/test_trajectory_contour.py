@@ -139,3 +139,31 @@ def test_the_foot_point_search_agrees_with_the_direct_method(traj) -> None:  # t
     assert np.all(np.abs(fast) >= nearest - slack - 1e-15), np.max(nearest - np.abs(fast))
     clear = nearest > 4 * gap  # (the side of a point on the curve is a matter of rounding)
     assert clear.sum() > 300 and np.array_equal(np.sign(fast[clear]), np.sign(side[clear]))
+
+
+@pytest.mark.parametrize("traj", [Clover(), Circle(0.01, 2.0)], ids=["clover", "circle"])
+def test_the_path_clearance_bounds_the_distance_to_the_rest_of_the_curve(traj) -> None:  # type: ignore[no-untyped-def]
+    """The clearance that decides which points need a global search is a lower bound of each
+    sample's distance to the curve outside its exclusion arc (brute force over every dense
+    sample: a bound too high would skip the other branch; one too low only sends more points
+    to the global search, which gives the same answer slower); the exclusion arc is
+    min(1 mm, half the smallest radius of curvature)."""
+    from xy_contour_control.core.contour import PathTable
+
+    period = traj.repeats_after_s
+    table = PathTable.of(traj, period, True)
+    s = traj.sample(np.linspace(0.0, period, 20_001)[:-1])
+    radius = np.min(np.hypot(s.vx, s.vy) ** 3 / np.abs(s.vx * s.ay - s.vy * s.ax))
+    assert table.exclusion_m == pytest.approx(min(1e-3, 0.5 * radius), rel=1e-3)
+    xy = table.dense[:, :2]
+    arc = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(xy, axis=0).T))])
+    total = arc[-1] + float(np.hypot(*(xy[0] - xy[-1])))
+    rng = np.random.default_rng(5)
+    near_centre = np.flatnonzero(np.hypot(*xy.T) < 2e-3)
+    probe = np.concatenate([rng.choice(len(xy), 60, replace=False),
+                            rng.choice(near_centre, min(60, len(near_centre)), replace=False)])
+    for j in probe:
+        along = np.abs(arc - arc[j])
+        outside = np.minimum(along, total - along) > table.exclusion_m
+        true = float(np.min(np.hypot(*(xy[outside] - xy[j]).T)))
+        assert table.clearance_m[j] <= true, (j, table.clearance_m[j], true)

@@ -26,7 +26,7 @@ class Alarm(enum.Enum):
 
 class Watchdog:
     def __init__(self, timeout_s: float, startup_timeout_s: float, now_s: float,
-                 stall_s: float = 1.0) -> None:
+                 stall_s: float) -> None:
         if not (timeout_s > 0 and startup_timeout_s > 0 and stall_s > 0):
             raise ValueError("the watchdog's timeouts must be > 0")
         self.timeout_s = timeout_s
