@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import collections
 import dataclasses
 import fnmatch
 import functools
@@ -344,6 +345,11 @@ EQUIVALENT_ANYWHERE: dict[tuple[str, str, str], str] = {
 
 def equivalence(mutant: Mutant) -> str | None:
     """Why ``mutant`` is equivalent to the original, if it is."""
+    if mutant.column < 0:  # an earlier run's record, without the column: any of the line's
+        found = next((why for key, why in EQUIVALENT.items()
+                      if key.rsplit(" @", 1)[0] == mutant.key), None)
+        if found:
+            return found
     return EQUIVALENT.get(mutant.key_at) or EQUIVALENT.get(mutant.key) or EQUIVALENT_ANYWHERE.get(
         (mutant.source_line.strip(), mutant.original, mutant.replacement))
 
@@ -380,6 +386,47 @@ _equivalent(CC + "core/engine.py", "self.coupling[:, 0] = 1.0  # the held tangen
 _equivalent(CC + "core/engine.py", "coupling[2] = (head + 1) % delay", [("+", "-", 20)],
             "a ring read before it is written at the same slot gives the value of `delay` "
             "steps before whichever way it turns")
+_equivalent(CC + "core/coupling.py", "nonnegative(name, getattr(gains, name))",
+            [("nonnegative(name, getattr(gains, name))", "pass")],
+            "a CouplingGains refuses a negative gain when it is built (its section's checks), "
+            "so the law never gets one")
+_equivalent(CC + "core/ladrc.py", 'positive("omega_o", gains.omega_o)',
+            [('positive("omega_o", gains.omega_o)', "pass")],
+            "the observer's gains are derived in the constructor too "
+            "(tuning.leso_gains_discrete), which refuses the same omega_o by the same name")
+_ROUTH = CC + "core/routh.py"
+_SCALING = ("the frequency scaling s = sigma s' balances the coefficients for the arithmetic "
+            "only: any positive sigma leaves every sign of the table, and the rows are "
+            "reported rescaled by sigma's powers, the same to rounding")
+_equivalent(_ROUTH, "tail = next((abs(v) for v in reversed(c) if v != 0.0), 1.0)",
+            [("1.0", "2.0")], _SCALING + " (and this default is never taken: c[0] != 0)")
+_equivalent(_ROUTH, "sigma = (tail / abs(c[0])) ** (1.0 / last) if last else 1.0",
+            [("/", "*", 14)], _SCALING)
+_equivalent(_ROUTH, "if (first[i] > 0) != (first[i - 1] > 0):", [(">", ">=")],
+            "no first-column entry is exactly 0: a zero there is replaced by eps, a zero row by "
+            "the derivative row, whose first entry is above[0] * power != 0")
+_AFTER = ("what the last step applied is read only after a step (the simulator, the plant "
+          "node's truth): the value before the first step is never read")
+_equivalent(PS + "core/plant.py", "self.load_force_n = (0.0, 0.0)  # load forces applied "
+            "during the last step", [("0.0", "1.0")], _AFTER)
+_equivalent(PS + "core/plant.py", "self.added_mass_kg = (0.0, 0.0)", [("0.0", "1.0")], _AFTER)
+_equivalent(PS + "core/pmlsm.py", "self.force_n = 0.0  # motor force applied during the last "
+            "step", [("0.0", "1.0")], _AFTER)
+_equivalent(PS + "core/pmlsm.py", "if static > coulomb:", [(">", ">=")],
+            "at static == coulomb the Stribeck term adds (static - coulomb) * ... = 0")
+_equivalent(PS + "core/pmlsm.py", "if force_cmd > peak:", [(">", ">=")],
+            "at equality the clamp sets the value it has")
+_equivalent(PS + "core/pmlsm.py", "elif force_cmd < -peak:", [("<", "<=")],
+            "at equality the clamp sets the value it has")
+_equivalent(PS + "core/pmlsm.py", "1.0 if electrical else 0.0, float(substeps), "
+            "params.force_constant_n_per_a,", [("1.0", "2.0")],
+            "a flag: read only as == 0.0 or not")
+_equivalent(PS + "core/disturbance.py", 'return [[0.0 if e.axis == "x" else 1.0, '
+            'float(KINDS.index(e.kind)), e.value, e.start_time_s,', [("1.0", "2.0")],
+            "the axis code is read only as == 0.0 (X) or not (Y)")
+_equivalent(GR + "core/watchdog.py", "self._progress = 0", [("0", "1")],
+            "overwritten at the first tick once stepping (the run's start is unknown until "
+            "then), before it is compared")
 _CEAM = CC + "core/ceam.py"
 _equivalent(_CEAM, "f_w = np.array([kp, track * kd, track, kp, 0, 1.0, 0]) / b0   "
             "# F from inputs", [("0", "1", 43)],
@@ -869,20 +916,27 @@ def _run(args: argparse.Namespace, cover: CoverageMap) -> int:
     log = RESULTS / "mutants.jsonl"
     RESULTS.mkdir(parents=True, exist_ok=True)
     log.write_text("")
-    again: set[tuple[str, str, str, str]] | None = None
+    again: collections.Counter[tuple[str, int, str, str, str]] | None = None
     if args.rerun:
         text = Path(args.rerun).read_text()
         docs = ([json.loads(line) for line in text.splitlines() if line.strip()]
                 if args.rerun.endswith(".jsonl") else
                 [r for results in json.loads(text).values() for r in results])
-        again = {(r["path"], r["source"], r["original"], r["replacement"]) for r in docs
-                 if r["outcome"] in ("survived", "unjudged", "uncovered")}
+        again = collections.Counter(
+            (r["path"], r["line"], r["source"], r["original"], r["replacement"]) for r in docs
+            if r["outcome"] in ("survived", "unjudged", "uncovered"))
     for scope, found in scope_mutants(args.scope or list(SCOPES)).items():
         if args.path:
             found = [m for m in found if any(fnmatch.fnmatch(m.path, p) for p in args.path)]
-        if again is not None:
-            found = [m for m in found if (m.path, m.source_line.strip(), m.original,
-                                          m.replacement) in again]
+        if again is not None:  # as many of each line's change as the earlier run left
+            left = collections.Counter(again)
+            chosen = []
+            for m in found:
+                key = (m.path, m.line, m.source_line.strip(), m.original, m.replacement)
+                if left[key] > 0 and not equivalence(m):
+                    left[key] -= 1
+                    chosen.append(m)
+            found = chosen
         if args.sample and args.sample < len(found):
             print(f"mutation: {scope}: a sample of {args.sample} of its {len(found)} mutants "
                   f"(seed {args.seed})", file=sys.stderr)
@@ -903,22 +957,25 @@ def cmd_report(args: argparse.Namespace) -> int:
     """The summary of one run's ``--json`` file and of the reruns after it: a rerun's
     verdicts replace the earlier ones of the mutants it ran; the equivalent mutants are
     judged again from :data:`EQUIVALENT` as it is now."""
-    merged: dict[str, dict[tuple[str, str, str, str], list[dict[str, Any]]]] = {}
+    merged: dict[str, dict[tuple[Any, ...], list[dict[str, Any]]]] = {}
     for name in args.json:
         for scope, docs in json.loads(Path(name).read_text()).items():
-            rerun: dict[tuple[str, str, str, str], list[dict[str, Any]]] = {}
-            for doc in docs:
-                key = (doc["path"], doc["source"], doc["original"], doc["replacement"])
-                rerun.setdefault(key, []).append(doc)
             earlier = merged.setdefault(scope, {})
-            for key, docs in rerun.items():
-                before = earlier.get(key)
-                if before is not None and len(docs) > len(before):
-                    # a sampled run: the rerun ran every mutant of the key, keep as many as
-                    # the run had, line for line
-                    lines = [d["line"] for d in before]
-                    docs = [d for d in docs if d["line"] in lines][:len(before)] or docs
-                earlier[key] = docs
+            later: dict[tuple[Any, ...], list[dict[str, Any]]] = {}
+            for doc in docs:
+                key = (doc["path"], doc["line"], doc["source"], doc["original"],
+                       doc["replacement"])
+                later.setdefault(key, []).append(doc)
+            for key, new in later.items():
+                if key not in earlier:
+                    earlier[key] = new
+                    continue
+                # one for one, in order: the rerun ran as many of each line's change as the
+                # run left (fewer: the equivalent ones it skipped keep their verdict)
+                old = earlier[key]
+                replaced = [d for d in old if d["outcome"] in ("killed", "timeout")]
+                rest = [d for d in old if d["outcome"] not in ("killed", "timeout")]
+                earlier[key] = replaced + new[:len(rest)] + rest[len(new):]
     by_scope: dict[str, list[Result]] = {}
     for scope, groups in merged.items():
         results = by_scope.setdefault(scope, [])
@@ -986,8 +1043,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--rerun", metavar="JSON", help="only the survivors (and unjudged and "
                    "uncovered) of an earlier run's --json file or mutants.jsonl log")
     p.add_argument("--budget", type=float, default=math.inf, metavar="S",
-                   help="the covering tests' own time a mutant gets at most (the fastest "
-                   "first; default: all of them)")
+                   help="the covering tests' own time a mutant gets at most (the cheapest per "
+                   "line of the mutated file first; default: all of them)")
     p.add_argument("--sample", type=int, metavar="N", help="a seeded random sample of N of "
                    "each scope's mutants (its kill rate estimates the scope's)")
     p.add_argument("--seed", type=int, default=0)

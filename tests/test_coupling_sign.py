@@ -94,3 +94,24 @@ def test_direction_is_held_when_the_reference_stops() -> None:
     law.step(0.0, 0.0, 0.0, 0.1, 0.0, 0.0)  # heading +Y
     eps, _, _ = law.step(0.0, 0.0, 0.0, 0.0, 1e-6, 0.0)  # stopped, point to the right
     assert eps == pytest.approx(1e-6)
+
+
+@pytest.mark.parametrize("controller", ["M1", "M2", "M3"])
+def test_each_channel_of_each_law_by_hand(controller: str) -> None:
+    """The compensation of each law with every gain apart, by hand: M1 none; M2 a velocity
+    offset ``C_c C_i n_i eps``; M3 a position ``C_c m_i n_i eps`` and an acceleration
+    ``C_c C_i n_i eps`` (and no velocity)."""
+    gains = CouplingGains(cc=0.8, cx=300.0, cy=200.0, mx=0.3, my=0.7)
+    law = CouplingLaw(controller, gains)
+    theta = 0.6
+    speed = 0.05
+    eps, cx, cy = law.step(2e-6, -1e-6, speed * math.cos(theta), speed * math.sin(theta),
+                           0.0, 0.0)
+    nx, ny = -math.sin(theta), math.cos(theta)
+    assert eps == pytest.approx(nx * 2e-6 - ny * 1e-6, rel=1e-12)
+    expected = {"M1": ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)),
+                "M2": ((0.0, 0.8 * 300.0 * nx * eps, 0.0), (0.0, 0.8 * 200.0 * ny * eps, 0.0)),
+                "M3": ((0.8 * 0.3 * nx * eps, 0.0, 0.8 * 300.0 * nx * eps),
+                       (0.8 * 0.7 * ny * eps, 0.0, 0.8 * 200.0 * ny * eps))}[controller]
+    assert cx == pytest.approx(expected[0], rel=1e-12, abs=0.0)
+    assert cy == pytest.approx(expected[1], rel=1e-12, abs=0.0)

@@ -134,3 +134,22 @@ def test_the_axes_use_the_compensation_of_d_steps_before(delay: int) -> None:
     expected_y = g.cc * g.cy * np.cos(d["theta"][:-delay]) * d["eps_est"][:-delay]
     np.testing.assert_allclose(d["comp_x_p"][delay:], expected_x, rtol=1e-12, atol=1e-18)
     np.testing.assert_allclose(d["comp_y_a"][delay:], expected_y, rtol=1e-12, atol=1e-12)
+
+
+def test_the_axis_errors_are_the_reference_minus_the_reading() -> None:
+    """The axis errors of a run's metrics, recomputed here from the trace's own columns:
+    ``e = r - y`` per axis (max and rms over the window, micrometres)."""
+    trace = simulate(short_config(0.3, experiment__controller="M1"))
+    d = trace.data
+    window = (0.1, 0.3)
+    keep = (d["t"] >= 0.1 - 1e-12) & (d["t"] <= 0.3 + 1e-12)
+    got = trace.metrics(window)["axis_error_um"]
+    for axis in ("x", "y"):
+        e = (d[f"ref_{axis}"] - d[f"meas_{axis}"])[keep]
+        assert got[axis]["max"] == pytest.approx(1e6 * np.max(np.abs(e)), rel=1e-12)
+        assert got[axis]["rms"] == pytest.approx(1e6 * np.sqrt(np.mean(e * e)), rel=1e-12)
+
+
+def test_force_figures_of_nothing_are_none() -> None:
+    assert force_figures_n(np.array([])) == {"rms": None, "change_rms": None, "max": None}
+    assert force_figures_n(np.array([3.0]))["change_rms"] is None

@@ -268,3 +268,13 @@ def test_one_period_matches_an_independent_integrator(electrical: bool) -> None:
     else:
         assert axis.force_n == command
     assert moved == pytest.approx(expected, rel=tolerance)
+
+
+def test_an_encoder_far_out_reads_the_position_as_it_is() -> None:
+    """Beyond 2^52 counts every float is a whole number of counts: the reading is the
+    position (to rounding), and a non-finite position reads as it is."""
+    from xy_plant_sim.core.plant import quantise
+
+    for position in (1e300, -1e300, 5e10):
+        assert quantise(position, 1e-6) == pytest.approx(position, rel=1e-12)
+    assert math.isinf(quantise(math.inf, 1e-6)) and math.isnan(quantise(math.nan, 1e-6))

@@ -141,7 +141,8 @@ def test_the_foot_point_search_agrees_with_the_direct_method(traj) -> None:  # t
     assert clear.sum() > 300 and np.array_equal(np.sign(fast[clear]), np.sign(side[clear]))
 
 
-@pytest.mark.parametrize("traj", [Clover(), Circle(0.01, 2.0)], ids=["clover", "circle"])
+@pytest.mark.parametrize("traj", [Clover(), Circle(0.01, 2.0), Circle(0.001, 0.5)],
+                         ids=["clover", "circle", "small-circle"])
 def test_the_path_clearance_bounds_the_distance_to_the_rest_of_the_curve(traj) -> None:  # type: ignore[no-untyped-def]
     """The clearance that decides which points need a global search is a lower bound of each
     sample's distance to the curve outside its exclusion arc (brute force over every dense
@@ -167,3 +168,16 @@ def test_the_path_clearance_bounds_the_distance_to_the_rest_of_the_curve(traj) -
         outside = np.minimum(along, total - along) > table.exclusion_m
         true = float(np.min(np.hypot(*(xy[outside] - xy[j]).T)))
         assert table.clearance_m[j] <= true, (j, table.clearance_m[j], true)
+
+
+def test_the_reference_table_in_chunks_is_the_samples_of_its_steps() -> None:
+    """Built block by block (4,096 steps a block), the table of 10,000 steps is the
+    trajectory sampled at each step's time, the last partial block included."""
+    from xy_contour_control.core.trajectory import REFERENCE_CHUNK, reference_table
+
+    steps = 2 * REFERENCE_CHUNK + 1808
+    table = reference_table(Clover(), steps, 1e-4)
+    direct = Clover().sample(np.arange(steps) * 1e-4)
+    for name in ("x", "y", "vx", "vy", "ax", "ay"):
+        np.testing.assert_allclose(getattr(table, name), getattr(direct, name), rtol=0,
+                                   atol=1e-15)
