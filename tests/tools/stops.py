@@ -138,11 +138,16 @@ def alive(pids: list[int]) -> list[int]:
             os.kill(pid, 0)
         except ProcessLookupError:
             continue
-        try:  # a zombie (exited, not yet reaped by init) is gone for our purpose
-            state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
-        except OSError:
-            continue
-        if state != "Z":
+        # a zombie (exited, not yet reaped by init) is gone for our purpose once every thread
+        # of it is: the leader of a process with threads is a zombie while its other threads
+        # still exit, and they hold its files (a domain lock) until the last is gone
+        states = []
+        for task in Path(f"/proc/{pid}/task").glob("*/stat"):
+            try:
+                states.append(task.read_text().rsplit(")", 1)[1].split()[0])
+            except OSError:
+                continue
+        if any(state not in ("Z", "X") for state in states):
             out.append(pid)
     return out
 
