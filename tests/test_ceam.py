@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -131,6 +132,18 @@ M3_APART = {"experiment.controller": "M3",  # every pair a formula combines set 
             "control.m3.mx": 0.3, "control.m3.my": 0.7}
 
 
+def assert_state_space(ss: ceam.StateSpace, n: int, derivative: Any) -> None:
+    """``ss`` equals the linear system ``derivative(x, w) -> (dx/dt, z)``, column by column."""
+    m = len(ceam.INPUTS)
+    columns = [derivative(np.eye(n)[k], np.zeros(m)) for k in range(n)]
+    inputs = [derivative(np.zeros(n), np.eye(m)[k]) for k in range(m)]
+    np.testing.assert_allclose(ss.A, np.column_stack([c[0] for c in columns]), rtol=1e-12)
+    np.testing.assert_allclose(ss.B, np.column_stack([c[0] for c in inputs]), rtol=1e-12,
+                               atol=1e-9)
+    np.testing.assert_allclose(ss.C, np.column_stack([c[1] for c in columns]), atol=1e-15)
+    np.testing.assert_allclose(ss.D, np.column_stack([c[1] for c in inputs]), atol=1e-15)
+
+
 def _m3_derivative(values: dict[str, object], theta: float, x: np.ndarray,
                    w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The ACPDC loop written out from the paper's equations, state by state, with none of
@@ -174,14 +187,7 @@ def test_m3_state_space_is_the_loop_written_out(form: str, theta: float) -> None
     the plant's and the controller's masses, both axes' gains and the coupling gains apart."""
     values = {**M3_APART, "control.ladrc.form": form}
     ss = ceam.coupled_system(load_config(None, values), theta)
-    n, m = 10, len(ceam.INPUTS)
-    columns = [_m3_derivative(values, theta, np.eye(n)[k], np.zeros(m)) for k in range(n)]
-    inputs = [_m3_derivative(values, theta, np.zeros(n), np.eye(m)[k]) for k in range(m)]
-    np.testing.assert_allclose(ss.A, np.column_stack([c[0] for c in columns]), rtol=1e-12)
-    np.testing.assert_allclose(ss.B, np.column_stack([c[0] for c in inputs]), rtol=1e-12,
-                               atol=1e-9)
-    np.testing.assert_allclose(ss.C, np.column_stack([c[1] for c in columns]), atol=1e-15)
-    np.testing.assert_allclose(ss.D, np.column_stack([c[1] for c in inputs]), atol=1e-15)
+    assert_state_space(ss, 10, lambda x, w: _m3_derivative(values, theta, x, w))
 
 
 def _cascade_derivative(config: ExperimentConfig, theta: float, x: np.ndarray,
@@ -222,14 +228,7 @@ def test_cascade_state_space_is_the_loop_written_out(controller: str) -> None:
                                 "control.m2.cy": 200.0})
     theta = 0.7
     ss = ceam.coupled_system(config, theta)
-    n, m = 8, len(ceam.INPUTS)
-    columns = [_cascade_derivative(config, theta, np.eye(n)[k], np.zeros(m)) for k in range(n)]
-    inputs = [_cascade_derivative(config, theta, np.zeros(n), np.eye(m)[k]) for k in range(m)]
-    np.testing.assert_allclose(ss.A, np.column_stack([c[0] for c in columns]), rtol=1e-12)
-    np.testing.assert_allclose(ss.B, np.column_stack([c[0] for c in inputs]), rtol=1e-12,
-                               atol=1e-9)
-    np.testing.assert_allclose(ss.C, np.column_stack([c[1] for c in columns]), atol=1e-15)
-    np.testing.assert_allclose(ss.D, np.column_stack([c[1] for c in inputs]), atol=1e-15)
+    assert_state_space(ss, 8, lambda x, w: _cascade_derivative(config, theta, x, w))
 
 
 LINE = {"experiment.trajectory": "line", "trajectory.line.angle_rad": 0.6,
