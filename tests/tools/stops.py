@@ -131,23 +131,26 @@ def progress(stderr: str, node: str = r"\w+") -> list[int]:
     return [int(f) for f in found]
 
 
-def alive(pids: list[int]) -> list[int]:
+#: The task flag of a thread that has begun to exit (``PF_EXITING``, field 9 of its stat).
+PF_EXITING = 0x4
+
+
+def alive(pids: list[int], exiting: bool = True) -> list[int]:
+    """The processes of ``pids`` still alive: some thread of theirs is not yet a zombie (the
+    leader of a process with threads is a zombie while its other threads still exit, and
+    they hold its files, a domain lock among them, until the last is gone). With
+    ``exiting=False``, only those with a thread that has not begun to exit: a process that is
+    one of those at some moment was one at every moment before, files and all."""
     out = []
     for pid in pids:
-        try:
-            os.kill(pid, 0)
-        except ProcessLookupError:
-            continue
-        # a zombie (exited, not yet reaped by init) is gone for our purpose once every thread
-        # of it is: the leader of a process with threads is a zombie while its other threads
-        # still exit, and they hold its files (a domain lock) until the last is gone
-        states = []
+        fields = []
         for task in Path(f"/proc/{pid}/task").glob("*/stat"):
             try:
-                states.append(task.read_text().rsplit(")", 1)[1].split()[0])
+                fields.append(task.read_text().rsplit(")", 1)[1].split())
             except OSError:
                 continue
-        if any(state not in ("Z", "X") for state in states):
+        if any(f[0] not in ("Z", "X") and (exiting or not int(f[6]) & PF_EXITING)
+               for f in fields):
             out.append(pid)
     return out
 
@@ -336,19 +339,26 @@ def kill_launcher(tmp_path: Path, domain_id: int) -> Outcome:
     graph.proc.wait()
     lock = os.open(LOCK_DIR / f"{domain_id}.lock", os.O_RDWR)
     try:
-        held = []
-        while alive(nodes) and time.monotonic() - killed < DEADLINE_S:
+        held = 0
+        while time.monotonic() - killed < DEADLINE_S:
             try:  # while a node of the run lives, the domain is not free
                 fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-                fcntl.flock(lock, fcntl.LOCK_UN)
-                held.append(False)
             except OSError:
-                held.append(True)
-            time.sleep(0.05)
+                held += 1
+                time.sleep(0.05)
+                continue
+            fcntl.flock(lock, fcntl.LOCK_UN)
+            # free: no node may be alive *after* this probe (one that is, short of its exit,
+            # was so at the probe too, the lock in its hands: a process seen alive before the
+            # probe may have ended in between, so that order would prove nothing)
+            assert not alive(nodes, exiting=False), \
+                "the domain was free while nodes of the run lived"
+            break
         took = time.monotonic() - killed
+        while alive(nodes) and time.monotonic() - killed < DEADLINE_S:
+            time.sleep(0.01)  # (the last threads of an exit under way)
         assert not alive(nodes), "nodes outlived their launcher"
-        assert held and all(held), "the domain was free while nodes of the run lived"
-        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)  # free once they are all gone
+        assert held, "the domain was free as soon as the launcher was gone"
     finally:
         os.close(lock)
     assert took < WATCHDOG_S + CLOSE_S, took
