@@ -27,13 +27,15 @@ from .conftest import short_config
 def rewrite(source: Path, target: Path, edit=None, chunk_size: int = 64 * 1024) -> Path:  # type: ignore
     """Copy a bag's records into a new MCAP (with chunk CRCs), ``edit(topic, log_time, data)``
     returning new bytes, None to drop the message, or a list of messages to write in its
-    place (in that order, at its log time)."""
+    place (in that order, at its log time; an item ``(topic, bytes)`` goes on that topic's
+    channel instead)."""
     from mcap.records import Channel, Message, Schema
     from mcap.stream_reader import StreamReader
     from mcap.writer import CompressionType, Writer
 
     schemas: dict[int, int] = {}
     channels: dict[int, tuple[int, str]] = {}
+    by_topic: dict[str, int] = {}
     with open(mcap_file(source), "rb") as src, open(target, "wb") as dst:
         writer = Writer(dst, chunk_size=chunk_size, compression=CompressionType.NONE)
         writer.start(profile="ros2", library="xyc-tests")
@@ -45,13 +47,16 @@ def rewrite(source: Path, target: Path, edit=None, chunk_size: int = 64 * 1024) 
                 channels[record.id] = (writer.register_channel(
                     record.topic, record.message_encoding, schemas[record.schema_id],
                     record.metadata), record.topic)
+                by_topic[record.topic] = channels[record.id][0]
             elif isinstance(record, Message):
                 channel, topic = channels[record.channel_id]
                 data = record.data if edit is None else edit(topic, record.log_time,
                                                              record.data)
                 for item in ([] if data is None else data if isinstance(data, list)
                              else [data]):
-                    writer.add_message(channel, record.log_time, item, record.publish_time)
+                    on, payload = ((by_topic[item[0]], item[1]) if isinstance(item, tuple)
+                                   else (channel, item))
+                    writer.add_message(on, record.log_time, payload, record.publish_time)
         writer.finish()
     return target
 
@@ -613,3 +618,110 @@ def test_the_realtime_figures_of_hand_built_records() -> None:
     empty = realtime_metrics([], None)
     assert (empty["rate_hz"], empty["achieved_hz"], empty["deadline_misses"]) == (0.0, 0.0, 0)
     assert empty["command_age_steps"]["x"] == {"mean": 0.0, "p99": 0.0, "max": 0}
+
+
+def eps_by_eq_4(data: dict[str, np.ndarray]) -> np.ndarray:
+    """The contour error estimate (4)-(5) written out from the paper, step by step:
+    ``eps = -sin(theta) e_x + cos(theta) e_y`` with ``e = r - p`` and ``theta`` the angle of the
+    reference velocity (held where the reference stands still; 0 before it first moves)."""
+    cos_t, sin_t = 1.0, 0.0
+    out = np.empty(len(data["t"]))
+    for k in range(len(out)):
+        vx, vy = float(data["ref_vx"][k]), float(data["ref_vy"][k])
+        speed = math.sqrt(vx * vx + vy * vy)
+        if speed > 0.0:
+            cos_t, sin_t = vx / speed, vy / speed
+        out[k] = (-sin_t * (float(data["ref_x"][k]) - float(data["meas_x"][k]))
+                  + cos_t * (float(data["ref_y"][k]) - float(data["meas_y"][k])))
+    return out
+
+
+def test_without_the_coupling_nodes_output_the_estimate_comes_from_eq_4(
+        fixtures: dict[str, Path], tmp_path: Path) -> None:
+    """A bag without ``/xy/compensation`` is corrupt (a topic of the run is missing), and
+    what it scores is the estimate (4) recomputed from the reference and the encoder: the
+    equation written out here, and the very values the coupling node had sent (M2 acts on
+    the same estimate), so the contour figures do not change."""
+    bag = rewrite(fixtures["good"], tmp_path / "no_compensation.mcap",
+                  lambda topic, t, d: None if topic == contract.COMPENSATION else d)
+    scored = score_bag(bag)
+    assert (scored.result["status"], scored.result["reason"]) == (
+        "corrupt", f"topics missing: {contract.COMPENSATION}"), scored.result
+    data = scored.trace.data
+    np.testing.assert_array_equal(data["eps_est"], eps_by_eq_4(data))
+    good = score_bag(fixtures["good"])
+    np.testing.assert_array_equal(data["eps_est"], good.trace.data["eps_est"])
+    for name, value in good.result.items():
+        if name.startswith("eps"):
+            assert scored.result[name] == value, name
+
+
+def test_a_parameter_change_is_scored_at_its_step_and_time(fixtures: dict[str, Path],
+                                                           tmp_path: Path) -> None:
+    """A change a node applied at step 100 (of a 0.1 ms period) is listed by the scorer at
+    its step, its time (10 ms), its node and its values."""
+    from rclpy.serialization import serialize_message
+
+    from xy_contour_control.tools.rebuild import run_id_of
+    from xy_interfaces_py.ros import messages
+
+    good = fixtures["good"]
+    period = score_bag(good).trace.config.experiment.period_ns
+    change = contract.ParameterChange(100, "coupling_node", {"control.m2.cx": "300.0"})
+    message = serialize_message(messages.parameter_change(period, change,
+                                                          run_id_of(read_bag(good)) or ""))
+
+    def add(topic: str, t: int, d: bytes) -> bytes | list[object]:
+        if topic == contract.STATE and t == 100 * period:
+            return [d, (contract.PARAMETER_CHANGES, message)]
+        return d
+
+    result = score_bag(rewrite(good, tmp_path / "changed.mcap", add)).result
+    assert result["status"] == "complete", result
+    assert result["parameter_changes"] == [{"step": 100, "t_s": pytest.approx(0.01, rel=1e-12),
+                                            "node": "coupling_node",
+                                            "values": {"control.m2.cx": "300.0"}}]
+    assert "parameter_changes" not in score_bag(good).result
+
+
+#: 200 steps of M2 run free at 500 steps/s in one process (``tests/fixtures/README.md``):
+#: the plant stepped on the wall clock and recorded which command each step applied.
+REALTIME = FIXTURES / "bag_realtime_m2_500hz"
+
+
+def test_a_free_run_bag_keeps_its_books() -> None:
+    """The recorded free run scores complete with every step's books in order (the checks of
+    ``test_realtime.py``, on a bag made once, so that they run in the fast tier)."""
+    from .test_realtime import check_bookkeeping
+
+    result = check_bookkeeping(REALTIME)
+    assert result["realtime"]["rate_hz"] == 500.0
+    assert result["steps_scored"] == 200
+
+
+def test_a_free_run_whose_controllers_sent_nothing_is_still_complete(tmp_path: Path) -> None:
+    """In a free run the plant never waits: a coupling node and an X controller that sent
+    nothing before the run ended are what happened, not damage. The run is complete, the
+    reason names both topics, the estimate is (4) recomputed, the real-time figures are the
+    run's. A coupling node whose last steps never came: its estimate where it was sent, (4)
+    where it was not."""
+    base = score_bag(REALTIME)
+    silent = score_bag(rewrite(REALTIME, tmp_path / "silent.mcap", lambda topic, t, d: None
+                               if topic in (contract.COMPENSATION, contract.COMMAND["x"])
+                               else d)).result
+    assert silent["status"] == "complete", silent
+    assert silent["reason"] == (f"sent nothing before the run ended: {contract.COMPENSATION}, "
+                                f"{contract.COMMAND['x']}"), silent
+    assert silent["realtime"] == base.result["realtime"]
+    period = base.trace.config.experiment.period_ns
+    cut = rewrite(REALTIME, tmp_path / "cut.mcap", lambda topic, t, d: None
+                  if topic == contract.COMPENSATION and t >= 150 * period else d)
+    scored = score_bag(cut)
+    assert scored.result["status"] == "complete", scored.result
+    eps = scored.trace.data["eps_est"]
+    np.testing.assert_array_equal(eps[:150], base.trace.data["eps_est"][:150])
+    np.testing.assert_array_equal(eps[150:], eps_by_eq_4(scored.trace.data)[150:])
+    # where the plant's own topics are missing, the run is damaged, free or not
+    no_state = score_bag(rewrite(REALTIME, tmp_path / "no_truth.mcap", lambda topic, t, d: None
+                                 if topic == contract.TRUTH else d)).result
+    assert no_state["status"] == "corrupt" and contract.TRUTH in no_state["reason"], no_state

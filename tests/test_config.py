@@ -354,3 +354,78 @@ def test_each_controller_couples_with_its_own_gains() -> None:
     assert m2.coupling_gains() == m2.control.m2 and config.coupling_gains() == config.control.m3
     assert (m1.coupling_prefix(), m2.coupling_prefix(), config.coupling_prefix()) == (
         "control.", "control.m2.", "control.m3.")
+
+
+#: Table 2 of the paper ("Parameters of PMLSMs"), copied from the paper: mover mass [kg],
+#: continuous and peak force [N], stator resistance [ohm], inductance [mH], EMF constant
+#: [V/(m/s)], rated current [A], pole pitch ("polar distance") [m].
+TABLE_2 = {"x": (21, 144, 216, 19.2, 6.47, 52, 1.6, 0.036),
+           "y": (4, 22, 88, 12.5, 5.19, 34.6, 1.65, 0.015)}
+
+
+@pytest.mark.parametrize("axis", ["x", "y"])
+def test_the_plant_is_table_2_of_the_paper(axis: str) -> None:
+    """Each axis of the default plant is its column of Table 2, and the controllers assume
+    its mass; the force constant is the EMF constant times sqrt(3) (the paper gives none:
+    X's 144 N / 1.6 A = 90 N/A agrees, Y's 22 N / 1.65 A does not, see config.AXIS_TABLE)."""
+    config = load_config()
+    plant = config.plant.axis(axis)
+    mass, cont, peak, ohm, mh, emf, amps, pitch = TABLE_2[axis]
+    assert (plant.mass_kg, plant.continuous_force_n, plant.peak_force_n, plant.resistance_ohm,
+            plant.inductance_h, plant.emf_constant_v_s_per_m, plant.rated_current_a,
+            plant.pole_pitch_m) == (mass, cont, peak, ohm, pytest.approx(mh * 1e-3, rel=1e-12),
+                                    emf, amps, pitch)
+    assert config.control.axis(axis).nominal_mass_kg == mass
+    # (to the three figures the table gives: 90.07 -> 90, 59.93 -> 59.9)
+    assert plant.force_constant_n_per_a == pytest.approx(math.sqrt(3) * emf, abs=0.1)
+    assert plant.peak_current_a == plant.peak_force_n / plant.force_constant_n_per_a
+
+
+def test_the_parameters_keep_their_contract() -> None:
+    """Every parameter's type, default, unit, bounds and choices are those agreed with the
+    users' params files (``tests/fixtures/parameters.json``): a default or a bound changed by
+    accident changes every experiment that relied on it. A change on purpose is written
+    there (``tests/tools/parameters_contract.py`` says how)."""
+    from .tools.parameters_contract import agreed, contract
+
+    now, then = contract(), agreed()
+    assert sorted(now) == sorted(then), (sorted(set(now) - set(then)),
+                                         sorted(set(then) - set(now)))
+    changed = {name: (then[name], now[name]) for name in now if now[name] != then[name]}
+    assert not changed, changed
+
+
+def _outside(spec: dict[str, object]) -> list[object]:
+    """Values just past each bound of an agreed parameter."""
+    lo, hi, kind = spec["minimum"], spec["maximum"], spec["type"]
+    out: list[object] = []
+    if lo is not None:
+        assert isinstance(lo, (int, float))
+        out.append(lo if spec["exclusive_minimum"] else (
+            lo - 1 if kind == "int" else math.nextafter(lo, -math.inf)))
+    if hi is not None:
+        assert isinstance(hi, (int, float))
+        out.append(hi + 1 if kind == "int" else math.nextafter(hi, math.inf))
+    return out
+
+
+def test_every_bound_refuses_the_value_just_past_it() -> None:
+    """For every bounded parameter of the agreed contract, the value one step past a bound
+    (one ulp, or one for an integer; the bound itself where it is exclusive) is refused at
+    load, naming the parameter; the bound itself, where it is inclusive, is taken by the
+    parameter's own check."""
+    from xy_interfaces_py.config import GRAPH_PARAMETERS, PARAMETERS
+
+    from .tools.parameters_contract import agreed
+
+    specs = {s.name: s for s in [*PARAMETERS, *GRAPH_PARAMETERS]}
+    probed = 0
+    for name, spec in agreed().items():
+        for value in _outside(spec):
+            assert refused({name: value}).parameter == name, (name, value)
+            probed += 1
+        for bound in (spec["minimum"], spec["maximum"]):
+            if bound is not None and not (bound == spec["minimum"]
+                                          and spec["exclusive_minimum"]):
+                assert specs[name].check(bound) == bound, (name, bound)
+    assert probed > 80

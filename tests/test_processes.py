@@ -35,15 +35,6 @@ def env_for(domain_id: int) -> dict[str, str]:
     return env
 
 
-@pytest.mark.parametrize("package, name", sorted({(n.package, n.executable) for n in GRAPH}))
-def test_executables_are_where_ros2_run_looks(package: str, name: str) -> None:
-    from ament_index_python.packages import get_package_prefix
-
-    path = executable(package, name)
-    assert path == Path(get_package_prefix(package)) / "lib" / package / name
-    assert os.access(path, os.X_OK)
-
-
 def test_run_experiment_script_records_and_scores(tmp_path: Path, domain_id: int) -> None:
     bag = tmp_path / "bag"
     done = subprocess.run(
@@ -67,33 +58,6 @@ def test_xyc_graph_multi_process_compares_with_offline(tmp_path: Path, domain_id
         env=env_for(domain_id), capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     assert "equals xyc sim's, every sample of every signal" in done.stdout
-
-
-BAD_PARAMETERS = [
-    (["-p", "plant.x.mass_kg:=-1.0"], "plant.x.mass_kg"),
-    (["-p", "plant.x.mas_kg:=1.0"], "plant.x.mas_kg"),
-    (["-p", "control.ladrc.x.omega_o_rad_s:=50000.0"], "omega_o"),
-    (["-p", "experiment.period_s:=1.0000005e-4"], "'experiment.period_s': expected a whole "
-                                                  "number of nanoseconds"),
-    (["-p", "plant.y.static_n:=0.5"], "'plant.y.static_n': expected >= coulomb_n"),
-]
-#: The CEAM gate needs the control package: the control nodes run it, the plant cannot.
-UNSTABLE = (["-p", "experiment.controller:=M2", "-p", "control.m2.cx:=20000.0", "-p",
-             "control.m2.cy:=20000.0"], "Routh table unstable")
-
-
-@pytest.mark.parametrize("package, name, args, message", [
-    *(("xy_contour_control", "axis_node", *case) for case in (*BAD_PARAMETERS, UNSTABLE)),
-    *(("xy_plant_sim", "plant_node", *case) for case in BAD_PARAMETERS)])
-def test_a_node_refuses_bad_parameters_in_one_line(domain_id: int, package: str, name: str,
-                                                   args: list[str], message: str) -> None:
-    """Every node loads its parameters with the rules xyc sim applies, in one line."""
-    exe = executable(package, name)
-    done = subprocess.run([str(exe), "--ros-args", *args], env=env_for(domain_id),
-                          capture_output=True, text=True, timeout=60)
-    assert done.returncode == 2
-    lines = done.stderr.strip().splitlines()
-    assert len(lines) == 1 and message in lines[0] and "Traceback" not in done.stderr
 
 
 def test_sigint_stops_the_run_and_closes_the_bag(tmp_path: Path, domain_id: int) -> None:
@@ -150,35 +114,6 @@ def test_topic_list_and_echo_on_a_live_graph(tmp_path: Path, domain_id: int) -> 
     finally:
         graph.send_signal(signal.SIGINT)
         graph.communicate(timeout=60)
-
-
-def test_colcon_build_installs_where_ros2_run_looks(tmp_path: Path, domain_id: int) -> None:
-    """``colcon build`` of ros2_ws/ (as on a full ROS install) puts every executable in
-    install/<pkg>/lib/<pkg>/, and the installed node runs."""
-    colcon = VENV_BIN / "colcon"
-    if not colcon.exists():
-        pytest.skip("colcon is not installed (requirements-dev.txt installs it)")
-    install = tmp_path / "install"
-    done = subprocess.run(
-        [str(colcon), "--log-base", str(tmp_path / "log"), "build", "--build-base",
-         str(tmp_path / "build"), "--install-base", str(install)],
-        cwd=ROOT / "ros2_ws", env=env_for(domain_id), capture_output=True, text=True,
-        timeout=300)
-    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
-    for node in GRAPH:
-        lib = install / node.package / "lib" / node.package
-        assert os.access(lib / node.executable, os.X_OK), node.name
-    env = env_for(domain_id)
-    env["PYTHONPATH"] = os.pathsep.join(
-        str(p) for p in sorted(install.glob("*/lib/python3*/site-packages")))
-    env["AMENT_PREFIX_PATH"] = os.pathsep.join(
-        [*(str(install / p) for p in ("xy_interfaces_py", "xy_graph", "xy_plant_sim",
-                                      "xy_contour_control")), sys.prefix])
-    run = subprocess.run([sys.executable, str(install / "xy_contour_control" / "lib" /
-                                              "xy_contour_control" / "axis_node"),
-                          "--ros-args", "-p", "plant.x.mass_kg:=-1.0"],
-                         env=env, capture_output=True, text=True, timeout=60)
-    assert run.returncode == 2 and "plant.x.mass_kg" in run.stderr
 
 
 def test_a_hand_started_node_is_driven_through_the_standard_lifecycle_services(

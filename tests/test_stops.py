@@ -50,7 +50,7 @@ def test_gains_change_while_the_run_goes(tmp_path: Path, domain_id: int) -> None
 
     bag = tmp_path / "bag"
     graph = Graph(bag, domain_id, "--single-process", "--controller", "M2",
-                  "--compare-offline", duration=2.0)
+                  "--compare-offline", duration=1.0)
     graph.wait_for("ready: stepping")  # (a participant there first: the graph refuses)
     asked = subprocess.run(
         [sys.executable, str(SET_PARAM), "--after", "2000",

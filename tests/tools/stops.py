@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import contextlib
 import fcntl
+import io
 import json
 import os
 import re
@@ -33,6 +34,8 @@ WATCHDOG_S = 10.0
 #: graph.timeout_s of the frozen-recorder row (above a cold start's first step)
 FROZEN_WATCHDOG_S = 5.0
 CLOSE_S = 10.0
+#: graph.close_timeout_s of the hang-at-exit rows
+HANG_CLOSE_S = 4.0
 
 
 def env_for(domain_id: int) -> dict[str, str]:
@@ -103,11 +106,17 @@ def inject(domain_id: int, *args: str, graph: Graph | None = None) -> tuple[floa
 
 
 def score(bag: Path, tmp_path: Path) -> tuple[int, dict[str, object], str]:
+    """``xyc score BAG --json``: its exit code, the metrics, what it printed to stderr (its
+    ``main`` in this process, the same code as the ``xyc`` script without a second
+    interpreter's start: the rows are about the bag, not about the scorer's start-up)."""
+    from xy_contour_control.tools.cli import main
+
     out = tmp_path / "score.json"
     out.unlink(missing_ok=True)
-    done = subprocess.run([str(VENV_BIN / "xyc"), "score", str(bag), "--json", str(out)],
-                          capture_output=True, text=True, timeout=DEADLINE_S)
-    return done.returncode, json.loads(out.read_text()) if out.exists() else {}, done.stderr
+    err = io.StringIO()
+    with contextlib.redirect_stdout(io.StringIO()), contextlib.redirect_stderr(err):
+        rc = main(["score", str(bag), "--json", str(out)])
+    return rc, json.loads(out.read_text()) if out.exists() else {}, err.getvalue()
 
 
 def victim(pattern: str, graph: Graph) -> int:
@@ -307,13 +316,15 @@ def hang_at_exit(script: bool) -> Callable[[Path, int], Outcome]:
         first clean exit, kills it with a warning, and the run is what it was: complete,
         exit 0."""
         bag = tmp_path / "bag"
-        graph = Graph(bag, domain_id, duration=0.3, script=script)
+        # (a close bound of 4 s, not the default 10 s: the row waits it out once)
+        graph = Graph(bag, domain_id, "--set", f"graph.close_timeout_s={HANG_CLOSE_S}",
+                      duration=0.3, script=script)
         graph.wait_for("recorder: 2700/3000", timeout_s=DEADLINE_S)  # the reference is out
         os.kill(victim("trajectory_node --ros-args", graph), signal.SIGSTOP)
         frozen = time.monotonic()
         code = graph.wait()
         assert code == 0, graph.stderr
-        warned = graph.first("did not exit within")
+        warned = graph.first(f"did not exit within {HANG_CLOSE_S + 1.5:g} s")  # (the bound)
         assert warned is not None and "Traceback" not in graph.stderr, graph.stderr
         rc, result, _ = score(bag, tmp_path)
         assert rc == 0 and result["status"] == "complete", result
