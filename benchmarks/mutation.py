@@ -466,6 +466,10 @@ _equivalent(CC + "core/cascade.py", "if error > 0.0:", [(">", ">=")],
             "at error == 0 the integrator adds kvk * dt * 0: nothing")
 _equivalent(CC + "core/cascade.py", "if error < 0.0:", [("<", "<=")],
             "at error == 0 the integrator adds kvk * dt * 0: nothing")
+_equivalent(CC + "tools/scoring.py",
+            'law = CouplingLaw("M1", CouplingGains(0.0, 0.0, 0.0))', [("0.0", "1.0")],
+            "M1's law compensates nothing: its factors are zero whatever the gains, and the "
+            "estimate (4), all the scorer reads of it, holds no gain")
 
 
 # --- the named faults ------------------------------------------------------------------------

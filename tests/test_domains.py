@@ -61,3 +61,41 @@ def test_a_socket_bound_on_loopback_makes_its_domain_busy() -> None:
     finally:
         sock.close()
     assert not domains.in_use(domain)
+
+
+def test_a_reaper_waits_for_the_last_mapping_then_removes_the_runs_files() -> None:
+    """What a killed launcher's run leaves is removed once no process maps it: while this
+    process maps a segment of it the reaper waits (here 0.3 s) and leaves it; once it is
+    unmapped the reaper removes the segment's files (all of them: ``_el`` and the
+    semaphore) and nothing else; a second reaper of the same domain returns at once."""
+    import fcntl
+    import mmap
+    import os
+    import secrets
+    import time
+
+    tag = secrets.token_hex(8)
+    ours = [f"fastrtps_{tag}", f"fastrtps_{tag}_el"]
+    other = f"fastrtps_{secrets.token_hex(8)}"
+    for name in (*ours, other):
+        (domains.SHM_DIR / name).write_bytes(b"\0" * 4096)
+    domain = 101  # (the reaper's lock is its own file, beside the domain's lease)
+    try:
+        with open(domains.SHM_DIR / ours[0], "r+b") as f, mmap.mmap(f.fileno(), 4096):
+            started = time.monotonic()
+            assert domains.reap(domain, [ours[0]], wait_s=0.3) == []
+            assert time.monotonic() - started >= 0.3
+            assert all((domains.SHM_DIR / n).exists() for n in ours)
+        domains.LOCK_DIR.mkdir(parents=True, exist_ok=True)
+        busy = os.open(domains.LOCK_DIR / f"{domain}.reap", os.O_CREAT | os.O_RDWR)
+        try:
+            fcntl.flock(busy, fcntl.LOCK_EX)
+            assert domains.reap(domain, [ours[0]], wait_s=5.0) == []  # at once: not ours
+        finally:
+            os.close(busy)
+        assert domains.reap(domain, [ours[0]]) == sorted(ours)
+        assert not any((domains.SHM_DIR / n).exists() for n in ours)
+        assert (domains.SHM_DIR / other).exists()
+    finally:
+        for name in (*ours, other):
+            (domains.SHM_DIR / name).unlink(missing_ok=True)

@@ -34,6 +34,11 @@ WATCHDOG_S = 10.0
 #: graph.timeout_s of the frozen-recorder row (above a cold start's first step)
 FROZEN_WATCHDOG_S = 5.0
 CLOSE_S = 10.0
+#: The length of the message-fault rows' runs [s] (ended by the fault at about 0.2 s)
+FAULT_RUN_S = 5.0
+#: The time a killed launcher's run may take, once its last node is gone, to remove its
+#: shared memory (a reaper's start and a poll)
+REAPED_S = 5.0
 #: graph.close_timeout_s of the hang-at-exit rows
 HANG_CLOSE_S = 4.0
 
@@ -338,13 +343,16 @@ def kill_launcher(tmp_path: Path, domain_id: int) -> Outcome:
     ends the run as aborted ("its launcher is gone"); they all exit within the close bound,
     the bag is closed, the domain stays locked until the last of them is gone, and nothing
     of the run is left behind."""
-    from xy_graph.core.domains import LOCK_DIR
+    from xy_graph.core.domains import LOCK_DIR, SHM_DIR, mapped_shm
 
     bag = tmp_path / "bag"
     graph = Graph(bag, domain_id, duration=3.0)
     graph.wait_for("recorder: ", timeout_s=DEADLINE_S)
     nodes = graph.children()
     assert len(nodes) == 6, nodes
+    # the run's shared memory, the launcher's own among it (every participant maps its peers')
+    shm = {name for name in mapped_shm(nodes) if "fastrtps_" in name}
+    assert any(not name.startswith("sem.") for name in shm), shm
     graph.proc.kill()
     killed = time.monotonic()
     graph.proc.wait()
@@ -370,6 +378,12 @@ def kill_launcher(tmp_path: Path, domain_id: int) -> Outcome:
             time.sleep(0.01)  # (the last threads of an exit under way)
         assert not alive(nodes), "nodes outlived their launcher"
         assert held, "the domain was free as soon as the launcher was gone"
+        # (removed by a reaper the nodes leave behind, once the last of them is gone)
+        gone = time.monotonic()
+        while (left := sorted(name for name in shm if (SHM_DIR / name).exists())) and \
+                time.monotonic() - gone < REAPED_S:
+            time.sleep(0.05)
+        assert not left, f"the run left shared memory behind: {left}"
     finally:
         os.close(lock)
     assert took < WATCHDOG_S + CLOSE_S, took
@@ -438,9 +452,15 @@ def message_fault(args: list[str], words: str, single: bool) -> Callable[[Path, 
         """A foreign or unusable message injected into a running graph: the run ends on
         the named fault (not the watchdog), exit 4, the bag `aborted` with it."""
         bag = tmp_path / "bag"
-        graph = Graph(bag, domain_id, *(["--single-process"] if single else []))
+        # a run far longer than the injector's start and discovery (the fault ends it at
+        # once, so its length costs nothing): a 1 s run in one process is over in 3 s, and a
+        # loaded machine can take longer than that to start a participant and match it
+        graph = Graph(bag, domain_id, *(["--single-process"] if single else []),
+                      duration=FAULT_RUN_S)
         graph.wait_for("ready: stepping")
-        injected, _ = inject(domain_id, *args, "--after", "2000", graph=graph)
+        last = round(FAULT_RUN_S / 1e-4) - 1
+        injected, _ = inject(domain_id, *(a.format(last=last) for a in args), "--after",
+                             "2000", graph=graph)
         code = graph.wait()
         assert code == 4, graph.stderr  # the run ended on a fault
         assert "Traceback" not in graph.stderr
@@ -465,7 +485,7 @@ MESSAGE_FAULTS = [
                                   "--values", "1e6,0,0,0"], "/xy/x/command"),
     ("state-ahead", ["/xy/state", "--run", "own", "--offset", "1000",
                      "--values", "0.001,0.0"], "further ahead than the protocol"),
-    ("state-at-the-last-step", ["/xy/state", "--run", "own", "--at", "9999",
+    ("state-at-the-last-step", ["/xy/state", "--run", "own", "--at", "{last}",
                                 "--values", "0.5,0.5"], "further ahead than the protocol"),
     ("off-grid-command", ["/xy/y/command", "--run", "own", "--offset", "1",
                           "--off-grid", "7"], "not on the 100000 ns step grid"),

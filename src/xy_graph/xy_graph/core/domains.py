@@ -24,6 +24,7 @@ from __future__ import annotations
 import fcntl
 import os
 import random
+import time
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -201,3 +202,47 @@ def clean_shm(domain: int, segments: Iterable[str], shm: Path = SHM_DIR,
                 continue
             removed.append(entry.name)
     return sorted(removed)
+
+
+#: How long a reaper waits for the run's processes to let go of their shared memory.
+REAP_WAIT_S = 30.0
+
+
+def reap(domain: int, segments: Iterable[str], wait_s: float = REAP_WAIT_S,
+         poll_s: float = 0.05) -> list[str]:
+    """:func:`clean_shm` once no live process maps any of ``segments`` (the run's processes
+    are gone) or ``wait_s`` passed, whichever comes first (what is still mapped then is left
+    alone). One reaper per domain at a time (a lock file beside the domain's): a second
+    returns at once. Returns the names removed."""
+    names = {n for n in segments if _segment(n) is not None}
+    LOCK_DIR.mkdir(parents=True, exist_ok=True)
+    fd = os.open(LOCK_DIR / f"{domain}.reap", os.O_CREAT | os.O_RDWR, 0o666)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            return []  # (another reaper of this domain is at work)
+        deadline = time.monotonic() + wait_s
+        while names & mapped_shm() and time.monotonic() < deadline:
+            time.sleep(poll_s)
+        return clean_shm(domain, names)
+    finally:
+        os.close(fd)
+
+
+def start_reaper(domain: int, segments: Iterable[str]) -> None:
+    """:func:`reap` in a process of its own, outside this one's session (it outlives this
+    process: the files are let go only when the last process of the run has exited), with
+    no descriptor of this process (the domain's lock goes with the run's last process)."""
+    import subprocess
+    import sys
+
+    subprocess.Popen([sys.executable, "-m", __name__, str(domain), *sorted(segments)],
+                     stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                     stderr=subprocess.DEVNULL, start_new_session=True, close_fds=True)
+
+
+if __name__ == "__main__":  # python -m xy_graph.core.domains DOMAIN SEGMENT...: reap
+    import sys
+
+    reap(check_domain(sys.argv[1]), sys.argv[2:])

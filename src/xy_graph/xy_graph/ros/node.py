@@ -72,6 +72,7 @@ from xy_interfaces_py.errors import ConfigError, InputError, MessageError, Safet
 from xy_interfaces_py.parameters import ParamSpec
 from xy_interfaces_py.ros import messages
 
+from ..core.domains import check_domain, mapped_shm, start_reaper
 from ..core.environment import ensure_ros_environment
 from ..core.integrity import IntegrityGate, Verdict
 from ..core.phases import Phase, Run
@@ -722,6 +723,15 @@ def _launcher_pid() -> int:
     return pid if pid > 0 and os.getppid() == pid else 0
 
 
+def _orphaned() -> bool:
+    """Whether a launcher started this process and is gone (its parent changed)."""
+    try:
+        pid = int(os.environ.get(LAUNCHER_ENV, "0"))
+    except ValueError:
+        return False
+    return pid > 0 and os.getppid() != pid
+
+
 def spin_nodes(nodes: Sequence[LockstepNode], stop: Callable[[], bool] = lambda: False) -> None:
     """Spin ``nodes`` on one EventsExecutor until all are finished. When ``stop()`` turns
     true (a signal), every node's :meth:`LockstepNode.on_stop` runs and the spin ends after
@@ -860,9 +870,19 @@ def main_for(make_nodes: Callable[[], Sequence[LockstepNode]],
     finally:
         for sig in LOST_SIGNALS:  # the run is over: a late peer-lost signal means nothing
             signal.signal(sig, signal.SIG_IGN)  # (and Python's exit would reset a handler)
+        # a killed launcher's participant leaves its shared memory, and the port files of
+        # every peer it wrote to stay marked in use: the launcher is not there to remove
+        # them, and every process of the run maps them until it exits, so an orphaned node
+        # leaves a reaper behind that removes them once the run's last process is gone
+        orphaned = mapped_shm([os.getpid()]) if _orphaned() else None
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
+        if orphaned is not None:
+            try:
+                start_reaper(check_domain(os.environ.get("ROS_DOMAIN_ID", "0")), orphaned)
+            except (InputError, OSError):
+                pass  # (no domain of ours, or no process to be had: nothing more to do)
     return code
 
 
