@@ -466,6 +466,10 @@ _equivalent(CC + "core/cascade.py", "if error > 0.0:", [(">", ">=")],
             "at error == 0 the integrator adds kvk * dt * 0: nothing")
 _equivalent(CC + "core/cascade.py", "if error < 0.0:", [("<", "<=")],
             "at error == 0 the integrator adds kvk * dt * 0: nothing")
+_equivalent(IF + "parameters.py",
+            "close = difflib.get_close_matches(name, self._specs.keys(), n=1)",
+            [("1", "2", 62)], "only the best match is read (close[0]), and it is the first of "
+            "two as of one")
 _equivalent(CC + "tools/scoring.py",
             'law = CouplingLaw("M1", CouplingGains(0.0, 0.0, 0.0))', [("0.0", "1.0")],
             "M1's law compensates nothing: its factors are zero whatever the gains, and the "
@@ -609,12 +613,15 @@ class CoverageMap:
                      for t in tests]
         tests = [t for t in found or [] if self.passed.get(t, False)
                  and not t.startswith(SLOW_TESTS)]
-        # the cheapest per line of the mutated file it runs first: a test that runs most of
-        # the file (the module's own tests) before the many that pass through one line of it
-        # (every configuration load runs the stability gate)
+        # the module's own test file first (``test_<module>.py``: a line run at import is
+        # reached by every test, and only its own say what its values must be), then the
+        # cheapest per line of the mutated file: a test that runs most of the file before
+        # the many that pass through one line of it (every configuration load runs the
+        # stability gate)
         reach = self.reach(mutant.path)
+        own = f"tests/test_{Path(mutant.path).stem}.py::"
         return sorted(set(tests), key=lambda t: (
-            (self.seconds.get(t, 0.0) + 0.01) / reach.get(t, 1), t))
+            not t.startswith(own), (self.seconds.get(t, 0.0) + 0.01) / reach.get(t, 1), t))
 
     def reach(self, path: str) -> dict[str, int]:
         """How many lines of ``path`` each test runs."""

@@ -9,8 +9,10 @@ Run on purpose, not as a test (a row takes 3-25 s; 17 rows x 20 runs is about an
 cores: the graph's six processes then share one and a half). For each row it prints how many
 runs held every promise of the row (``tests/tools/stops.py``: exit codes, the bag's status
 and reason, what it kept), the time from the fault to its detection (min / median / max)
-and, for the rows about a bag, the steps it kept against the steps the plant made; every
-failure's first line is printed as it happens and kept in ``--json``. The rows are the
+and, for the rows about a bag, the steps it kept against the steps the plant made, and how
+many runs left Fast DDS files in ``/dev/shm`` that no process maps (a leak: stale port files
+slow down every later participant on the machine); every failure's first line is printed as
+it happens and kept in ``--json``. The rows are the
 tests' own (``tests/test_stops.py`` runs each once).
 """
 
@@ -31,6 +33,32 @@ sys.path.insert(0, str(ROOT))
 
 from tests.conftest import free_domain  # noqa: E402  (the tests' domains and leases)
 from tests.tools.stops import ROWS, Outcome, Row  # noqa: E402
+
+SHM = Path("/dev/shm")
+#: How long a run's shared memory may take to go once the row is over (a reaper's poll)
+SETTLE_S = 1.0
+
+
+def shm_files() -> set[str]:
+    """The Fast DDS files in /dev/shm now."""
+    try:
+        return {p.name for p in SHM.iterdir() if "fastrtps_" in p.name}
+    except OSError:
+        return set()
+
+
+def left_behind(before: set[str]) -> list[str]:
+    """The Fast DDS files made since ``before`` that are still there, once no process maps
+    them (files a live process maps belong to a run still going: the load, another user)."""
+    from xy_graph.core.domains import mapped_shm
+
+    deadline = time.monotonic() + SETTLE_S
+    while True:
+        busy = mapped_shm()
+        new = sorted(n for n in shm_files() - before if n not in busy)
+        if not new or time.monotonic() > deadline:
+            return new
+        time.sleep(0.1)
 
 
 def run_row(row: Row, index: int) -> tuple[bool, Outcome | None, str]:
@@ -69,10 +97,15 @@ def main(argv: list[str] | None = None) -> int:
     try:
         for row in rows:
             for i in range(args.repeat):
+                before = shm_files()
                 ok, outcome, why = run_row(row, i)
+                left = left_behind(before)
                 results.setdefault(row.name, []).append(
-                    {"passed": ok, "why": why, **(outcome.__dict__ if outcome else {})})
+                    {"passed": ok, "why": why, "shm_left": left,
+                     **(outcome.__dict__ if outcome else {})})
                 mark = "ok" if ok else f"FAILED: {why}"
+                if left:
+                    mark += f"; left {len(left)} file(s) in /dev/shm: {', '.join(left[:4])}"
                 print(f"{row.name} {i + 1}/{args.repeat}: {mark}"
                       + (f" ({outcome})" if outcome else ""), file=sys.stderr, flush=True)
     finally:
@@ -83,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"stop and fault rows, {args.repeat} runs each{beside} "
           f"({(time.monotonic() - started) / 60:.0f} min)")
     print(f"{'row':22} {'passed':>7}  {'detected [s] min / median / max':33} "
-          f"{'steps kept of made (worst)':>26}")
+          f"{'steps kept of made (worst)':>26}  {'runs leaving /dev/shm files':>27}")
     failures = 0
     for row in rows:
         runs = results[row.name]
@@ -94,8 +127,9 @@ def main(argv: list[str] | None = None) -> int:
         kept = [(int(r["kept"]), int(r["made"])) for r in runs  # type: ignore[call-overload]
                 if r.get("kept") is not None and r.get("made") is not None]
         worst = min(kept, key=lambda km: km[0] - km[1]) if kept else None
+        leaky = sum(bool(r["shm_left"]) for r in runs)
         print(f"{row.name:22} {passed:>3}/{len(runs):<3}  {spread(detect):33} "
-              f"{f'{worst[0]} of {worst[1]}' if worst else '-':>26}")
+              f"{f'{worst[0]} of {worst[1]}' if worst else '-':>26}  {leaky:>27}")
     if args.json:
         Path(args.json).write_text(json.dumps({"repeat": args.repeat, "load": args.load,
                                                "rows": results}, indent=1))

@@ -3,6 +3,8 @@ import re
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from xy_contour_control.core.experiment import DEFAULT_CONFIG
 from xy_contour_control.core.experiment import load_experiment as load_config
@@ -197,3 +199,24 @@ def test_integers_refuse_fractions_and_choices_refuse_strangers() -> None:
     for bad in (1, 0, "true", None):
         with pytest.raises(ConfigError, match="true or false"):
             flag.check(bad)
+
+
+@settings(max_examples=300, deadline=None)
+@given(text=st.text(max_size=300))
+def test_the_commented_params_file_keeps_any_text_whole(text: str) -> None:
+    """The documented params file (one comment per value) writes a string of any length and
+    any characters on its line so that it reads back the same: PyYAML folds long scalars at
+    80 columns and ends a lone scalar with ``...``, and neither may cut the value."""
+    from xy_interfaces_py.config import GRAPH_PARAMETERS
+    from xy_interfaces_py.parameters import load_yaml
+
+    written = dump_params_file({"graph.run_id": text}, GRAPH_PARAMETERS)
+    assert load_yaml(written)["/**"]["ros__parameters"]["graph"]["run_id"] == text
+
+
+def test_a_params_file_that_is_not_yaml_names_its_line(tmp_path: Path) -> None:
+    """A YAML error names the line of the params file where it is."""
+    bad = tmp_path / "p.yaml"
+    bad.write_text("/**:\n  ros__parameters:\n    plant: [\n")
+    with pytest.raises(InputError, match=r"is not valid YAML at line 4$"):
+        read_params_file(bad)

@@ -273,9 +273,10 @@ def dump_params_file(values: Mapping[str, object], table: ParameterTable | None 
                 lines.append(f"{pad}{key}:")
                 emit(value, name + ".", indent + 2)
                 continue
-            rendered = yaml.safe_dump(value, default_flow_style=True).strip()
-            if rendered.endswith("\n...") or rendered.endswith("..."):
-                rendered = rendered.split("\n")[0]
+            # one line however long (PyYAML folds at 80 columns), without the end-of-document
+            # marker a lone scalar gets
+            rendered = yaml.safe_dump(value, default_flow_style=True, width=math.inf).strip()
+            rendered = rendered.removesuffix("\n...").replace("\n", "\n" + pad + "  ")
             spec = table[name] if name in table else None
             comment = f"  # {spec.description}: {spec.expected()}" if spec is not None else ""
             lines.append(f"{pad}{key}: {rendered}{comment}")
