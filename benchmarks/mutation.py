@@ -466,6 +466,34 @@ _equivalent(CC + "core/cascade.py", "if error > 0.0:", [(">", ">=")],
             "at error == 0 the integrator adds kvk * dt * 0: nothing")
 _equivalent(CC + "core/cascade.py", "if error < 0.0:", [("<", "<=")],
             "at error == 0 the integrator adds kvk * dt * 0: nothing")
+_CLASS_DEFAULT = ("the class's own default of an axis field is never read: both axes' "
+                  "sections give every field its value (the plant's from AXIS_TABLE, the "
+                  "controllers' masses from it too), and nothing builds the class without them")
+for _source in (
+        'mass_kg: float = _positive(0.0, "moving mass (mover and its load, Table 2)", "kg")',
+        'continuous_force_n: float = _positive(0.0, "continuous force (Table 2)", "N")',
+        'peak_force_n: float = _positive(0.0, "peak force, the saturation of the force command "',
+        'resistance_ohm: float = _positive(0.0, "stator resistance (Table 2)", "ohm")',
+        'inductance_h: float = _positive(0.0, "inductance (Table 2)", "H")',
+        'emf_constant_v_s_per_m: float = _positive(0.0, "back-EMF constant (Table 2)", "V s/m")',
+        'rated_current_a: float = _positive(0.0, "rated current (Table 2)", "A")',
+        'pole_pitch_m: float = _positive(0.0, "pole pitch (Table 2)", "m")',
+        'force_constant_n_per_a: float = _positive(0.0,'
+        ' "force constant; Y: EMF-based value, see "',
+        'viscous_n_s_per_m: float = _nonnegative(0.0, "viscous friction coefficient B (assumed)",',
+        'coulomb_n: float = _nonnegative(0.0, "Coulomb friction force (assumed)", "N")',
+        'static_n: float = _nonnegative(0.0,'
+        ' "static (Stribeck peak) friction; = coulomb_n turns "',
+        'stribeck_velocity_mps: float = _positive(0.0, "Stribeck velocity", "m/s")',
+        'friction_smoothing_mps: float = _positive(0.0,'
+        ' "tanh regularisation velocity of Coulomb "',
+        'nominal_mass_kg: float = _positive(0.0, "moving mass the controllers assume (M in the "',
+):
+    _equivalent(IF + "config.py", _source, [("0.0", "1.0")], _CLASS_DEFAULT)
+for _source in ("mx: float = 0.0", "my: float = 0.0"):
+    _equivalent(IF + "config.py", _source, [("0.0", "1.0")],
+                "the APC gains of the base class, which M1's and M2's gains keep: only M3 reads "
+                "them (its own section declares them), M1's and M2's laws have no APC")
 _equivalent(IF + "parameters.py",
             "close = difflib.get_close_matches(name, self._specs.keys(), n=1)",
             [("1", "2", 62)], "only the best match is read (close[0]), and it is the first of "
@@ -611,6 +639,10 @@ class CoverageMap:
             prefix = f"{mutant.path}:"
             found = [t for k, tests in self.lines.items() if k.startswith(prefix)
                      for t in tests]
+            # and the module's own tests that read only what its import made (a table of
+            # its declarations, compared with an agreed copy, runs none of its lines)
+            own = f"tests/test_{Path(mutant.path).stem}.py::"
+            found += [t for t in self.passed if t.startswith(own)]
         tests = [t for t in found or [] if self.passed.get(t, False)
                  and not t.startswith(SLOW_TESTS)]
         # the module's own test file first (``test_<module>.py``: a line run at import is
@@ -619,7 +651,7 @@ class CoverageMap:
         # the many that pass through one line of it (every configuration load runs the
         # stability gate)
         reach = self.reach(mutant.path)
-        own = f"tests/test_{Path(mutant.path).stem}.py::"
+        own = f"tests/test_{Path(mutant.path).stem}.py::"  # (its own test file first)
         return sorted(set(tests), key=lambda t: (
             not t.startswith(own), (self.seconds.get(t, 0.0) + 0.01) / reach.get(t, 1), t))
 

@@ -615,8 +615,14 @@ def test_the_realtime_figures_of_hand_built_records() -> None:
                                            "p99": pytest.approx(np.percentile([1, 0, 0, 0, 0],
                                                                               99))}
     assert realtime_metrics(applied, None)["rate_hz"] == 1250.0
+    # a rate below one step a second: a miss is a step more than 2 s late
+    slow = contract.RunEnd(contract.RUN_COMPLETE, "", 5, "plant", (("realtime_rate_hz", "0.5"),))
+    late = [contract.Applied((k, k), (0.0, 0.0), late_s, 0.001 * k)
+            for k, late_s in enumerate((0.0, 2.0, 2.5, 9.0))]
+    assert realtime_metrics(late, slow)["deadline_misses"] == 2
     empty = realtime_metrics([], None)
-    assert (empty["rate_hz"], empty["achieved_hz"], empty["deadline_misses"]) == (0.0, 0.0, 0)
+    assert (empty["rate_hz"], empty["achieved_hz"], empty["wall_s"],
+            empty["deadline_misses"]) == (0.0, 0.0, 0.0, 0)
     assert empty["command_age_steps"]["x"] == {"mean": 0.0, "p99": 0.0, "max": 0}
 
 

@@ -282,6 +282,13 @@ def test_the_section_rules_at_their_boundaries() -> None:
     assert load_config(None, {"experiment.period_s": 1e-6}).experiment.period_ns == 1000
     for bad in (1.0000005e-4, 1.5e-9 + 1e-4):
         assert refused({"experiment.period_s": bad}).parameter == "experiment.period_s"
+    # whole to within a thousandth of a nanosecond (the float of a decimal period)
+    assert load_config(None, {"experiment.period_s": 100000.0005e-9}).experiment.period_ns \
+        == 100000
+    assert refused({"experiment.period_s": 100000.0015e-9}).parameter == "experiment.period_s"
+    # a run shorter than half a period is one step, and one step has no window to score
+    err = refused({"experiment.duration_s": 0.4e-4, "experiment.window_start_s": 0.0})
+    assert err.parameter == "experiment.window_start_s" and "0 s" in err.expected
     # the window: 0.3 s at 100 us is 3,000 steps, the last sample at 0.2999 s
     exp = load_config(None, {"experiment.duration_s": 0.3,
                              "experiment.window_start_s": 0.2998}).experiment

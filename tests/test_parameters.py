@@ -220,3 +220,42 @@ def test_a_params_file_that_is_not_yaml_names_its_line(tmp_path: Path) -> None:
     bad.write_text("/**:\n  ros__parameters:\n    plant: [\n")
     with pytest.raises(InputError, match=r"is not valid YAML at line 4$"):
         read_params_file(bad)
+
+
+def test_a_params_file_refused_in_process(tmp_path: Path) -> None:
+    """What the node scripts refuse as processes (``test_refusals.py``), read here directly:
+    a binary file, ``ros__parameters`` that is not a mapping."""
+    binary = tmp_path / "b.yaml"
+    binary.write_bytes(bytes(range(256)))
+    with pytest.raises(InputError, match="is not UTF-8 text"):
+        read_params_file(binary)
+    listed = tmp_path / "l.yaml"
+    listed.write_text("/**:\n  ros__parameters: [1, 2]\n")
+    with pytest.raises(ConfigError) as err:
+        read_params_file(listed)
+    assert err.value.parameter.endswith("/**.ros__parameters") and "a mapping" in str(err.value)
+
+
+def test_a_number_is_a_real_number() -> None:
+    """``checks.number``: ints and floats as floats; a bool, a string or None refused under
+    the parameter's name."""
+    from xy_interfaces_py.checks import number
+
+    assert number("a", 3) == 3.0 and isinstance(number("a", 3), float)
+    assert number("a", 2.5) == 2.5
+    for bad in (True, "1.0", None):
+        with pytest.raises(ConfigError) as err:
+            number("a.b", bad)
+        assert err.value.parameter == "a.b"
+
+
+def test_a_table_refuses_a_default_its_own_spec_refuses() -> None:
+    """A declaration whose default breaks its own bounds (or a name declared twice) is
+    refused when the table is made, so that a wrong declaration fails at import."""
+    from xy_interfaces_py.parameters import ParameterTable
+
+    with pytest.raises(ConfigError):
+        ParameterTable([ParamSpec("a.b", -1.0, "a length", "m", 0.0)])
+    with pytest.raises(ValueError, match="declared twice"):
+        ParameterTable([ParamSpec("a", 1.0, ""), ParamSpec("a", 2.0, "")])
+    assert ParameterTable([ParamSpec("a", 0.0, "", "", 0.0)]).names() == ["a"]
