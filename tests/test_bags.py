@@ -215,6 +215,12 @@ def test_the_marker_that_ended_the_run_wins_over_follow_ups(fixtures: dict[str, 
     recorded.messages[contract.RUN_END] = [follow]
     end = run_end_of(recorded)
     assert end is not None and end.node == "plant" and dict(end.values)["follows"] == "axis_x"
+    # a marker of the run it cannot read (no status) is passed over, not the end of the search
+    unreadable = messages.run_end(300, 100_000, contract.RUN_ABORTED, "", 500, run)
+    unreadable.status = []
+    recorded.messages[contract.RUN_END] = [unreadable, ended]
+    end = run_end_of(recorded)
+    assert end is not None and end.reason == "x axis controller tripped", end
 
 
 def test_a_run_that_ended_before_its_first_step_is_aborted_not_corrupt(
@@ -587,6 +593,20 @@ def test_the_damage_comes_first_in_the_reason(fixtures: dict[str, Path], tmp_pat
     assert r["status"] == "truncated" and "ends early" in parts[0], r["reason"]
     assert parts[1].startswith("non-finite meas_x at step 100") and parts[2] == (
         "100 of 500 steps scored"), r["reason"]
+
+
+def test_a_damaged_chunk_comes_first_in_the_reason(fixtures: dict[str, Path],
+                                                  tmp_path: Path) -> None:
+    """A bag with a failed chunk CRC that also holds a non-finite value before the damage:
+    corrupt, the reason names the damage to the file first, then the value."""
+    crc = rewrite(fixtures["nan_values"], tmp_path / "nan_crc.mcap")
+    damaged = bytearray(crc.read_bytes())
+    damaged[int(len(damaged) * 0.7)] ^= 0xFF
+    crc.write_bytes(bytes(damaged))
+    r = score_bag(crc).result
+    parts = r["reason"].split("; ")
+    assert r["status"] == "corrupt" and "CRC" in parts[0], r["reason"]
+    assert parts[1].startswith("non-finite meas_x at step 100"), r["reason"]
 
 
 def test_the_realtime_figures_of_hand_built_records() -> None:
