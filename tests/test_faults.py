@@ -49,8 +49,10 @@ def test_intruders_on_a_running_graphs_domain_refuse_and_the_run_completes(
     started by hand (another run id) sees the other run's writers at its handshake and
     refuses (exit 4). The running graph ignores both and completes with the offline run's
     exact trace."""
+    # (3 s of run: about 10 s of stepping in one process, so that a hand-started plant on a
+    # loaded machine still finds the run going at its handshake)
     first = Graph(tmp_path / "a", domain_id, "--single-process", "--compare-offline",
-                  duration=1.0)
+                  duration=3.0)
     first.wait_for("recorder:")
     second = subprocess.Popen(
         [str(VENV_BIN / "xyc"), "graph", "--single-process", "--duration", "1",
