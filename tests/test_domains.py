@@ -64,14 +64,17 @@ def test_a_socket_bound_on_loopback_makes_its_domain_busy() -> None:
 
 
 def test_a_reaper_waits_for_the_last_mapping_then_removes_the_runs_files() -> None:
-    """What a killed launcher's run leaves is removed once no process maps it: while this
-    process maps a segment of it the reaper waits (here 0.3 s) and leaves it; once it is
-    unmapped the reaper removes the segment's files (all of them: ``_el`` and the
-    semaphore) and nothing else; a second reaper of the same domain returns at once."""
+    """What a killed launcher's run leaves is removed once no other process maps it: while
+    another process maps a segment of it the reaper waits (here 0.3 s) and leaves it; once
+    that one is gone the reaper removes the segment's files (``_el`` too) and nothing else,
+    whatever the reaper's own process maps; a second reaper of the same domain returns at
+    once."""
     import fcntl
     import mmap
     import os
     import secrets
+    import subprocess
+    import sys
     import time
 
     tag = secrets.token_hex(8)
@@ -81,11 +84,23 @@ def test_a_reaper_waits_for_the_last_mapping_then_removes_the_runs_files() -> No
         (domains.SHM_DIR / name).write_bytes(b"\0" * 4096)
     domain = 101  # (the reaper's lock is its own file, beside the domain's lease)
     try:
-        with open(domains.SHM_DIR / ours[0], "r+b") as f, mmap.mmap(f.fileno(), 4096):
+        holder = subprocess.Popen(  # another process maps it (this one's own do not count)
+            [sys.executable, "-c", "import mmap, sys\n"
+             f"f = open({str(domains.SHM_DIR / ours[0])!r}, 'r+b')\n"
+             "m = mmap.mmap(f.fileno(), 4096)\nprint('mapped', flush=True)\n"
+             "sys.stdin.read()"], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        try:
+            assert holder.stdout is not None and holder.stdout.readline() == "mapped\n"
             started = time.monotonic()
             assert domains.reap(domain, [ours[0]], wait_s=0.3) == []
             assert time.monotonic() - started >= 0.3
             assert all((domains.SHM_DIR / n).exists() for n in ours)
+        finally:
+            holder.communicate(timeout=10)
+        with open(domains.SHM_DIR / ours[0], "r+b") as f, mmap.mmap(f.fileno(), 4096):
+            # (this process's own mapping does not hold it: a process keeps its peers'
+            # segments mapped after its participant closed)
+            assert domains.reap(domain, [ours[0]]) == sorted(ours)
         domains.LOCK_DIR.mkdir(parents=True, exist_ok=True)
         busy = os.open(domains.LOCK_DIR / f"{domain}.reap", os.O_CREAT | os.O_RDWR)
         try:
@@ -93,7 +108,6 @@ def test_a_reaper_waits_for_the_last_mapping_then_removes_the_runs_files() -> No
             assert domains.reap(domain, [ours[0]], wait_s=5.0) == []  # at once: not ours
         finally:
             os.close(busy)
-        assert domains.reap(domain, [ours[0]]) == sorted(ours)
         assert not any((domains.SHM_DIR / n).exists() for n in ours)
         assert (domains.SHM_DIR / other).exists()
     finally:

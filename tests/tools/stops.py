@@ -189,13 +189,24 @@ def _shm_left(domain_id: int) -> list[str]:
 
 def kill_mid_run(bag: Path, domain_id: int, pattern: str) -> tuple[Graph, int, float]:
     """A 3 s run of one process per node; SIGKILL of the node matching ``pattern`` once a
-    tenth is done: the graph, its exit code and the seconds from the kill to its end."""
+    tenth is done: the graph, its exit code and the seconds from the kill to its end. Once
+    the launcher has exited, none of the shared-memory files the victim mapped is left (its
+    own segment, its peers' and the port files: the others remove theirs as they exit, the
+    launcher the killed one's)."""
+    from xy_graph.core.domains import SHM_DIR, mapped_shm
+
     graph = Graph(bag, domain_id, duration=3.0)  # the default 10 s watchdog
     graph.wait_for("recorder: ", timeout_s=DEADLINE_S)  # a tenth of the run done
-    os.kill(victim(pattern, graph), signal.SIGKILL)
+    pid = victim(pattern, graph)
+    shm = {name for name in mapped_shm([pid]) if "fastrtps_" in name}
+    assert any(not name.startswith("sem.") for name in shm), shm
+    os.kill(pid, signal.SIGKILL)
     killed = time.monotonic()
     code = graph.wait()
-    return graph, code, time.monotonic() - killed
+    took = time.monotonic() - killed
+    left = sorted(name for name in shm if (SHM_DIR / name).exists())
+    assert not left, f"the run left shared memory behind: {left}"
+    return graph, code, took
 
 
 # --- the rows ----------------------------------------------------------------------------------

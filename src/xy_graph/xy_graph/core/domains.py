@@ -170,6 +170,12 @@ def mapped_shm(pids: Iterable[int | str] | None = None, proc: Path = Path("/proc
     return names
 
 
+def _others(proc: Path = Path("/proc")) -> list[str]:
+    """The pids of every process but this one."""
+    me = str(os.getpid())
+    return [p.name for p in proc.glob("[0-9]*") if p.name != me]
+
+
 def _segment(name: str) -> str | None:
     """The Fast DDS segment a ``/dev/shm`` file belongs to (``fastrtps_<id>``), or None."""
     if name.startswith("sem." + _PREFIX) and name.endswith("_mutex"):
@@ -183,11 +189,13 @@ def clean_shm(domain: int, segments: Iterable[str], shm: Path = SHM_DIR,
               mapped: set[str] | None = None) -> list[str]:
     """Remove the shared-memory files a killed run on ``domain`` left: those of
     ``segments`` (what its processes mapped, :func:`mapped_shm`) and the domain's port
-    files, unless a live process maps them (``mapped``: default, read now). Returns the
-    names removed."""
+    files, unless a live process other than this one maps them (``mapped``: default, read
+    now). Returns the names removed."""
     ours = {s for s in map(_segment, segments) if s is not None}
     ours |= {f"{_PREFIX}port{p}" for p in ports_of(domain)}
-    busy = {_segment(n) for n in (mapped_shm() if mapped is None else mapped)}
+    # (not this process's own mappings: a process keeps its peers' segments mapped after
+    # its participant closed, until it exits, and the launcher cleans after closing its own)
+    busy = {_segment(n) for n in (mapped_shm(_others()) if mapped is None else mapped)}
     removed: list[str] = []
     try:
         entries = list(shm.iterdir())
@@ -223,7 +231,7 @@ def reap(domain: int, segments: Iterable[str], wait_s: float = REAP_WAIT_S,
         except OSError:
             return []  # (another reaper of this domain is at work)
         deadline = time.monotonic() + wait_s
-        while names & mapped_shm() and time.monotonic() < deadline:
+        while names & mapped_shm(_others()) and time.monotonic() < deadline:
             time.sleep(poll_s)
         return clean_shm(domain, names)
     finally:

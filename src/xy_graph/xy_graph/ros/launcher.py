@@ -30,6 +30,7 @@ Every ROS process runs with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``.
 from __future__ import annotations
 
 import importlib
+import math
 import os
 import signal
 import subprocess
@@ -537,6 +538,10 @@ def _start(manager: _Manager, procs: _Processes, graph: Mapping[str, Any]
     return None
 
 
+#: How often the launcher notes the shared memory its run's processes map [s]
+SHM_SNAPSHOT_S = 0.5
+
+
 def _watch(manager: _Manager, procs: _Processes, deadline: float, bound: float,
            segments: set[str]) -> tuple[str, int] | None:
     """Wait until every process ended (None) or one failed: its name and exit code. Once
@@ -544,8 +549,14 @@ def _watch(manager: _Manager, procs: _Processes, deadline: float, bound: float,
     to follow; one that hangs at its exit is killed with a warning (a hung recorder is a
     failure: its bag may not be closed)."""
     ended_at: float | None = None
+    seen_at = -math.inf
     while procs.alive():
         now = time.monotonic()
+        if now - seen_at >= SHM_SNAPSHOT_S:
+            # the run's shared memory, kept up to date: a process killed later is no longer
+            # mapped by its peers once they saw it go, so its files are named from here
+            segments |= mapped_shm(procs.procs[n].pid for n in procs.alive())
+            seen_at = now
         if now > deadline:
             return "graph", 4
         failed = procs.failed()
