@@ -67,14 +67,15 @@ def test_a_reaper_waits_for_the_last_mapping_then_removes_the_runs_files() -> No
     """What a killed launcher's run leaves is removed once no other process maps it: while
     another process maps a segment of it the reaper waits (here 0.3 s) and leaves it; once
     that one is gone the reaper removes the segment's files (``_el`` too) and nothing else,
-    whatever the reaper's own process maps; a second reaper of the same domain returns at
-    once."""
+    whatever the reaper's own process maps; a reaper waits while another of the same
+    domain is at work."""
     import fcntl
     import mmap
     import os
     import secrets
     import subprocess
     import sys
+    import threading
     import time
 
     tag = secrets.token_hex(8)
@@ -103,11 +104,11 @@ def test_a_reaper_waits_for_the_last_mapping_then_removes_the_runs_files() -> No
             assert domains.reap(domain, [ours[0]]) == sorted(ours)
         domains.LOCK_DIR.mkdir(parents=True, exist_ok=True)
         busy = os.open(domains.LOCK_DIR / f"{domain}.reap", os.O_CREAT | os.O_RDWR)
-        try:
-            fcntl.flock(busy, fcntl.LOCK_EX)
-            assert domains.reap(domain, [ours[0]], wait_s=5.0) == []  # at once: not ours
-        finally:
-            os.close(busy)
+        fcntl.flock(busy, fcntl.LOCK_EX)  # another reaper at work: this one waits its turn
+        threading.Timer(0.3, os.close, (busy,)).start()
+        started = time.monotonic()
+        assert domains.reap(domain, [ours[0]]) == []  # (then nothing of its list is left)
+        assert time.monotonic() - started >= 0.3
         assert not any((domains.SHM_DIR / n).exists() for n in ours)
         assert (domains.SHM_DIR / other).exists()
     finally:

@@ -221,15 +221,14 @@ def reap(domain: int, segments: Iterable[str], wait_s: float = REAP_WAIT_S,
     """:func:`clean_shm` once no live process maps any of ``segments`` (the run's processes
     are gone) or ``wait_s`` passed, whichever comes first (what is still mapped then is left
     alone). One reaper per domain at a time (a lock file beside the domain's): a second
-    returns at once. Returns the names removed."""
+    waits its turn, then removes what of its own list is left (each node of a run names what
+    it mapped, and a node maps only the ports of the peers it writes to). Returns the names
+    removed."""
     names = {n for n in segments if _segment(n) is not None}
     LOCK_DIR.mkdir(parents=True, exist_ok=True)
     fd = os.open(LOCK_DIR / f"{domain}.reap", os.O_CREAT | os.O_RDWR, 0o666)
     try:
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            return []  # (another reaper of this domain is at work)
+        fcntl.flock(fd, fcntl.LOCK_EX)  # (bounded: a reaper ends within its wait_s)
         deadline = time.monotonic() + wait_s
         while names & mapped_shm(_others()) and time.monotonic() < deadline:
             time.sleep(poll_s)
