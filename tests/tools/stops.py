@@ -187,24 +187,36 @@ def _shm_left(domain_id: int) -> list[str]:
             if p.name.removesuffix("_el") in ports]
 
 
+def run_shm(pids: list[int]) -> set[str]:
+    """The Fast DDS files in /dev/shm that the processes ``pids`` map now."""
+    from xy_graph.core.domains import mapped_shm
+
+    return {name for name in mapped_shm(pids) if "fastrtps_" in name}
+
+
+def still_there(names: set[str]) -> list[str]:
+    """Those of ``names`` still in /dev/shm."""
+    from xy_graph.core.domains import SHM_DIR
+
+    return sorted(name for name in names if (SHM_DIR / name).exists())
+
+
 def kill_mid_run(bag: Path, domain_id: int, pattern: str) -> tuple[Graph, int, float]:
     """A 3 s run of one process per node; SIGKILL of the node matching ``pattern`` once a
     tenth is done: the graph, its exit code and the seconds from the kill to its end. Once
     the launcher has exited, none of the shared-memory files the victim mapped is left (its
     own segment, its peers' and the port files: the others remove theirs as they exit, the
     launcher the killed one's)."""
-    from xy_graph.core.domains import SHM_DIR, mapped_shm
-
     graph = Graph(bag, domain_id, duration=3.0)  # the default 10 s watchdog
     graph.wait_for("recorder: ", timeout_s=DEADLINE_S)  # a tenth of the run done
     pid = victim(pattern, graph)
-    shm = {name for name in mapped_shm([pid]) if "fastrtps_" in name}
+    shm = run_shm([pid])
     assert any(not name.startswith("sem.") for name in shm), shm
     os.kill(pid, signal.SIGKILL)
     killed = time.monotonic()
     code = graph.wait()
     took = time.monotonic() - killed
-    left = sorted(name for name in shm if (SHM_DIR / name).exists())
+    left = still_there(shm)
     assert not left, f"the run left shared memory behind: {left}"
     return graph, code, took
 
@@ -354,7 +366,7 @@ def kill_launcher(tmp_path: Path, domain_id: int) -> Outcome:
     ends the run as aborted ("its launcher is gone"); they all exit within the close bound,
     the bag is closed, the domain stays locked until the last of them is gone, and nothing
     of the run is left behind."""
-    from xy_graph.core.domains import LOCK_DIR, SHM_DIR, mapped_shm
+    from xy_graph.core.domains import LOCK_DIR
 
     bag = tmp_path / "bag"
     graph = Graph(bag, domain_id, duration=3.0)
@@ -362,7 +374,7 @@ def kill_launcher(tmp_path: Path, domain_id: int) -> Outcome:
     nodes = graph.children()
     assert len(nodes) == 6, nodes
     # the run's shared memory, the launcher's own among it (every participant maps its peers')
-    shm = {name for name in mapped_shm(nodes) if "fastrtps_" in name}
+    shm = run_shm(nodes)
     assert any(not name.startswith("sem.") for name in shm), shm
     graph.proc.kill()
     killed = time.monotonic()
@@ -391,7 +403,7 @@ def kill_launcher(tmp_path: Path, domain_id: int) -> Outcome:
         assert held, "the domain was free as soon as the launcher was gone"
         # (removed by a reaper the nodes leave behind, once the last of them is gone)
         gone = time.monotonic()
-        while (left := sorted(name for name in shm if (SHM_DIR / name).exists())) and \
+        while (left := still_there(shm)) and \
                 time.monotonic() - gone < REAPED_S:
             time.sleep(0.05)
         assert not left, f"the run left shared memory behind: {left}"
