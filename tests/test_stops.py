@@ -12,6 +12,8 @@ watchdog and close timeouts they must beat.
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -21,7 +23,7 @@ import pytest
 
 from xy_graph.core.domains import clean_shm, ports_of
 
-from .tools.stops import DEADLINE_S, ROWS, Graph, Row, env_for, score
+from .tools.stops import DEADLINE_S, ROWS, Graph, Row, env_for, score, victim
 
 #: Every test here starts processes: the slow tier.
 pytestmark = [pytest.mark.slow, pytest.mark.alone]
@@ -42,25 +44,35 @@ def test_gains_change_while_the_run_goes(tmp_path: Path, domain_id: int) -> None
     a step boundary and are recorded at their step; refused ones say why (the CEAM gate, a
     read-only parameter, a gain another node owns, a wrong type); the bag equals the offline
     run with the same changes at the same steps, bit for bit, and differs from the run
-    without them from the first change on."""
+    without them from the first change on.
+
+    The plant is held (SIGSTOP, under a watchdog longer than the changes take) from 900 steps
+    of 3,000 until every change is answered: a newcomer's discovery takes up to a few
+    seconds here (the peers' announcement period), so without the hold the run could end
+    before the last change, as it did once in a fresh clone."""
     from xy_contour_control.core.experiment import load_experiment
     from xy_contour_control.core.simulator import simulate
     from xy_contour_control.tools.bag_reader import read_bag
     from xy_contour_control.tools.rebuild import rebuild
 
     bag = tmp_path / "bag"
-    graph = Graph(bag, domain_id, "--single-process", "--controller", "M2",
-                  "--compare-offline", duration=1.0)
-    graph.wait_for("ready: stepping")  # (a participant there first: the graph refuses)
-    asked = subprocess.run(
-        [sys.executable, str(SET_PARAM), "--after", "2000",
-         "coupling_node:control.m2.cx=300.0",
-         "coupling_node:control.m2.cx=20000.0,control.m2.cy=20000.0",
-         "axis_x:control.cascade.x.position_kt=0.3",
-         "axis_x:plant.x.mass_kg=30.0",
-         "axis_x:control.m2.cx=300.0",
-         "coupling_node:control.m2.cx=abc"],
-        env=env_for(domain_id), capture_output=True, text=True, timeout=DEADLINE_S)
+    graph = Graph(bag, domain_id, "--controller", "M2", "--compare-offline",
+                  "--set", f"graph.timeout_s={DEADLINE_S / 2:g}", duration=0.3)
+    graph.wait_for("recorder: 900/", timeout_s=DEADLINE_S)
+    plant = victim("plant_node --ros-args", graph)
+    os.kill(plant, signal.SIGSTOP)
+    try:
+        asked = subprocess.run(
+            [sys.executable, str(SET_PARAM), "--wait", f"{DEADLINE_S / 4:g}",
+             "coupling_node:control.m2.cx=300.0",
+             "coupling_node:control.m2.cx=20000.0,control.m2.cy=20000.0",
+             "axis_x:control.cascade.x.position_kt=0.3",
+             "axis_x:plant.x.mass_kg=30.0",
+             "axis_x:control.m2.cx=300.0",
+             "coupling_node:control.m2.cx=abc"],
+            env=env_for(domain_id), capture_output=True, text=True, timeout=DEADLINE_S / 3)
+    finally:
+        os.kill(plant, signal.SIGCONT)
     code = graph.wait()
     assert asked.returncode == 0, asked.stdout + asked.stderr
     answers = [json.loads(line) for line in asked.stdout.splitlines()]
@@ -78,7 +90,7 @@ def test_gains_change_while_the_run_goes(tmp_path: Path, domain_id: int) -> None
     assert changes == [("coupling_node", {"control.m2.cx": "300.0"}),
                        ("axis_x", {"control.cascade.x.position_kt": "0.3"})]
     first = rebuilt.changes[0].step
-    assert first >= 2000
+    assert first >= 900
     config = rebuilt.trace.config
     unchanged = simulate(load_experiment(None, config.values)).data
     changed = simulate(config, changes=rebuilt.changes).data
