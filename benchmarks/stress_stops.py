@@ -31,7 +31,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from tests.conftest import free_domain  # noqa: E402  (the tests' domains and leases)
+from tests.conftest import leased_domain  # noqa: E402  (the tests' domains and leases)
 from tests.tools.stops import ROWS, Outcome, Row  # noqa: E402
 
 SHM = Path("/dev/shm")
@@ -64,7 +64,8 @@ def left_behind(before: set[str]) -> list[str]:
 def run_row(row: Row, index: int) -> tuple[bool, Outcome | None, str]:
     with tempfile.TemporaryDirectory(prefix=f"xyc_stress_{row.name}_") as folder:
         try:
-            outcome = row.run(Path(folder), free_domain())
+            with leased_domain() as domain:  # (given back after the row: 340 runs need more
+                outcome = row.run(Path(folder), domain)  # than the 100 ids)
         except AssertionError as exc:
             first = (str(exc).strip().splitlines() or ["assertion failed"])[0][:300]
             where = traceback.extract_tb(exc.__traceback__)[-1]

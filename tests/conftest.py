@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import fcntl
 import itertools
 import os
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -38,7 +40,7 @@ os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 ensure_ros_environment()
 _DOMAIN_BASE = 1 + (os.getpid() * 7) % 60
 _domains = itertools.count()
-_leases: list[int] = []
+_leases: dict[int, int] = {}  # domain: the descriptor holding its lock
 
 
 _TEST_LOCKS = Path(tempfile.gettempdir()) / "xy-contour-test-domains"
@@ -47,8 +49,9 @@ _TEST_LOCKS = Path(tempfile.gettempdir()) / "xy-contour-test-domains"
 def free_domain() -> int:
     """A ROS domain id (1-100) that no DDS participant on this machine uses and that no
     other test session running at the same time was given: each is locked (``flock``, in a
-    folder of the tests' own: the launchers a test starts lease the same domain) until this
-    session ends."""
+    folder of the tests' own: the launchers a test starts lease the same domain) until
+    :func:`release_domain` or this session's end. Each call moves on to the next id, so a
+    domain given back comes again only after the other 99."""
     from xy_graph.core.domains import in_use
 
     _TEST_LOCKS.mkdir(parents=True, exist_ok=True)
@@ -62,15 +65,34 @@ def free_domain() -> int:
         except OSError:
             os.close(fd)
             continue
-        _leases.append(fd)
+        _leases[domain] = fd
         return domain
     raise RuntimeError("no free ROS domain for the tests")
 
 
+def release_domain(domain: int) -> None:
+    """Give back a domain of :func:`free_domain` (a session taking more than 100 in turn,
+    as ``benchmarks/stress_stops.py`` does, would else run out)."""
+    fd = _leases.pop(domain, None)
+    if fd is not None:
+        os.close(fd)
+
+
+@contextlib.contextmanager
+def leased_domain() -> Iterator[int]:
+    """A domain of :func:`free_domain`, given back on leaving."""
+    domain = free_domain()
+    try:
+        yield domain
+    finally:
+        release_domain(domain)
+
+
 @pytest.fixture
-def domain_id() -> int:
-    """A domain of this test's own (:func:`free_domain`)."""
-    return free_domain()
+def domain_id() -> Iterator[int]:
+    """A domain of this test's own (:func:`free_domain`) for the test's length."""
+    with leased_domain() as domain:
+        yield domain
 
 
 def have_rclpy() -> bool:
