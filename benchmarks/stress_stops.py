@@ -12,7 +12,7 @@ and reason, what it kept), the time from the fault to its detection (min / media
 and, for the rows about a bag, the steps it kept against the steps the plant made, and how
 many runs left Fast DDS files in ``/dev/shm`` that no process maps (a leak: stale port files
 slow down every later participant on the machine); every failure's first line is printed as
-it happens and kept in ``--json``. The rows are the
+it happens and kept in ``--json`` with its whole message (the graph's stderr). The rows are the
 tests' own (``tests/test_stops.py`` runs each once).
 """
 
@@ -61,7 +61,9 @@ def left_behind(before: set[str]) -> list[str]:
         time.sleep(0.1)
 
 
-def run_row(row: Row, index: int) -> tuple[bool, Outcome | None, str]:
+def run_row(row: Row, index: int) -> tuple[bool, Outcome | None, str, str]:
+    """Whether the row held, its outcome, a failure's first line and its whole message
+    (with the graph's stderr the row's assertion carries)."""
     with tempfile.TemporaryDirectory(prefix=f"xyc_stress_{row.name}_") as folder:
         try:
             with leased_domain() as domain:  # (given back after the row: 340 runs need more
@@ -69,10 +71,11 @@ def run_row(row: Row, index: int) -> tuple[bool, Outcome | None, str]:
         except AssertionError as exc:
             first = (str(exc).strip().splitlines() or ["assertion failed"])[0][:300]
             where = traceback.extract_tb(exc.__traceback__)[-1]
-            return False, None, f"{first} ({Path(where.filename).name}:{where.lineno})"
+            return (False, None, f"{first} ({Path(where.filename).name}:{where.lineno})",
+                    str(exc))
         except Exception as exc:  # noqa: BLE001 - a benchmark reports, it does not stop
-            return False, None, f"{type(exc).__name__}: {exc}"[:300]
-    return True, outcome, ""
+            return False, None, f"{type(exc).__name__}: {exc}"[:300], traceback.format_exc()
+    return True, outcome, "", ""
 
 
 def spread(values: list[float]) -> str:
@@ -99,10 +102,10 @@ def main(argv: list[str] | None = None) -> int:
         for row in rows:
             for i in range(args.repeat):
                 before = shm_files()
-                ok, outcome, why = run_row(row, i)
+                ok, outcome, why, detail = run_row(row, i)
                 left = left_behind(before)
                 results.setdefault(row.name, []).append(
-                    {"passed": ok, "why": why, "shm_left": left,
+                    {"passed": ok, "why": why, "detail": detail, "shm_left": left,
                      **(outcome.__dict__ if outcome else {})})
                 mark = "ok" if ok else f"FAILED: {why}"
                 if left:

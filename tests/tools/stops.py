@@ -550,7 +550,7 @@ def node_processes(tmp_path: Path, domain_id: int, duration: float, timeout_s: f
     from xy_graph.ros.launcher import command_line
     from xy_interfaces_py.topology import GRAPH
 
-    env = env_for(domain_id)
+    env = {**env_for(domain_id), "PYTHONFAULTHANDLER": "1"}  # (SIGABRT: every thread's stack)
     params = tmp_path / "experiment.yaml"
     subprocess.run([str(VENV_BIN / "xyc"), "config", "--duration", str(duration), "--set",
                     f"graph.run_id=r{os.getpid()}{int(time.time() * 1000) % 10**6}", "-o",
@@ -573,6 +573,17 @@ def node_processes(tmp_path: Path, domain_id: int, duration: float, timeout_s: f
                 proc.wait()
 
 
+def finish(label: str, proc: subprocess.Popen[str]) -> str:
+    """A node process's stderr once it exited; one still there after the deadline fails the
+    row with its stderr and every thread's stack (SIGABRT to its fault handler)."""
+    try:
+        return proc.communicate(timeout=DEADLINE_S)[1]
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGABRT)
+        _, err = proc.communicate(timeout=10)
+        raise AssertionError(f"{label} did not exit within {DEADLINE_S:g} s:\n{err}") from None
+
+
 def slow_start(tmp_path: Path, domain_id: int) -> Outcome:
     """The watchdog (``graph.timeout_s``) times the run from its start, not from the node's
     birth: a plant started well before its peers (longer than its watchdog: 2.5 s against
@@ -582,7 +593,7 @@ def slow_start(tmp_path: Path, domain_id: int) -> Outcome:
 
     with node_processes(tmp_path, domain_id, 0.5, 1.0, plant_alone_s=2.5) as (procs, bag):
         for label, proc in procs.items():
-            _, err = proc.communicate(timeout=DEADLINE_S)
+            err = finish(label, proc)
             assert proc.returncode == 0, (label, err)
         scored = score_bag(bag).result
         assert scored["status"] == "complete", scored["reason"]
