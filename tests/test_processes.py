@@ -128,6 +128,8 @@ def test_a_hand_started_node_is_driven_through_the_standard_lifecycle_services(
     from lifecycle_msgs.srv import ChangeState, GetState
     from rclpy.executors import SingleThreadedExecutor
 
+    from xy_graph.ros.node import STACKS_SIGNAL
+
     spec = next(n for n in GRAPH if n.name == "trajectory_node")
     proc = subprocess.Popen(
         [str(executable(spec.package, spec.executable)), "--ros-args", "-p",
@@ -164,6 +166,8 @@ def test_a_hand_started_node_is_driven_through_the_standard_lifecycle_services(
     try:
         assert get_state.wait_for_service(timeout_sec=60), proc.stderr
         assert state() == "unconfigured"
+        proc.send_signal(STACKS_SIGNAL)  # every thread's stack, and the node goes on
+        assert state() == "unconfigured"
         assert transition("configure") and state() == "inactive"
         assert transition("activate") and state() == "active"
         assert transition("shutdown") and state() == "finalized"
@@ -173,6 +177,7 @@ def test_a_hand_started_node_is_driven_through_the_standard_lifecycle_services(
         _, err = proc.communicate(timeout=60)
         assert proc.returncode == 4, err
         assert "shut down by its lifecycle manager" in err and "Traceback" not in err
+        assert "(most recent call first)" in err and "in spin_nodes" in err, err
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -622,12 +622,12 @@ def dead_peer(tmp_path: Path, domain_id: int) -> Outcome:
             procs["axis_y"].kill()
             killed = time.monotonic()
             procs["axis_y"].wait(timeout=10)
-            recorder.wait(timeout=DEADLINE_S)
+            finish("recorder", recorder)
             took = time.monotonic() - killed
             for label, proc in procs.items():
                 if label != "axis_y":
-                    proc.wait(timeout=DEADLINE_S)
-                    assert proc.returncode == 4, (label, proc.returncode)  # every node alike
+                    err = finish(label, proc)
+                    assert proc.returncode == 4, (label, proc.returncode, err)  # every node alike
             scored = score_bag(bag).result
             assert scored["status"] == "aborted", (scored["status"], scored["reason"])
             assert "no progress for 2 s" in scored["reason"]

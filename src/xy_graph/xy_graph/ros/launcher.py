@@ -53,6 +53,8 @@ from xy_interfaces_py.topology import GRAPH, RECORDER, GraphNode
 from ..core.domains import DomainLease, clean_shm, lease, mapped_shm
 from ..core.environment import ros_environment
 
+#: How long a process is given to print its stacks [s]
+STACKS_S = 0.3
 #: How often the launcher looks at its processes [s].
 POLL_S = 0.05
 #: The signals that stop a run cleanly (the launcher's exit code is 128 + the signal).
@@ -320,9 +322,23 @@ class _Processes:
         while self.alive() and time.monotonic() < until:
             time.sleep(POLL_S / 2)
 
+    def dump_stacks(self, names: Sequence[str], why: str) -> None:
+        """Say that ``names`` are still running (``why``) and have them print every thread's
+        stack (:data:`~xy_graph.ros.node.STACKS_SIGNAL`): where a process hung is then in
+        the run's log."""
+        from .node import STACKS_SIGNAL
+
+        if not names:
+            return
+        print(f"graph: warning: {', '.join(names)} still running {why}; their threads' "
+              "stacks follow", file=sys.stderr, flush=True)
+        self.signal(STACKS_SIGNAL, names)
+        time.sleep(STACKS_S)
+
     def kill_left(self) -> list[str]:
-        """SIGKILL what is still running (returns their names)."""
+        """SIGKILL what is still running (returns their names), its stacks printed first."""
         left = self.alive()
+        self.dump_stacks(left, "at the end of their bound: killing them")
         for name in left:
             self.procs[name].kill()
             self.procs[name].wait()
@@ -477,6 +493,8 @@ def run_multi_process(config: ExperimentConfig, bag: str | Path, domain_id: int 
                 until = time.monotonic() + bound
                 while procs.alive() and time.monotonic() < until:
                     manager.spin(POLL_S)
+                procs.dump_stacks(procs.alive(), f"{bound:g} s after {first[0]} exited: "
+                                  "stopping them")
         except KeyboardInterrupt:
             sig = stopped[0] if stopped else signal.SIGINT
             procs.signal(signal.SIGINT if sig == signal.SIGINT else signal.SIGTERM)
@@ -565,6 +583,7 @@ def _watch(manager: _Manager, procs: _Processes, deadline: float, bound: float,
         if ended_at is None and any(c == 0 for c in procs.exits().values()):
             ended_at = now
         elif ended_at is not None and now - ended_at > bound:
+            procs.dump_stacks(procs.alive(), f"{bound:g} s after the run's end")
             for name in procs.alive():
                 print(f"graph: warning: {name} did not exit within {bound:g} s of the "
                       "run's end: killed it (the run was over)", file=sys.stderr)

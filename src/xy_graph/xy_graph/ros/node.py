@@ -44,6 +44,7 @@ internals.
 
 from __future__ import annotations
 
+import faulthandler
 import os
 import signal
 import sys
@@ -88,6 +89,9 @@ PEER_LOST_SIGNAL = signal.SIGUSR1
 #: The same when the one that ended is the recorder: nobody waits for the bag to close.
 RECORDER_LOST_SIGNAL = signal.SIGUSR2
 LOST_SIGNALS = (PEER_LOST_SIGNAL, RECORDER_LOST_SIGNAL)
+#: Every thread's Python stack to stderr, and go on (the launcher sends it to a process that
+#: outlived its bound before it stops or kills it: where it hung is then in the run's log)
+STACKS_SIGNAL = signal.SIGQUIT
 TICK_S = 0.02
 #: A gap between two ticks longer than this means the process itself did not run.
 STALL_S = 1.0
@@ -850,6 +854,7 @@ def main_for(make_nodes: Callable[[], Sequence[LockstepNode]],
     except XycError as exc:
         print(f"{argv[0].rsplit('/', 1)[-1]}: error: {exc}", file=sys.stderr)
         return exc.exit_code
+    faulthandler.register(STACKS_SIGNAL, all_threads=True)
     rclpy.init(args=argv, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopFlag()
     nodes: Sequence[LockstepNode] = ()
