@@ -174,6 +174,9 @@ class LockstepNode(LifecycleNode):
         self._active = False
         self._announced = False
         self._done = False  # no run to finish (shut down before one, or refused)
+        #: steady time the recorder said the bag is closed while this node had not yet
+        #: heard how the run ended (its marker comes on another topic: late, if resent)
+        self._closed_unheard_at: float | None = None
         self._watchdog: Watchdog | None = None
         self._gate: IntegrityGate | None = None
         self._inputs: list[Any] = []
@@ -601,6 +604,21 @@ class LockstepNode(LifecycleNode):
         self.get_logger().error(reason)
         self.end_run(contract.RUN_TRIPPED, reason, step, failure=True)
 
+    def flush_run_end(self) -> bool:
+        """Before the process exits: wait (:data:`GRACE_S` at most) until every reader
+        acknowledged this node's run-end markers, so that a marker lost on its way (a full
+        shared-memory queue under load) is resent, not dropped with the writer; False if
+        some reader did not acknowledge in time (one that died)."""
+        from rclpy.duration import Duration
+
+        pub = getattr(self, "run_end_pub", None)
+        if pub is None:
+            return True
+        try:
+            return bool(pub.wait_for_all_acked(Duration(nanoseconds=int(GRACE_S * 1e9))))
+        except Exception:  # noqa: BLE001 - a publisher already gone (cleaned up) waits for nothing
+            return True
+
     def run_end_age_s(self) -> float | None:
         """Steady seconds since the run ended (None while it runs)."""
         if self.run is None or self.run.ending is None:
@@ -622,6 +640,8 @@ class LockstepNode(LifecycleNode):
         if end.status != contract.RUN_COMPLETE:
             self.stood(end)
         self.run_ended(end)
+        if self._closed_unheard_at is not None:  # the bag was closed before the marker came
+            self.run.finish()
 
     def stood(self, end: contract.RunEnd) -> None:
         """Another node ended the run: say where this node stood, in the log and, when it
@@ -638,12 +658,14 @@ class LockstepNode(LifecycleNode):
 
     def _on_recorder_done(self, msg: Any) -> None:
         if contract.read_tagged(msg)[0] == self.run_id and self.run is not None:
-            # the bag is closed: nothing this node sends is recorded any more (the run's end
-            # may not have reached this node yet: the marker comes on another topic)
+            # the bag is closed: nothing this node sends is recorded any more; the run has
+            # ended (the recorder closes only then), but its marker may not have reached this
+            # node yet (another topic; a lost sample is resent at the writer's next heartbeat):
+            # it waits for it, so that its exit code says how the run ended
             if self.run.over:
                 self.run.finish()
-            else:
-                self._done = True
+            elif self._closed_unheard_at is None:
+                self._closed_unheard_at = time.monotonic()
 
     # --- internals ------------------------------------------------------------------------
     def _second_writer(self) -> str | None:
@@ -681,7 +703,8 @@ class LockstepNode(LifecycleNode):
                     run.go(Phase.READY)
                     self._announced = True
                     self.ready_pub.publish(messages.text(self.ready_name, self.run_id))
-        if self._active and not run.over:
+        if self._active and not run.over and self._closed_unheard_at is None:
+            # (once the bag is closed the run is over: only its marker is still to come)
             alarm = watchdog.tick(now, run.stepping, self.progress)
             if alarm is Alarm.STARTUP:
                 self.abort(f"{self.get_name()}: the run did not start within "
@@ -691,6 +714,14 @@ class LockstepNode(LifecycleNode):
                 self.abort(f"{self.get_name()}: peer lost: no progress for "
                            f"{self.graph.timeout_s:g} s (steady clock) after step "
                            f"{self.progress}")
+        if (self._closed_unheard_at is not None and not run.over
+                and now - self._closed_unheard_at > self.graph.close_timeout_s):
+            # the bag is closed and the run's end never came: a fault of the run (exit 4)
+            reason = (f"{self.get_name()}: the recorder closed the bag but the run's end "
+                      f"never reached this node at step {self.progress}")
+            self.get_logger().error(reason)
+            run.end(contract.RUN_ABORTED, reason, self.progress, now, failure=True)
+            run.finish()
         if run.phase is Phase.ENDED and not self.closes_the_bag and run.ending is not None:
             # wait for the bag to close only where a recorder is there to close it, and not
             # longer than graph.close_timeout_s (a dead recorder closes nothing)
@@ -881,6 +912,7 @@ def main_for(make_nodes: Callable[[], Sequence[LockstepNode]],
         # leaves a reaper behind that removes them once the run's last process is gone
         orphaned = mapped_shm([os.getpid()]) if _orphaned() else None
         for node in nodes:
+            node.flush_run_end()
             node.destroy_node()
         rclpy.try_shutdown()
         if orphaned is not None:
