@@ -21,15 +21,16 @@ from __future__ import annotations
 
 import difflib
 import math
-import re
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Union
+from typing import Union
 
 import yaml
 
 from .errors import ConfigError, InputError
+from .reading import load_yaml as load_yaml  # (the loader every YAML text goes through)
+from .reading import read_text
 
 ParamValue = Union[bool, int, float, str, list[str]]
 
@@ -201,24 +202,6 @@ def unflatten(flat: Mapping[str, object]) -> dict[str, object]:
     return tree
 
 
-class _Loader(yaml.SafeLoader):
-    """YAML as ROS 2 reads a params file: every number a number, ``1e-6`` and ``1.0e12``
-    included (YAML 1.1, PyYAML's dialect, reads those as text; YAML 1.2 and rcl do not)."""
-
-
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(r"""^[-+]?(?:[0-9][0-9_]*\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-                   |[0-9][0-9_]*[eE][-+]?[0-9]+
-                   |\.[0-9_]+(?:[eE][-+]?[0-9]+)?)$""", re.X),
-    list("-+0123456789."))
-
-
-def load_yaml(text: str) -> Any:
-    """Parse YAML text the way ROS 2 does (see :class:`_Loader`)."""
-    return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
-
-
 def read_params_file(path: str | Path, node: str = WILDCARD_NODE) -> dict[str, object]:
     """Read a ROS 2 params file and return the flat parameters of section ``node``.
 
@@ -226,14 +209,9 @@ def read_params_file(path: str | Path, node: str = WILDCARD_NODE) -> dict[str, o
     that of a params file.
     """
     path = Path(path)
+    text = read_text(path, "params file")
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise InputError(f"cannot read params file {path}: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise InputError(f"params file {path} is not UTF-8 text (a binary file?)") from None
-    try:
-        doc = load_yaml(text)
+        doc = load_yaml(text, f"params file {path}")
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" at line {mark.line + 1}" if mark is not None else ""

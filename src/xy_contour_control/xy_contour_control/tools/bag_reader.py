@@ -10,7 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from xy_interfaces_py.errors import BagError
+from xy_interfaces_py.errors import BagError, InputError
 
 
 def mcap_file(path: str | Path) -> Path:
@@ -24,10 +24,14 @@ def mcap_file(path: str | Path) -> Path:
     if meta.is_file():
         import yaml
 
+        from xy_interfaces_py.reading import load_yaml, read_text
+
         try:
-            info = yaml.safe_load(meta.read_text(encoding="utf-8"))[
+            info = load_yaml(read_text(meta, "bag metadata file"), str(meta))[
                 "rosbag2_bagfile_information"]
             files = info.get("relative_file_paths") or []
+        except InputError as exc:
+            raise BagError(str(exc)) from None
         except (yaml.YAMLError, KeyError, TypeError, AttributeError, UnicodeDecodeError,
                 OSError):
             raise BagError(f"{meta} is not a rosbag2 metadata file") from None

@@ -73,7 +73,8 @@ def _parse_set(items: Sequence[str]) -> dict[str, object]:
         if not sep or not name:
             raise InputError(f"--set expects NAME=VALUE, got {item!r}")
         try:
-            out[name.strip()] = load_yaml(text) if text.strip() else ""
+            out[name.strip()] = (load_yaml(text, f"--set {name.strip()}") if text.strip()
+                                  else "")
         except yaml.YAMLError:
             raise InputError(f"--set {name.strip()}: {text!r} is not a YAML value") from None
     return out
@@ -491,7 +492,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     controllers = sorted({p["variant"] for p in points})
     cases = sorted({p["case"] for p in points})
     out = Path(args.json)
-    previous = sweep.read_previous(out) if args.resume and out.exists() else None
+    previous = (sweep.read_previous(out, base.values, varied) if args.resume and out.exists()
+                else None)
     finished = sum(1 for p in points if previous and sweep.point_key(p) in previous)
     if not args.resume and out.exists():
         raise InputError(f"{out} exists: --resume finishes it, or choose another --json")

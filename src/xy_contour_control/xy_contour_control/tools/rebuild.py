@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from xy_interfaces_py import contract
 from xy_interfaces_py.config import ExperimentConfig
-from xy_interfaces_py.errors import BagError, MessageError
+from xy_interfaces_py.errors import BagError, InputError, MessageError
 from xy_interfaces_py.parameters import flatten, load_yaml
 
 from ..core.experiment import load_experiment
@@ -54,8 +54,10 @@ def config_from_bag(recorded: Recorded) -> ExperimentConfig:
         raise BagError(f"{recorded.path}: no {contract.CONFIG} message: the run's "
                        "configuration is unknown")
     try:
-        doc = load_yaml(contract.read_text(messages[0]))
+        doc = load_yaml(contract.read_text(messages[0]), f"{recorded.path}: {contract.CONFIG}")
         params = doc["/**"]["ros__parameters"]
+    except InputError as exc:
+        raise BagError(str(exc)) from None
     except (yaml.YAMLError, KeyError, TypeError):
         raise BagError(f"{recorded.path}: {contract.CONFIG} is not a params file") from None
     return load_experiment(None, flatten(params))

@@ -34,6 +34,7 @@ import numpy as np
 
 from xy_interfaces_py.config import PARAMETERS, load_config
 from xy_interfaces_py.errors import ConfigError, InputError
+from xy_interfaces_py.reading import Each, Maybe, check_shape, load_json, load_yaml, read_text
 
 from ..core import experiment
 from ..core.stability import check_stable
@@ -72,8 +73,6 @@ def _number(text: str, what: str) -> float:
 def parse_vary(text: str) -> tuple[str, list[object]]:
     """``NAME=START:STOP:N`` (N evenly spaced values, ends included) or ``NAME=V1,V2,...``;
     each value checked against the parameter's spec."""
-    import yaml
-
     name, sep, spec_text = text.partition("=")
     if not sep or not name or not spec_text:
         raise InputError(f"--vary expects NAME=START:STOP:N or NAME=V1,V2,..., got {text!r}")
@@ -90,7 +89,8 @@ def parse_vary(text: str) -> tuple[str, list[object]]:
         if spec.kind is int:
             raw = list(dict.fromkeys(int(round(float(str(v)))) for v in raw))
     else:
-        raw = [yaml.safe_load(v) for v in spec_text.split(",") if v.strip()]
+        raw = [load_yaml(v, f"--vary {name.strip()}") for v in spec_text.split(",")
+               if v.strip()]
     values = [spec.check(v) for v in raw]
     return spec.name, values
 
@@ -239,15 +239,53 @@ def point_key(point: Mapping[str, Any]) -> str:
                       sort_keys=True, default=str)
 
 
-def read_previous(path: Path) -> dict[str, Point]:
-    """Finished points of an earlier (maybe interrupted) run of the same sweep, by key."""
-    try:
-        doc = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise InputError(f"cannot resume from {path}: {exc}") from None
+#: The most a sweep file may hold [bytes] (about 100,000 points)
+SWEEP_LIMIT_BYTES = 64 << 20
+
+_FIGURES = Maybe(Each(Each((float, type(None)))))  # (kind or axis -> statistic -> value)
+#: What a point's metrics must hold for the figures (:func:`figures`; other fields allowed)
+_METRICS = {"contour_error_um": _FIGURES, "axis_error_um": _FIGURES, "force_n": _FIGURES}
+#: What ``--resume`` needs of an ``xyc.sweep/1`` file (other fields are allowed)
+SHAPE = {
+    "schema": frozenset({SCHEMA}), "complete": bool, "base": Each(object),
+    "varied": [str], "points": [{
+        "index": int, "variant": frozenset(VARIANTS), "controller": str, "case": str,
+        "coordinates": Each(object), "parameters": Each(object),
+        "status": frozenset({*FINISHED, ""}), "reason": str, "stable": (bool, type(None)),
+        "metrics": (_METRICS, type(None)), "preset": Maybe(str),
+        "command": Maybe(str)}],
+}
+
+
+def _plain(value: object) -> object:
+    """``value`` as JSON gives it back (tuples are lists)."""
+    return json.loads(json.dumps(value, default=str))
+
+
+def read_previous(path: Path, base: Mapping[str, object] | None = None,
+                  varied: Sequence[str] | None = None) -> dict[str, Point]:
+    """Finished points of an earlier (maybe interrupted) run of the same sweep, by key: the
+    file read within :data:`SWEEP_LIMIT_BYTES`, checked against :data:`SHAPE` (InputError
+    naming the first field that is wrong), and refused if its base configuration or varied
+    parameters differ from ``base``/``varied`` (naming the first difference)."""
+    what = f"sweep file {path}"
+    doc = load_json(read_text(path, "sweep file", SWEEP_LIMIT_BYTES), what)
     if not isinstance(doc, dict) or doc.get("schema") != SCHEMA:
         raise InputError(f"cannot resume from {path}: not an {SCHEMA} file")
-    return {point_key(p): p for p in doc.get("points", []) if p.get("status") in FINISHED}
+    check_shape(doc, SHAPE, what)
+    if base is not None:
+        mine, theirs = _plain(dict(base)), doc["base"]
+        assert isinstance(mine, dict)
+        for name in sorted(set(mine) | set(theirs)):
+            if mine.get(name) != theirs.get(name):
+                raise InputError(
+                    f"cannot resume from {path}: it was made with {name} = "
+                    f"{theirs.get(name, '(unset)')!r}, this sweep has "
+                    f"{mine.get(name, '(unset)')!r} (another base configuration)")
+    if varied is not None and list(varied) != doc["varied"]:
+        raise InputError(f"cannot resume from {path}: it varies {doc['varied']}, this sweep "
+                         f"{list(varied)}")
+    return {point_key(p): p for p in doc["points"] if p["status"] in FINISHED}
 
 
 def write_json(path: Path, document: Mapping[str, Any]) -> None:

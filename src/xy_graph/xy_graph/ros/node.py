@@ -860,7 +860,9 @@ def check_ros_arguments(argv: Sequence[str]) -> None:
                 if not sep or not name:
                     raise ConfigError(flag, "NAME:=VALUE", arg)
                 try:
-                    values[name] = load_yaml(text) if text.strip() else ""
+                    values[name] = load_yaml(text, f"-p {name}") if text.strip() else ""
+                except XycError:
+                    raise
                 except Exception:  # noqa: BLE001 - any unparsable value is one refusal
                     raise ConfigError(name, "a YAML value", text) from None
             i += 2
