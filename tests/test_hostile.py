@@ -218,3 +218,56 @@ def test_hostile_files_through_the_real_entry_points(tmp_path: Path) -> None:
 def test_errors_are_the_projects(tmp_path: Path) -> None:
     """(Every refusal above is a project error: the command line prints it as one line.)"""
     assert issubclass(InputError, XycError) and not issubclass(InputError, ConfigError)
+
+
+@pytest.mark.parametrize("argv, code, words", [
+    (["sim", "--duration", "1e308"], 2, "'experiment.duration_s': expected a finite number > 0"),
+    (["sim", "--duration", "nan"], 2, "experiment.duration_s"),
+    (["sweep", "--connect-timeout", "nan", "--json", "x.json"], 3,
+     "--connect-timeout must be a finite number > 0"),
+    (["sweep", "--sample", "2.5", "--json", "x.json"], 3, "--sample must be an integer >= 1"),
+    (["sweep", "--seed", "-1", "--json", "x.json"], 3, "--seed must be an integer >= 0"),
+    (["sweep", "--chunk", "0", "--json", "x.json"], 3, "--chunk must be"),
+    (["topic", "list", "--wait", "nan"], 3, "--wait must be a finite number >= 0"),
+    (["topic", "echo", "/xy/state", "--wait", "inf"], 3, "--wait must be"),
+    (["tune", "-o", "t.yaml", "--time-budget", "nan"], 3, "--time-budget must be"),
+    (["tune", "-o", "t.yaml", "--generations", "0"], 3, "--generations must be"),
+    (["tune", "-o", "t.yaml", "--fit", "eps_est_rms_um=inf"], 3, "a finite number > 0"),
+    (["graph", "--realtime-rate", "inf"], 3, "--realtime-rate must be"),
+    (["bag", "echo", "b", "/xy/state", "--limit", "0"], 3, "--limit must be"),
+    (["score", "b", "--window", "nan", "1"], 3, "--window must be"),
+    (["sweep", "--sample", "1000000000", "--range", "control.m2.cx=1:2", "--json", "x.json"],
+     3, "points needs about"),
+    (["sweep", "--vary", "control.m2.cx=0:1:1e9", "--json", "x.json"], 3, "at most 1,000,000"),
+    (["sim", "--controller", "M9"], 2, "invalid choice"),
+])
+def test_every_number_is_checked_for_what_it_means(tmp_path: Path, capsys: Any,
+                                                   monkeypatch: Any, argv: list[str],
+                                                   code: int, words: str) -> None:
+    """One line, its exit code, before any work (the sweep of a billion points is refused
+    from its size, not built)."""
+    from xy_contour_control.tools.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    try:
+        got = main(argv)
+    except SystemExit as exc:  # (argparse's refusal)
+        got = int(exc.code or 0)
+    err = capsys.readouterr().err
+    assert got == code and words in err, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+
+
+@pytest.mark.parametrize("domain", ["abc", "-5", "300", "1.5"])
+def test_a_domain_id_ros_refuses_is_one_line(capsys: Any, monkeypatch: Any,
+                                             domain: str) -> None:
+    """``xyc topic`` and every node script (their common ``main_for``) check
+    ``ROS_DOMAIN_ID`` before rcl does (rcl's refusal is a traceback)."""
+    from xy_contour_control.ros.trajectory_node import main as trajectory_main
+    from xy_contour_control.tools.cli import main
+
+    monkeypatch.setenv("ROS_DOMAIN_ID", domain)
+    assert main(["topic", "list"]) == 3
+    assert trajectory_main(["trajectory_node"]) == 3
+    err = capsys.readouterr().err
+    assert err.count("ROS_DOMAIN_ID") == 2 and len(err.strip().splitlines()) == 2, err

@@ -163,7 +163,8 @@ class ExperimentParams(Section):
                             choices=CONTROLLERS)
     case: str = param("0", "disturbance case of the paper (0, 1, 2)", choices=CASES)
     trajectory: str = param("clover", "reference trajectory", choices=TRAJECTORIES)
-    duration_s: float = param(4.0, "length of the run", "s", 0.0, exclusive_minimum=True)
+    duration_s: float = param(4.0, "length of the run (the stamps' seconds are int32)", "s",
+                              0.0, 1e9, exclusive_minimum=True)
     period_s: float = param(1e-4, "control period (10 kHz in the paper)", "s", 1e-6, 1e-2)
     window_start_s: float = param(0.2, "metrics window start; the window ends at the last "
                                   "sample", "s", 0.0)

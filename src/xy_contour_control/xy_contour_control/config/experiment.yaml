@@ -4,7 +4,7 @@
       controller: M3  # M1 (P-PI-PI), M2 (M1 + CCC) or M3 (ACPDC): one of M1, M2, M3
       case: '0'  # disturbance case of the paper (0, 1, 2): one of 0, 1, 2
       trajectory: clover  # reference trajectory: one of clover, circle, line
-      duration_s: 4.0  # length of the run: a finite number > 0 [s]
+      duration_s: 4.0  # length of the run (the stamps' seconds are int32): a finite number > 0 and <= 1e+09 [s]
       period_s: 0.0001  # control period (10 kHz in the paper): a finite number >= 1e-06 and <= 0.01 [s]
       window_start_s: 0.2  # metrics window start; the window ends at the last sample: a finite number >= 0 [s]
       coupling_delay_steps: 0  # steps between the coupling law's input and its use by the axes (the graph's topics hold 4000 steps: at most 1000): an integer >= 0 and <= 1000

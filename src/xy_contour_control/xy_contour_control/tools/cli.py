@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import time
@@ -18,7 +19,7 @@ from typing import Any
 
 import yaml
 
-from xy_graph.core.environment import ensure_ros_environment
+from xy_graph.core.environment import check_ros_environment, ensure_ros_environment
 from xy_interfaces_py import contract
 from xy_interfaces_py.config import (
     CASES,
@@ -33,6 +34,7 @@ from xy_interfaces_py.errors import InputError, XycError
 from xy_interfaces_py.parameters import dump_params_file, load_yaml
 
 from ..core.experiment import load_experiment
+from .arguments import Parser, count, number, seed, timeout, wait
 from .report import Metrics, format_compare, format_config, format_metrics, format_table3
 
 
@@ -361,8 +363,6 @@ def cmd_bag(args: argparse.Namespace) -> int:
               f"{done.bag}; reading stopped at: {done.problem}")
         print(f"score it: xyc score {done.bag}")
     else:
-        if args.limit is not None and not (args.limit >= 1):
-            raise InputError(f"--limit must be >= 1, got {args.limit}")
         bag_echo(args.bag, args.topic, args.limit, args.csv)
     return 0
 
@@ -466,10 +466,6 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                          "choose one")
     if args.range and args.sample is None:
         raise InputError("--range needs --sample N")
-    for option in ("workers", "chunk"):
-        value = getattr(args, option)
-        if value is not None and not (value >= 1):
-            raise InputError(f"--{option} must be >= 1, got {value}")
     # the base must load (its points are gated one by one); controllers and cases are lists
     base = _config_from(args, gate=False, controller=None, case=None)
     variants = _list(args.controller, tuple(sweep.VARIANTS), "--controller") \
@@ -479,12 +475,15 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         points, varied = _preset_points(args.preset, base, variants, cases)
         n_sets = len({json.dumps(p["coordinates"], sort_keys=True) for p in points})
     else:
+        per_set = len(variants or ["M3"]) * len(cases or ["0"])
         if args.sample is not None:
             ranges = [sweep.parse_range(r) for r in args.range]
+            sweep.check_size(args.sample * per_set)
             sets = sweep.sample(ranges, args.sample, args.seed, args.method)
             varied = [name for name, _, _ in ranges]
         else:
             axes = [sweep.parse_vary(v) for v in args.vary]
+            sweep.check_size(math.prod(len(values) for _, values in axes) * per_set)
             sets, varied = sweep.grid(axes), [name for name, _ in axes]
         fixed = sweep.as_sets(sets)
         points = sweep.points(variants or ["M3"], cases or ["0"], lambda variant: fixed)
@@ -539,8 +538,8 @@ def _fit_targets(items: Sequence[str]) -> tuple[tuple[str, float], ...]:
             value = float(text)
         except ValueError:
             raise InputError(f"--fit {item!r}: {text!r} is not a number") from None
-        if not (value > 0):
-            raise InputError(f"--fit {item!r}: the target must be > 0")
+        if not (value > 0 and math.isfinite(value)):
+            raise InputError(f"--fit {item!r}: the target must be a finite number > 0")
         out.append((name, value))
     return tuple(out)
 
@@ -595,14 +594,6 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
     _check_writable(args.output)
     _check_writable(args.json)
-    for option in ("population", "generations", "workers"):
-        value = getattr(args, option)
-        if value is not None and not (value >= 1):
-            raise InputError(f"--{option} must be >= 1, got {value}")
-    if not (args.time_budget > 0):
-        raise InputError(f"--time-budget must be > 0 s, got {args.time_budget}")
-    if not (args.noise_weight >= 0):
-        raise InputError(f"--noise-weight must be >= 0, got {args.noise_weight}")
     base = _config_from(args, case=None)  # the start must pass every rule
     cases = tuple(_list(args.case, CASES, "--case"))
     fit, free = _fit_targets(args.fit), tuple(sweep.parse_range(f) for f in args.free)
@@ -664,11 +655,13 @@ def cmd_tune(args: argparse.Namespace) -> int:
 
 def _add_executor_options(parser: argparse.ArgumentParser) -> None:
     """Where a study's runs go: local workers, or a Dask cluster."""
-    parser.add_argument("--workers", type=int, metavar="N", help="local worker processes "
-                        "(default: one per core; 1: in this process)")
+    parser.add_argument("--workers", type=count("--workers"), metavar="N",
+                        help="local worker processes (default: one per core; 1: in this "
+                        "process)")
     parser.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on a Dask cluster "
                         "(default: DASK_SCHEDULER_ADDRESS if set, else local workers)")
-    parser.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
+    parser.add_argument("--connect-timeout", type=timeout("--connect-timeout"), default=10.0,
+                        metavar="S",
                         help="how long to try to reach the scheduler [s]")
 
 
@@ -679,7 +672,7 @@ def _add_engine_option(parser: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="xyc", description="xy-contour: contour control of "
+    parser = Parser(prog="xyc", description="xy-contour: contour control of "
                                      "an X-Y PMLSM stage (Wang et al., IEEE Access 2022)")
     sub = parser.add_subparsers(dest="command", required=True)
     sim = sub.add_parser("sim", help="run one experiment offline and print its metrics")
@@ -709,7 +702,8 @@ def build_parser() -> argparse.ArgumentParser:
                        "(graph.timeout_s, graph.startup_timeout_s, graph.run_id, ...)")
     graph.add_argument("--compare-offline", action="store_true",
                        help="also run xyc sim and check the bag's trace equals it exactly")
-    graph.add_argument("--realtime-rate", type=float, metavar="HZ",
+    graph.add_argument("--realtime-rate", type=number("--realtime-rate", 0.0, None, True, "Hz"),
+                       metavar="HZ",
                        help="free-running: the plant steps on a wall-clock timer at HZ steps/s "
                        "and never waits (1 / experiment.period_s is true real time); the "
                        "metrics gain a 'realtime' section (graph.realtime_rate_hz)")
@@ -719,7 +713,8 @@ def build_parser() -> argparse.ArgumentParser:
     score.add_argument("bag", metavar="BAG")
     score.add_argument("--json", metavar="OUT")
     score.add_argument("--trace", metavar="OUT")
-    score.add_argument("--window", nargs=2, type=float, metavar=("T0", "T1"))
+    score.add_argument("--window", nargs=2, type=number("--window", 0.0, unit="s"),
+                       metavar=("T0", "T1"))
     score.set_defaults(func=cmd_score)
     compare = sub.add_parser("compare", help="several runs side by side")
     compare.add_argument("bags", nargs="+", metavar="BAG")
@@ -736,7 +731,7 @@ def build_parser() -> argparse.ArgumentParser:
     echo = bag_sub.add_parser("echo", help="decoded messages of one topic")
     echo.add_argument("bag", metavar="BAG")
     echo.add_argument("topic", metavar="TOPIC")
-    echo.add_argument("--limit", type=int, metavar="N")
+    echo.add_argument("--limit", type=count("--limit"), metavar="N")
     echo.add_argument("--csv", action="store_true", help="CSV, one row per message")
     recover = bag_sub.add_parser("recover", help="a complete, indexed bag of what survived "
                                  "of a damaged one (a killed recorder, a full disk)")
@@ -747,12 +742,12 @@ def build_parser() -> argparse.ArgumentParser:
     topic = sub.add_parser("topic", help="inspect a live graph (this ROS_DOMAIN_ID)")
     topic_sub = topic.add_subparsers(dest="topic_command", required=True)
     tlist = topic_sub.add_parser("list")
-    tlist.add_argument("--wait", type=float, default=1.0, metavar="S",
+    tlist.add_argument("--wait", type=wait("--wait"), default=1.0, metavar="S",
                        help="discovery time [s]")
     techo = topic_sub.add_parser("echo")
     techo.add_argument("topic", metavar="TOPIC")
     techo.add_argument("--once", action="store_true")
-    techo.add_argument("--wait", type=float, default=5.0, metavar="S",
+    techo.add_argument("--wait", type=wait("--wait"), default=5.0, metavar="S",
                        help="how long to look for a publisher [s]")
     topic.set_defaults(func=cmd_topic)
     sw = sub.add_parser("sweep", help="many offline runs over a grid (--vary) or a sample "
@@ -769,17 +764,18 @@ def build_parser() -> argparse.ArgumentParser:
                     help="override one parameter of the base, may repeat")
     sw.add_argument("--vary", action="append", default=[], metavar="NAME=START:STOP:N",
                     help="a grid axis: N values from START to STOP, or NAME=V1,V2,...")
-    sw.add_argument("--sample", type=int, metavar="N", help="N parameter sets in the ranges")
+    sw.add_argument("--sample", type=count("--sample"), metavar="N",
+                    help="N parameter sets in the ranges")
     sw.add_argument("--range", action="append", default=[], metavar="NAME=LOW:HIGH")
     sw.add_argument("--method", choices=("lhs", "random"), default="lhs",
                     help="sampling: Latin hypercube (default) or uniform random")
-    sw.add_argument("--seed", type=int, default=0)
+    sw.add_argument("--seed", type=seed("--seed"), default=0)
     sw.add_argument("--json", required=True, metavar="OUT", help="results (xyc.sweep/1)")
     sw.add_argument("--csv", metavar="OUT", help="one row per point")
     sw.add_argument("--plot", metavar="DIR", help="curves (one parameter) or maps (two)")
     _add_executor_options(sw)
-    sw.add_argument("--chunk", type=int, default=32, metavar="N", help="points per task (run "
-                    "together by the fast engine)")
+    sw.add_argument("--chunk", type=count("--chunk"), default=32, metavar="N",
+                    help="points per task (run together by the fast engine)")
     sw.add_argument("--resume", action="store_true",
                     help="finish the sweep in --json without redoing its finished points")
     sw.set_defaults(func=cmd_sweep)
@@ -794,13 +790,15 @@ def build_parser() -> argparse.ArgumentParser:
                     default="true_rms")
     tn.add_argument("--combine", choices=("worst", "mean"), default="worst",
                     help="over the cases")
-    tn.add_argument("--noise-weight", type=float, default=0.0, metavar="W",
+    tn.add_argument("--noise-weight", type=number("--noise-weight", 0.0), default=0.0,
+                    metavar="W",
                     help="um of objective per N of force change rms")
-    tn.add_argument("--time-budget", type=float, default=600.0, metavar="S")
-    tn.add_argument("--generations", type=int, default=30, metavar="N")
-    tn.add_argument("--population", type=int, default=6, metavar="N",
+    tn.add_argument("--time-budget", type=number("--time-budget", 0.0, None, True, "s"),
+                    default=600.0, metavar="S")
+    tn.add_argument("--generations", type=count("--generations"), default=30, metavar="N")
+    tn.add_argument("--population", type=count("--population"), default=6, metavar="N",
                     help="population per knob (scipy's popsize)")
-    tn.add_argument("--seed", type=int, default=0)
+    tn.add_argument("--seed", type=seed("--seed"), default=0)
     _add_executor_options(tn)
     tn.add_argument("--fit", action="append", default=[], metavar="FIGURE=VALUE",
                     help="calibrate: make this figure of the run match (e.g. "
@@ -829,9 +827,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
     ensure_ros_environment()
     try:
+        args = parser.parse_args(argv)  # (a refused number is an InputError: one line)
+        if args.command == "topic":  # (the one verb on the caller's domain)
+            check_ros_environment()
         return int(args.func(args))
     except XycError as exc:
         print(f"xyc: error: {exc}", file=sys.stderr)

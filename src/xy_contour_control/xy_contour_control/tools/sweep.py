@@ -85,6 +85,9 @@ def parse_vary(text: str) -> tuple[str, list[object]]:
         count = _number(parts[2], f"--vary {name}")
         if not (count >= 1 and count == int(count)):
             raise InputError(f"--vary {text!r}: N must be an integer >= 1, got {parts[2]!r}")
+        if count > MAX_AXIS_VALUES:
+            raise InputError(f"--vary {text!r}: N must be at most {MAX_AXIS_VALUES:,} (a "
+                             "grid axis; --sample draws more points)")
         raw: list[object] = [float(v) for v in np.linspace(start, stop, int(count))]
         if spec.kind is int:
             raw = list(dict.fromkeys(int(round(float(str(v)))) for v in raw))
@@ -93,6 +96,31 @@ def parse_vary(text: str) -> tuple[str, list[object]]:
                if v.strip()]
     values = [spec.check(v) for v in raw]
     return spec.name, values
+
+
+#: The most values one grid axis may have
+MAX_AXIS_VALUES = 1_000_000
+#: What a point costs in memory, its result and its share of the sweep file included
+#: (measured: about 1.7 kB a point before it runs; a result and its JSON add the rest) [bytes]
+POINT_BYTES = 8_000
+#: Above this many points the sweep says what it is building before it builds it
+ANNOUNCE_POINTS = 10_000
+
+
+def check_size(n_points: int) -> None:
+    """Refuse (InputError) a sweep of ``n_points`` that cannot fit in memory, with the figure,
+    before anything is built; announce a large one that fits (building it takes a while)."""
+    from ..core.engine import available_memory_bytes
+
+    need = n_points * POINT_BYTES
+    free = available_memory_bytes()
+    if free is not None and need > free:
+        raise InputError(f"a sweep of {n_points:,} points needs about {need / 1e9:,.1f} GB "
+                         f"({POINT_BYTES / 1e3:g} kB a point) and {free / 1e9:.1f} GB are "
+                         "available; sample fewer points or split the sweep")
+    if n_points > ANNOUNCE_POINTS:
+        print(f"sweep: building {n_points:,} points (about {need / 1e9:.2g} GB) ...",
+              file=sys.stderr, flush=True)
 
 
 def parse_range(text: str) -> tuple[str, float, float]:

@@ -23,6 +23,17 @@ def ensure_ros_environment(environ: MutableMapping[str, str] | None = None
     return env
 
 
+def check_ros_environment(environ: MutableMapping[str, str] | None = None) -> None:
+    """Refuse (InputError, one line) a ``ROS_DOMAIN_ID`` that is set but not a domain id ROS 2
+    accepts (``abc``, ``-5``, ``300``), before rcl reads it (rcl's own refusal is a
+    traceback)."""
+    from .domains import check_domain
+
+    env = os.environ if environ is None else environ
+    if env.get("ROS_DOMAIN_ID", "").strip():
+        check_domain(env["ROS_DOMAIN_ID"])
+
+
 def ros_environment(domain_id: int) -> dict[str, str]:
     """This process's environment for a ROS child process on ``domain_id``, loopback only."""
     env = dict(ensure_ros_environment(dict(os.environ)))

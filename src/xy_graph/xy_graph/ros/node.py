@@ -74,7 +74,7 @@ from xy_interfaces_py.parameters import ParamSpec
 from xy_interfaces_py.ros import messages
 
 from ..core.domains import check_domain, mapped_shm, start_reaper
-from ..core.environment import ensure_ros_environment
+from ..core.environment import check_ros_environment, ensure_ros_environment
 from ..core.integrity import IntegrityGate, Verdict
 from ..core.phases import Phase, Run
 from ..core.watchdog import Alarm, Watchdog
@@ -883,6 +883,7 @@ def main_for(make_nodes: Callable[[], Sequence[LockstepNode]],
     argv = list(sys.argv if args is None else args)
     ensure_ros_environment()
     try:
+        check_ros_environment()
         check_ros_arguments(argv)
     except XycError as exc:
         print(f"{argv[0].rsplit('/', 1)[-1]}: error: {exc}", file=sys.stderr)
