@@ -138,6 +138,31 @@ def fixtures(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     out["unusable"] = rewrite(good, root / "unusable.mcap", extra_state([0.5]))
     # a second state for step 100, after the first (which the nodes used)
     out["duplicate"] = rewrite(good, root / "duplicate.mcap", extra_state([0.5, 0.5]))
+    from rosgraph_msgs.msg import Clock
+    from std_msgs.msg import String
+
+    def clock_flood(topic: str, t: int, d: bytes) -> bytes | list[bytes]:
+        if topic == contract.CLOCK and t == 100 * period:  # a foreign writer's clocks
+            extra = []
+            for offset in (7, period // 2, 0):  # off the grid, half a step, the same step
+                msg = deserialize_message(d, Clock)
+                total = t + offset
+                msg.clock.sec, msg.clock.nanosec = divmod(total, 10**9)
+                extra.append(serialize_message(msg))
+            return [d, *extra]
+        return d
+
+    out["clock_flood"] = rewrite(good, root / "clock_flood.mcap", clock_flood)
+
+    def other_config(topic: str, t: int, d: bytes) -> bytes:
+        if topic == contract.CONFIG:  # the configuration claims M3; the commands are M2's
+            msg = deserialize_message(d, String)
+            assert "controller: M2" in msg.data
+            msg.data = msg.data.replace("controller: M2", "controller: M3")
+            return serialize_message(msg)
+        return d
+
+    out["other_config"] = rewrite(good, root / "other_config.mcap", other_config)
     (root / "not_a_bag").mkdir()
     (root / "not_a_bag" / "notes.txt").write_text("hello")
     out["not_a_bag"] = root / "not_a_bag"
@@ -179,7 +204,14 @@ def test_damaged_bags_score_what_survived(fixtures: dict[str, Path], kind: str, 
 @pytest.mark.parametrize("kind, status, reason, scored", [
     ("no_marker", "truncated", "no run-end marker", 500),
     ("unusable", "complete", "1 unusable message(s) ignored (/xy/state: 1)", 500),
-    ("duplicate", "complete", "1 second message(s) for a step ignored (/xy/state: 1)", 500),
+    ("duplicate", "corrupt", "1 second message(s) for a step ignored (/xy/state: 1)", 500),
+    ("clock_flood", "corrupt", "2 unusable message(s) ignored (/clock: 2); 1 second "
+     "message(s) for a step ignored (/clock: 1)", 500),
+    ("other_config", "corrupt", "/xy/x/command carries M1, M2's state names ['x', "
+     "'x/velocity_filtered', 'x/velocity_integrator', 'x/velocity_reference'], not M3's as "
+     "/xy/config says; /xy/y/command carries M1, M2's state names ['y', "
+     "'y/velocity_filtered', 'y/velocity_integrator', 'y/velocity_reference'], not M3's as "
+     "/xy/config says", 500),
     ("tripped", "tripped", "limits tripped at step 300: x following error 12.500 um beyond "
      "the limit 10.000 um; 301 of 500 steps scored", 301),
     ("aborted", "aborted", "x axis controller tripped; 301 of 500 steps scored", 301),

@@ -149,6 +149,8 @@ class BagTrace:
     changes: list[contract.ParameterChange] = field(default_factory=list)
     #: Real-time mode: what the plant applied at each scored step (else None).
     applied: list[contract.Applied] | None = None
+    #: Where the bag's own messages contradict its ``/xy/config`` (one line each).
+    contradictions: list[str] = field(default_factory=list)
 
 
 #: The topics a trace cannot be scored without.
@@ -221,7 +223,28 @@ def rebuild(recorded: Recorded) -> BagTrace:
     raw["eps_est"] = col(comp, _item(0))
     return BagTrace(Trace(config=config, data=derive_trace(config, raw)), n_all, missing,
                     rejected, duplicates, parameter_changes(recorded, period_ns, run, rejected),
-                    None if applied is None else applied[:n])
+                    None if applied is None else applied[:n],
+                    contradictions(recorded, config, run))
+
+
+def contradictions(recorded: Recorded, config: ExperimentConfig, run: str | None
+                   ) -> list[str]:
+    """Where the run's messages say another controller than its ``/xy/config``: each axis'
+    first command of the run carries the controller's state names
+    (:func:`xy_interfaces_py.contract.command_names`)."""
+    controller = config.experiment.controller
+    out = []
+    for axis in contract.AXES:
+        topic = contract.COMMAND[axis]
+        first = next((m for m in recorded.messages.get(topic, []) if of_run(m, run)), None)
+        names = tuple(getattr(first, "name", None) or ())
+        if first is None or names == contract.command_names(axis, controller):
+            continue
+        theirs = [c for c in contract.STATE_NAMES
+                  if contract.command_names(axis, c) == names]
+        out.append(f"{topic} carries {', '.join(theirs) if theirs else 'no controller'}'s "
+                   f"state names {list(names)}, not {controller}'s as {contract.CONFIG} says")
+    return out
 
 
 def parameter_changes(recorded: Recorded, period_ns: int, run: str | None = None,

@@ -134,6 +134,14 @@ def score_bag(path: str | Path, window: tuple[float, float] | None = None) -> Sc
         if counts:
             reasons.append(f"{sum(counts.values())} {what} ignored ("
                            + ", ".join(f"{t}: {c}" for t, c in sorted(counts.items())) + ")")
+    reasons.extend(rebuilt.contradictions)
+    # judged as the wire judges: a second message for a step ends a run (it is a forged or a
+    # second writer), and so does any /clock that is not the plant's one a step; a bag whose
+    # messages say another controller than its configuration is not that run's record
+    foreign = (rebuilt.duplicates or rebuilt.rejected.get(contract.CLOCK)
+               or rebuilt.contradictions)
+    if foreign and status == contract.RUN_COMPLETE:
+        status = "corrupt"
     t_last = float(data["t"][-1])
     if window is None:
         experiment = trace.config.experiment
