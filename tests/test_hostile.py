@@ -271,3 +271,48 @@ def test_a_domain_id_ros_refuses_is_one_line(capsys: Any, monkeypatch: Any,
     assert trajectory_main(["trajectory_node"]) == 3
     err = capsys.readouterr().err
     assert err.count("ROS_DOMAIN_ID") == 2 and len(err.strip().splitlines()) == 2, err
+
+
+def test_a_log_folder_rcl_cannot_write_is_one_line_or_avoided(tmp_path: Path) -> None:
+    """rcl refuses to start (a traceback) where it cannot make its log folder. A ``HOME``
+    whose ``.ros/log`` cannot be made is treated as no ``HOME``: the logs go to the temporary
+    folder. A ``ROS_LOG_DIR`` or ``ROS_HOME`` the user set to such a place is refused in one
+    line (exit 3). (A folder under a file stands for an unwritable one: root writes through
+    permission bits.)"""
+    from xy_graph.core.environment import check_ros_environment, ensure_ros_environment
+
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    env = ensure_ros_environment({"HOME": str(blocker)})
+    assert env["ROS_LOG_DIR"].endswith("xyc_ros_log")
+    assert ensure_ros_environment({"HOME": str(tmp_path)}).get("ROS_LOG_DIR") is None
+    for name in ("ROS_LOG_DIR", "ROS_HOME"):
+        with pytest.raises(InputError, match=f"{name} .*cannot be made or written"):
+            check_ros_environment({name: str(blocker / "logs")})
+        check_ros_environment({name: str(tmp_path / "new" / "logs")})  # (can be made)
+    check_ros_environment({"ROS_LOG_DIR": str(tmp_path), "ROS_HOME": str(blocker)})
+
+
+@pytest.mark.slow
+def test_the_environment_through_the_real_entry_points(tmp_path: Path) -> None:
+    """A log folder that cannot be made: ``xyc topic list``, ``xyc graph`` and a node script
+    say so in one line (exit 3) instead of rcl's traceback; an unusable ``HOME`` does not
+    stop them (``topic list`` runs, exit 0)."""
+    blocker = tmp_path / "a_file"
+    blocker.write_text("")
+    base = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": "0",
+            "AMENT_PREFIX_PATH": sys.prefix}
+    base.pop("ROS_LOG_DIR", None)
+    base.pop("ROS_HOME", None)
+    bad = {**base, "ROS_LOG_DIR": str(blocker / "log")}
+    for argv in ([str(VENV_BIN / "xyc"), "topic", "list", "--wait", "0.1"],
+                 [str(VENV_BIN / "xyc"), "graph", "--bag", str(tmp_path / "bag")],
+                 ["bash", str(ROOT / "scripts" / "plant_node.sh")]):
+        done = subprocess.run(argv, capture_output=True, text=True, timeout=60, env=bad)
+        lines = done.stderr.strip().splitlines()
+        assert done.returncode == 3 and len(lines) == 1, (argv, done.stderr)
+        assert "ROS_LOG_DIR" in lines[0] and "cannot be made or written" in lines[0]
+    done = subprocess.run([str(VENV_BIN / "xyc"), "topic", "list", "--wait", "0.1"],
+                          capture_output=True, text=True, timeout=60,
+                          env={**base, "HOME": str(blocker)})
+    assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr

@@ -830,8 +830,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ensure_ros_environment()
     try:
         args = parser.parse_args(argv)  # (a refused number is an InputError: one line)
-        if args.command == "topic":  # (the one verb on the caller's domain)
-            check_ros_environment()
+        if args.command in ("topic", "graph"):  # (the verbs that start rcl here)
+            check_ros_environment(domain=args.command == "topic")
         return int(args.func(args))
     except XycError as exc:
         print(f"xyc: error: {exc}", file=sys.stderr)
