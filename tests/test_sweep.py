@@ -190,6 +190,22 @@ def test_a_dask_cluster_gives_the_local_results(tmp_path: Path,
     assert local["points"] == dask["points"] and len(local["points"]) == 4
 
 
+@pytest.mark.slow
+def test_a_scheduler_without_workers_is_refused_after_the_wait(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A reachable scheduler with no worker would hold the tasks for ever: the sweep says it
+    waits for one, then refuses in one line (exit 3) after --connect-timeout."""
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=0, processes=True, host="127.0.0.1", dashboard_address=None,
+                      local_directory=str(tmp_path / "dask")) as cluster:
+        code = main(["sweep", *SHORT, "--json", str(tmp_path / "s.json"), "--scheduler",
+                     cluster.scheduler_address, "--connect-timeout", "1"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 3 and "has no workers (none joined within 1 s)" in err[-1], err
+    assert any("has no workers yet; waiting 1 s" in line for line in err), err
+
+
 def test_an_unreachable_scheduler_is_one_line(tmp_path: Path,
                                               capsys: pytest.CaptureFixture[str]) -> None:
     code = main(["sweep", *SHORT, "--json", str(tmp_path / "s.json"), "--scheduler",

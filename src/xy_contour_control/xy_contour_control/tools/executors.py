@@ -12,6 +12,7 @@ from __future__ import annotations
 import concurrent.futures
 import multiprocessing
 import os
+import sys
 from collections.abc import Callable, Iterable, Iterator, Sequence
 from typing import Any, Protocol
 
@@ -72,6 +73,18 @@ class DaskExecutor:
             raise InputError(f"no Dask scheduler reached at {address} within {timeout_s:g} s "
                              f"({type(exc).__name__}: {exc})") from None
         self._futures: list[Any] = []
+        # a scheduler with no workers would take the tasks and never run them: wait for one
+        # (saying so), then refuse
+        if not self.client.scheduler_info().get("workers"):
+            print(f"sweep: the Dask scheduler at {address} has no workers yet; waiting "
+                  f"{timeout_s:g} s for one (--connect-timeout)", file=sys.stderr, flush=True)
+            try:
+                self.client.wait_for_workers(1, timeout=timeout_s)
+            except (TimeoutError, OSError):
+                self.client.close()
+                raise InputError(f"the Dask scheduler at {address} has no workers (none "
+                                 f"joined within {timeout_s:g} s): start one with `dask "
+                                 f"worker {address}`") from None
 
     def run(self, fn: Callable[[Chunk], list[Any]], chunks: Sequence[Chunk]
             ) -> Iterator[tuple[int, list[Any]]]:
