@@ -5,7 +5,7 @@ Valid inputs mutated (wrong types, missing and unknown keys, huge values, deep n
 bombs, bytes that are not UTF-8): each example either loads or is refused with a project
 error (one line, an exit code), never another exception, within a deadline of 10 s (a hang
 guard: a parse that expands a bomb or follows 5,000 levels would take minutes) and with the
-process's memory under 500 MB at the end."""
+process's peak memory during the example (reset before it) under 500 MB."""
 
 from __future__ import annotations
 
@@ -133,9 +133,31 @@ def refused_or_loaded(call: Any) -> None:
         raise
 
 
-def memory_ok() -> None:
-    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    assert peak_mb < MEMORY_MB, peak_mb
+CLEAR_REFS = Path("/proc/self/clear_refs")
+
+
+def peak_reset() -> bool:
+    """Reset this process's peak RSS (Linux: ``5`` to ``clear_refs``), so that the next
+    :func:`memory_ok` measures one example, not the worker's whole life (False where it
+    cannot be reset: then nothing is measured)."""
+    try:
+        CLEAR_REFS.write_text("5")
+    except OSError:
+        return False
+    return True
+
+
+def peak_rss_mb() -> float:
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+
+def memory_ok(measured: bool) -> None:
+    """The example's peak (since :func:`peak_reset`) under :data:`MEMORY_MB`."""
+    if measured:
+        assert peak_rss_mb() < MEMORY_MB, peak_rss_mb()
 
 
 VALID_PARAMS: Any = None
@@ -163,10 +185,11 @@ def test_params_files(tmp_path: Path, data: Any) -> None:
         return
     path = tmp_path / "p.yaml"
     path.write_bytes(content)
+    measured = peak_reset()
     refused_or_loaded(lambda: load_experiment(path))
     refused_or_loaded(lambda: check_ros_arguments(["plant", "--ros-args", "--params-file",
                                                    str(path)]))
-    memory_ok()
+    memory_ok(measured)
 
 
 def valid_sweep() -> tuple[dict[str, Any], dict[str, Any], list[str]]:
@@ -214,10 +237,11 @@ def test_sweep_files(tmp_path: Path, data: Any) -> None:
         text = text[:at] + data.draw(st.binary(min_size=1, max_size=8)) + text[at:]
     path = tmp_path / "s.json"
     path.write_bytes(text)
+    measured = peak_reset()
     refused_or_loaded(lambda: sweep.read_previous(path, base, varied))
     if kind == "as is":
         assert len(sweep.read_previous(path, base, varied)) == 2
-    memory_ok()
+    memory_ok(measured)
 
 
 OPTIONS = ["--duration", "--wait", "--sample", "--seed", "--chunk", "--workers",

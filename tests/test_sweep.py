@@ -113,17 +113,23 @@ def test_resume_keeps_finished_points_and_runs_the_rest(tmp_path: Path) -> None:
     assert all(p["status"] == "ok" for p in resumed["points"])
 
 
+POINTS = 160
+
+
 @pytest.mark.slow
 def test_ctrl_c_leaves_a_valid_partial_result_that_resume_finishes(tmp_path: Path) -> None:
+    """SIGINT once the first point is done: exit 130, a valid partial file, and --resume
+    finishes it. (160 points, about 7 s here after the first: with 40, about 1.6 s, a
+    loaded machine's test process once sent the signal after the sweep had ended.)"""
     out = tmp_path / "sweep.json"
     argv = [str(VENV_BIN / "xyc"), "sweep", *SHORT, "--vary",
-            "control.ladrc.x.xi=0.5:1.5:40", "--json", str(out), "--workers", "1",
+            f"control.ladrc.x.xi=0.5:1.5:{POINTS}", "--json", str(out), "--workers", "1",
             "--chunk", "1"]
     proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         assert proc.stderr is not None
         for line in proc.stderr:  # wait until points are finishing
-            if line.startswith("sweep: ") and "/40 points" in line:
+            if line.startswith("sweep: ") and f"/{POINTS} points" in line:
                 break
         proc.send_signal(signal.SIGINT)
         _, err = proc.communicate(timeout=60)
@@ -132,12 +138,12 @@ def test_ctrl_c_leaves_a_valid_partial_result_that_resume_finishes(tmp_path: Pat
             proc.kill()
     assert proc.returncode == 130 and "Traceback" not in err and "--resume" in err
     partial = json.loads(out.read_text())
-    assert partial["complete"] is False and 0 < len(partial["points"]) < 40
+    assert partial["complete"] is False and 0 < len(partial["points"]) < POINTS
     done = subprocess.run([*argv, "--resume"], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     full = json.loads(out.read_text())
-    assert full["complete"] is True and len(full["points"]) == 40
-    assert [p["index"] for p in full["points"]] == list(range(40))
+    assert full["complete"] is True and len(full["points"]) == POINTS
+    assert [p["index"] for p in full["points"]] == list(range(POINTS))
 
 
 @pytest.mark.parametrize("argv, code, words", [
