@@ -7,6 +7,7 @@ import math
 import random
 import shutil
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -163,6 +164,22 @@ def fixtures(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
         return d
 
     out["other_config"] = rewrite(good, root / "other_config.mcap", other_config)
+
+    def hostile_config(text: str):  # type: ignore[no-untyped-def]
+        def edit(topic: str, t: int, d: bytes) -> bytes:
+            if topic == contract.CONFIG:
+                msg = deserialize_message(d, String)
+                msg.data = text
+                return serialize_message(msg)
+            return d
+        return edit
+
+    bomb = "a: &a [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{chr(98 + i)}: &{chr(98 + i)} [{', '.join(['*' + chr(97 + i)] * 10)}]\n"
+        for i in range(8))
+    out["config_bomb"] = rewrite(good, root / "config_bomb.mcap", hostile_config(bomb))
+    out["config_deep"] = rewrite(good, root / "config_deep.mcap",
+                                 hostile_config("x: " + "[" * 5000 + "]" * 5000 + "\n"))
     (root / "not_a_bag").mkdir()
     (root / "not_a_bag" / "notes.txt").write_text("hello")
     out["not_a_bag"] = root / "not_a_bag"
@@ -783,3 +800,20 @@ def test_a_free_run_whose_controllers_sent_nothing_is_still_complete(tmp_path: P
     no_state = score_bag(rewrite(REALTIME, tmp_path / "no_truth.mcap", lambda topic, t, d: None
                                  if topic == contract.TRUTH else d)).result
     assert no_state["status"] == "corrupt" and contract.TRUTH in no_state["reason"], no_state
+
+
+@pytest.mark.parametrize("kind, words", [("config_bomb", "aliases"),
+                                         ("config_deep", "nests deeper")])
+def test_a_hostile_configuration_in_a_bag_is_one_line(fixtures: dict[str, Path], capsys: Any,
+                                                     kind: str, words: str) -> None:
+    """A bag whose /xy/config is an alias bomb or nested 5,000 deep: ``xyc score`` refuses
+    it in one line (exit 5) from the text's size, nothing expanded; ``xyc bag info`` lists
+    the bag and says why it cannot be scored (exit 0, as for any unscorable bag)."""
+    code = main(["score", str(fixtures[kind])])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 5 and len(err) == 1, err
+    assert "/xy/config" in err[0] and words in err[0], err
+    assert main(["bag", "info", str(fixtures[kind])]) == 0
+    status = [line for line in capsys.readouterr().out.splitlines()
+              if line.startswith("Status:")]
+    assert len(status) == 1 and "unscorable" in status[0] and words in status[0], status

@@ -312,7 +312,38 @@ def test_the_environment_through_the_real_entry_points(tmp_path: Path) -> None:
         lines = done.stderr.strip().splitlines()
         assert done.returncode == 3 and len(lines) == 1, (argv, done.stderr)
         assert "ROS_LOG_DIR" in lines[0] and "cannot be made or written" in lines[0]
+    # an unusable HOME and an unusable TMPDIR: the logs go to the first writable temporary
+    # folder (Python's tempfile skips one it cannot write)
     done = subprocess.run([str(VENV_BIN / "xyc"), "topic", "list", "--wait", "0.1"],
                           capture_output=True, text=True, timeout=60,
-                          env={**base, "HOME": str(blocker)})
+                          env={**base, "HOME": str(blocker), "TMPDIR": str(blocker / "t")})
     assert done.returncode == 0 and "Traceback" not in done.stderr, done.stderr
+
+
+@pytest.mark.slow
+def test_a_read_only_working_directory(tmp_path: Path) -> None:
+    """What would be written in a read-only working directory (a default bag, ``--json``)
+    is refused in one line: exit 5 for the bag, 3 for the file. (A read-only tmpfs: root
+    writes through permission bits.)"""
+    folder = tmp_path / "ro"
+    folder.mkdir()
+    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "ro,size=1m", "tmpfs",
+                              str(folder)], capture_output=True, text=True)
+    if mounted.returncode != 0:
+        pytest.skip(f"cannot mount a read-only tmpfs here: {mounted.stderr.strip()}")
+    env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+           "AMENT_PREFIX_PATH": sys.prefix}
+    short = ["--duration", "0.01", "--set", "experiment.window_start_s=0"]
+    try:
+        for argv, code, words in (
+                ([str(VENV_BIN / "xyc"), "graph", "--single-process", *short], 5,
+                 "cannot create bag runs/"),
+                ([str(VENV_BIN / "xyc"), "sim", *short, "--json", "m.json"], 3,
+                 "cannot write m.json")):
+            done = subprocess.run(argv, capture_output=True, text=True, timeout=120,
+                                  env=env, cwd=folder)
+            lines = done.stderr.strip().splitlines()
+            assert done.returncode == code and len(lines) == 1, (argv, done.stderr)
+            assert words in lines[0], (argv, done.stderr)
+    finally:
+        subprocess.run(["umount", str(folder)], capture_output=True)
