@@ -287,3 +287,32 @@ def test_the_bombs_the_harness_makes_are_refused_from_their_size(tmp_path: Path,
     path.write_text(bomb(levels, width) + yaml.safe_dump(valid_params()))
     with pytest.raises(InputError, match="alias|nodes"):
         load_experiment(path)
+
+
+@pytest.mark.slow
+@settings(max_examples=8, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow,
+                                 HealthCheck.data_too_large])
+@given(data=st.data())
+def test_params_files_through_the_real_command_line(tmp_path: Path, data: Any) -> None:
+    """A few of the mutated params files through ``xyc sim --config`` as a user runs it
+    (a short run: the command line's length wins over the file's): exit 0, or one line and
+    the exit code of a configuration (2) or input (3) error; never a traceback; a hard
+    deadline of 60 s each."""
+    import subprocess
+    import sys
+
+    try:
+        content = data.draw(mutated(valid_params()))
+    except RecursionError:
+        return
+    path = tmp_path / "p.yaml"
+    path.write_bytes(content)
+    done = subprocess.run(
+        [str(Path(sys.executable).parent / "xyc"), "sim", "--config", str(path), "--duration",
+         "0.05", "--set", "experiment.window_start_s=0.01"],
+        capture_output=True, text=True, timeout=60)
+    assert done.returncode in (0, 2, 3), done.stderr
+    assert "Traceback" not in done.stderr, done.stderr
+    if done.returncode:
+        assert len(done.stderr.strip().splitlines()) == 1, done.stderr
