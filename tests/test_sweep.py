@@ -118,9 +118,11 @@ POINTS = 160
 
 @pytest.mark.slow
 def test_ctrl_c_leaves_a_valid_partial_result_that_resume_finishes(tmp_path: Path) -> None:
-    """SIGINT once the first point is done: exit 130, a valid partial file, and --resume
-    finishes it. (160 points, about 7 s here after the first: with 40, about 1.6 s, a
-    loaded machine's test process once sent the signal after the sweep had ended.)"""
+    """SIGINT once the first point is done: the sweep stops after the chunk in progress,
+    exit 130, a valid partial file, and --resume finishes it. (In two fresh-clone runs the
+    sweep went on to the end, exit 0, after the signal: a KeyboardInterrupt raised inside a
+    finalizer is swallowed; the sweep now takes the signal as a flag it checks after each
+    chunk. 160 points: about 7 s after the first.)"""
     out = tmp_path / "sweep.json"
     argv = [str(VENV_BIN / "xyc"), "sweep", *SHORT, "--vary",
             f"control.ladrc.x.xi=0.5:1.5:{POINTS}", "--json", str(out), "--workers", "1",
@@ -136,7 +138,7 @@ def test_ctrl_c_leaves_a_valid_partial_result_that_resume_finishes(tmp_path: Pat
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert proc.returncode == 130 and "Traceback" not in err and "--resume" in err
+    assert proc.returncode == 130 and "Traceback" not in err and "--resume" in err, err[-3000:]
     partial = json.loads(out.read_text())
     assert partial["complete"] is False and 0 < len(partial["points"]) < POINTS
     done = subprocess.run([*argv, "--resume"], capture_output=True, text=True, timeout=300)
@@ -249,3 +251,24 @@ def test_the_cases_preset_runs_every_case(tmp_path: Path) -> None:
     points = json.loads(out.read_text())["points"]
     assert [p["case"] for p in points] == ["0", "1", "2"]
     assert points[0]["metrics"] != points[2]["metrics"]
+
+
+def test_a_first_ctrl_c_stops_the_sweep_after_its_chunk_a_second_at_once() -> None:
+    """The sweep's SIGINT handler (in process): the first signal is a flag the loop checks
+    after each chunk (nothing raised in between, so a finalizer cannot swallow it), the
+    second raises at once; the previous handler comes back after."""
+    import os
+
+    from xy_contour_control.tools.sweep import StopAfterChunk
+
+    before = signal.getsignal(signal.SIGINT)
+    with StopAfterChunk() as stop:
+        os.kill(os.getpid(), signal.SIGINT)
+        assert stop.hit
+        with pytest.raises(KeyboardInterrupt):
+            stop.check()
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGINT)
+            for _ in range(1000):  # (the handler runs at the next bytecode boundary)
+                pass
+    assert signal.getsignal(signal.SIGINT) is before

@@ -24,7 +24,9 @@ import json
 import math
 import os
 import shlex
+import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
@@ -349,6 +351,36 @@ class Progress:
               f"{rate:.2f} points/s, ETA {eta}", end=end, file=sys.stderr, flush=True)
 
 
+class StopAfterChunk:
+    """SIGINT during a sweep (in the main thread): the first stops it once the chunk in
+    progress is done and saved (KeyboardInterrupt then, from the loop); a second stops it at
+    once. A flag, not the default handler's exception, so that a Ctrl-C that comes while
+    the interpreter runs a finalizer (where an exception is swallowed) still stops it."""
+
+    def __init__(self) -> None:
+        self.hit = False
+        self._previous: Any = None
+
+    def __enter__(self) -> StopAfterChunk:
+        if threading.current_thread() is threading.main_thread():
+            self._previous = signal.signal(signal.SIGINT, self._handle)
+        return self
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.hit:
+            raise KeyboardInterrupt
+        self.hit = True
+
+    def __exit__(self, *exc: object) -> None:
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+
+    def check(self) -> None:
+        """KeyboardInterrupt if a SIGINT came."""
+        if self.hit:
+            raise KeyboardInterrupt
+
+
 def run_sweep(base: Mapping[str, object], base_overrides: Mapping[str, object],
               varied: Sequence[str], all_points: Sequence[Point], executor: Executor,
               out: Path, previous: Mapping[str, Point] | None = None, chunk_size: int = 32,
@@ -375,13 +407,16 @@ def run_sweep(base: Mapping[str, object], base_overrides: Mapping[str, object],
     chunks = [todo[i:i + chunk_size] for i in range(0, len(todo), chunk_size)]
     save(not chunks)
     try:
-        for index, finished in executor.run(run_chunk, [(dict(base), c) for c in chunks]):
-            for result in finished:
-                result["command"] = replay_command(base_overrides, result)
-                results[result["index"]] = result
-            save(False)
-            if progress is not None:
-                progress(len(chunks[index]))
+        with StopAfterChunk() as stop:
+            for index, finished in executor.run(run_chunk,
+                                                [(dict(base), c) for c in chunks]):
+                for result in finished:
+                    result["command"] = replay_command(base_overrides, result)
+                    results[result["index"]] = result
+                save(False)
+                if progress is not None:
+                    progress(len(chunks[index]))
+                stop.check()
     finally:
         executor.close()
     save(True)
