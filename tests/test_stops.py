@@ -139,15 +139,17 @@ def test_a_disk_that_fills_during_the_run_ends_it_with_exit_5(tmp_path: Path,
         pytest.skip(f"cannot mount a small tmpfs here: {mounted.stderr.strip()}")
     try:
         bag = disk / "bag"
-        graph = Graph(bag, domain_id, duration=1.5)
-        graph.wait_for("recorder: ", timeout_s=DEADLINE_S)
-        with open(disk / "filler", "wb") as filler:
+        # the other writer's file exists before the run: a recorder that fills the disk by
+        # itself before the test wakes up leaves no room to create one (that failed in CI)
+        with open(disk / "filler", "wb", buffering=0) as filler:  # (nothing left to flush)
+            graph = Graph(bag, domain_id, duration=1.5)
+            graph.wait_for("recorder: ", timeout_s=DEADLINE_S)
             try:
                 while True:
                     filler.write(b"\0" * 65536)
                     filler.flush()
             except OSError:
-                pass
+                pass  # (full: by the filler or by the recorder already)
         code = graph.wait()
         assert code == 5, graph.stderr
         errors = [line for _, line in graph.lines if line.startswith("xyc: error:")]
