@@ -137,6 +137,7 @@ def test_a_disk_that_fills_during_the_run_ends_it_with_exit_5(tmp_path: Path,
                              capture_output=True, text=True)
     if mounted.returncode != 0:
         pytest.skip(f"cannot mount a small tmpfs here: {mounted.stderr.strip()}")
+    graph: Graph | None = None
     try:
         bag = disk / "bag"
         # the other writer's file exists before the run: a recorder that fills the disk by
@@ -166,4 +167,8 @@ def test_a_disk_that_fills_during_the_run_ends_it_with_exit_5(tmp_path: Path,
         rc, recovered, _ = score(out, tmp_path)
         assert rc == 6 and recovered["steps_scored"] == result["steps_scored"], recovered
     finally:
-        subprocess.run(["umount", str(disk)], capture_output=True)
+        if graph is not None and graph.proc.poll() is None:  # (a failed test: its run)
+            graph.proc.kill()
+            graph.proc.wait()
+        if subprocess.run(["umount", str(disk)], capture_output=True).returncode != 0:
+            subprocess.run(["umount", "-l", str(disk)], capture_output=True)  # (still busy)
