@@ -198,7 +198,7 @@ def test_resume_refuses_a_sweep_file_of_the_wrong_shape_or_another_sweep(
 @pytest.mark.slow
 def test_hostile_files_through_the_real_entry_points(tmp_path: Path) -> None:
     """``xyc sim --config``, ``xyc graph --config`` and a node's script with
-    ``--params-file``: one line, exit 3, under a hard deadline of 20 s each (a hang or a
+    ``--params-file``: one line, exit 3, under a hard deadline of 10 s each (a hang or a
     parse that expands the bomb would go on for minutes), and under 500 MB."""
     env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": "0"}
     for label, (path, words) in hostile_files(tmp_path).items():
@@ -207,7 +207,7 @@ def test_hostile_files_through_the_real_entry_points(tmp_path: Path) -> None:
                       str(tmp_path / "never")],
                      ["bash", str(ROOT / "scripts" / "plant_node.sh"), "--ros-args",
                       "--params-file", str(path)]):
-            done = subprocess.run(argv, capture_output=True, text=True, timeout=20, env=env)
+            done = subprocess.run(argv, capture_output=True, text=True, timeout=10, env=env)
             assert done.returncode == 3, (label, argv, done.stderr)
             lines = done.stderr.strip().splitlines()
             assert len(lines) == 1 and words in lines[0], (label, argv, done.stderr)
