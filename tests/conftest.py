@@ -101,3 +101,14 @@ def have_rclpy() -> bool:
     except ImportError:
         return False
     return True
+
+
+@pytest.fixture
+def ros_context() -> Iterator[object]:
+    """An rclpy context of its own on a free domain, shut down after the test."""
+    import rclpy
+
+    context = rclpy.Context()
+    rclpy.init(args=[], context=context, domain_id=free_domain())
+    yield context
+    rclpy.try_shutdown(context=context)

@@ -7,7 +7,6 @@ typed callback."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
 from typing import Any
 
 import pytest
@@ -16,20 +15,13 @@ from xy_graph.core.phases import Phase
 from xy_interfaces_py import contract
 from xy_interfaces_py.contract import Reference
 
-from .conftest import free_domain
-
 RUN = "rintegrity"
 PERIOD = 100_000
 
 
 @pytest.fixture
-def context() -> Iterator[Any]:
-    import rclpy
-
-    ctx = rclpy.Context()
-    rclpy.init(args=[], context=ctx, domain_id=free_domain())
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
+def context(ros_context: Any) -> Any:
+    return ros_context
 
 
 def axis_node(context: Any, max_rejected: int = 3) -> Any:

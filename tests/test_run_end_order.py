@@ -16,21 +16,17 @@ import pytest
 from xy_graph.core.phases import Phase
 from xy_interfaces_py import contract
 
-from .conftest import free_domain
-
 RUN = "rorder"
 PERIOD = 100_000
 
 
 @pytest.fixture
-def node() -> Iterator[Any]:
-    import rclpy
+def node(ros_context: Any) -> Iterator[Any]:
     from rclpy.parameter import Parameter
 
     from xy_contour_control.ros.axis_node import AxisNode
 
-    context = rclpy.Context()
-    rclpy.init(args=[], context=context, domain_id=free_domain())
+    context = ros_context
     made = AxisNode(axis="x", context=context, parameter_overrides=[
         Parameter("graph.run_id", value=RUN), Parameter("graph.timeout_s", value=0.01),
         Parameter("graph.close_timeout_s", value=0.2)])
@@ -41,7 +37,6 @@ def node() -> Iterator[Any]:
     made.progress = 40
     yield made
     made.destroy_node()
-    rclpy.try_shutdown(context=context)
 
 
 def deliver(node: Any, topic: str, msg: Any) -> None:
@@ -102,3 +97,33 @@ def test_the_marker_then_the_bag_closed_finishes_at_once(node: Any) -> None:
     assert not node.finished  # (waits for the bag to close)
     bag_closed(node)
     assert node.finished and run_exit_code([node], None) == 4
+
+
+class _Acks:
+    """A stand-in for the run-end publisher: records the markers and the acknowledgement
+    waits asked of it."""
+
+    def __init__(self) -> None:
+        self.waits: list[float] = []
+        self.sent: list[Any] = []
+
+    def publish(self, msg: Any) -> None:
+        self.sent.append(msg)
+
+    def wait_for_all_acked(self, timeout: Any) -> bool:
+        self.waits.append(timeout.nanoseconds / 1e9)
+        return True
+
+
+def test_the_exit_waits_for_acknowledged_markers_unless_a_peer_is_lost(node: Any) -> None:
+    """Before exiting a node waits (GRACE_S at most) until every reader acknowledged its
+    run-end markers; not when the launcher said a process of the run is gone: that reader
+    never acknowledges, and the wait would only delay the exit."""
+    from xy_graph.ros.node import GRACE_S
+
+    acks = _Acks()
+    node.run_end_pub = acks
+    assert node.flush_run_end() and acks.waits == [GRACE_S]
+    node.on_stop(peer_lost=True)  # (the launcher's lost-peer signal)
+    assert node.run.over and len(acks.sent) == 1  # the marker went out
+    assert node.flush_run_end() and acks.waits == [GRACE_S]  # and no wait for it

@@ -43,7 +43,7 @@ def test_the_first_end_wins() -> None:
 def test_every_other_transition_is_refused(start: Phase, target: Phase) -> None:
     run = Run()
     run.phase = start
-    with pytest.raises(PhaseError, match=f"from {start.value} to {target.value}"):
+    with pytest.raises(PhaseError, match=f"from {start.label} to {target.label}"):
         run.go(target)
     assert run.phase is start
 

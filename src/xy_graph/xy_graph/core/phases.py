@@ -28,14 +28,20 @@ from dataclasses import dataclass
 
 
 class Phase(enum.Enum):
-    """Where a node's run stands (see the module docstring)."""
+    """Where a node's run stands (see the module docstring); ``over``: whether a run in this
+    phase has ended (an attribute of the member: asked on every message, it costs no
+    hashing)."""
 
-    HANDSHAKE = "handshake"
-    READY = "ready"
-    STEPPING = "stepping"
-    ENDED = "ended"
-    DRAINING = "draining"
-    FINISHED = "finished"
+    HANDSHAKE = ("handshake", False)
+    READY = ("ready", False)
+    STEPPING = ("stepping", False)
+    ENDED = ("ended", True)
+    DRAINING = ("draining", True)
+    FINISHED = ("finished", True)
+
+    def __init__(self, label: str, over: bool) -> None:
+        self.label = label
+        self.over = over
 
 
 #: Every allowed transition: ``phase -> the phases it may go to``.
@@ -49,7 +55,7 @@ TRANSITIONS: dict[Phase, frozenset[Phase]] = {
 }
 
 #: The phases of a run that is over.
-OVER = frozenset({Phase.ENDED, Phase.DRAINING, Phase.FINISHED})
+OVER = frozenset(p for p in Phase if p.over)
 
 
 class PhaseError(RuntimeError):
@@ -81,13 +87,13 @@ class Run:
     def go(self, phase: Phase) -> None:
         """Move to ``phase`` (PhaseError unless :data:`TRANSITIONS` allows it)."""
         if phase not in TRANSITIONS[self.phase]:
-            raise PhaseError(f"a run cannot go from {self.phase.value} to {phase.value}")
+            raise PhaseError(f"a run cannot go from {self.phase.label} to {phase.label}")
         self.phase = phase
 
     @property
     def over(self) -> bool:
         """Whether the run ended (it may still be draining)."""
-        return self.phase in OVER
+        return self.phase.over
 
     @property
     def stepping(self) -> bool:

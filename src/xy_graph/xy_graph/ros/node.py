@@ -171,6 +171,8 @@ class LockstepNode(LifecycleNode):
         self.progress = 0
         #: the launcher said the recorder is gone (:data:`RECORDER_LOST_SIGNAL`)
         self.recorder_lost = False
+        #: the launcher said a process of the run is gone (either lost signal)
+        self.peer_lost = False
         self._active = False
         self._announced = False
         self._done = False  # no run to finish (shut down before one, or refused)
@@ -468,7 +470,8 @@ class LockstepNode(LifecycleNode):
         """``read(msg, period_ns)`` (a reader of the contract) if the message (one with a
         header) is of this run and readable, else None (rejected, counted; see
         :mod:`xy_graph.core.integrity`). Once the run ended nothing is taken."""
-        if not self.taking:
+        state = self.run  # (self.taking, inlined: this runs for every message)
+        if state is None or state.phase.over:
             return None
         run = msg.header.frame_id
         if run != self.run_id:
@@ -566,6 +569,7 @@ class LockstepNode(LifecycleNode):
         ended already keeps its status and reason. A lost peer ends the run as any fault
         does (the node waits for the bag to close, ``graph.close_timeout_s`` at most); a
         stop by the user ends it now, and tells the others (the run-end marker)."""
+        self.peer_lost = self.peer_lost or peer_lost
         if self.run is None:
             self._done = True
             return
@@ -608,11 +612,16 @@ class LockstepNode(LifecycleNode):
         """Before the process exits: wait (:data:`GRACE_S` at most) until every reader
         acknowledged this node's run-end markers, so that a marker lost on its way (a full
         shared-memory queue under load) is resent, not dropped with the writer; False if
-        some reader did not acknowledge in time (one that died)."""
+        some reader did not acknowledge in time (one that died).
+
+        Not when the launcher said a process of the run is gone (:attr:`peer_lost`): that
+        reader never acknowledges, and the wait would only delay the exit by its whole bound;
+        nobody needs the markers any more then (the launcher knows who failed, and the bag
+        closed after the recorder had them, or there is no recorder)."""
         from rclpy.duration import Duration
 
         pub = getattr(self, "run_end_pub", None)
-        if pub is None:
+        if pub is None or self.peer_lost:
             return True
         try:
             return bool(pub.wait_for_all_acked(Duration(nanoseconds=int(GRACE_S * 1e9))))
