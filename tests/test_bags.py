@@ -578,6 +578,21 @@ def test_the_lean_message_path_writes_the_libraries_bytes() -> None:
     assert files[1] == files[0]
 
 
+def test_the_lean_message_path_only_with_the_mcap_it_was_written_for(monkeypatch: Any) -> None:
+    """The lean ``add_message`` writes mcap 1.6.0's private state: with any other version
+    installed the writer is the library's own, untouched."""
+    import io
+
+    from xy_contour_control.ros import bag_writer
+
+    assert bag_writer.lean_writes()  # (the pinned version is the installed one)
+    lean = bag_writer.mcap_writer(io.BytesIO())
+    assert lean.add_message.__func__ is bag_writer._lean_add_message
+    monkeypatch.setattr("importlib.metadata.version", lambda name: "1.7.0")
+    own = bag_writer.mcap_writer(io.BytesIO())
+    assert "add_message" not in vars(own)
+
+
 @pytest.mark.parametrize("step", [0, 1])
 def test_a_non_finite_value_at_the_first_steps(fixtures: dict[str, Path], tmp_path: Path,
                                                step: int) -> None:
@@ -817,3 +832,64 @@ def test_a_hostile_configuration_in_a_bag_is_one_line(fixtures: dict[str, Path],
     status = [line for line in capsys.readouterr().out.splitlines()
               if line.startswith("Status:")]
     assert len(status) == 1 and "unscorable" in status[0] and words in status[0], status
+
+
+def _everything_scored(path: Path) -> Any:
+    """A score's every output (the metrics JSON without the path, the trace's columns as
+    bytes, the rebuild's books), or the one line of its refusal."""
+    from xy_interfaces_py.errors import BagError
+
+    try:
+        scored = score_bag(path)
+    except BagError as exc:
+        return str(exc)
+    result = {k: v for k, v in scored.result.items() if k != "bag"}
+    rebuilt = scored.rebuilt
+    columns = {k: np.asarray(v).tobytes() for k, v in scored.trace.data.items()}
+    true = None if scored.trace.eps_true is None else np.asarray(scored.trace.eps_true).tobytes()
+    return (result, columns, true, rebuilt.rejected, rebuilt.duplicates, rebuilt.missing_topics,
+            rebuilt.contradictions, rebuilt.changes, rebuilt.applied, scored.recorded.ending,
+            scored.recorded.problem)
+
+
+def test_the_bulk_reader_scores_as_decoding_every_message(fixtures: dict[str, Path],
+                                                          tmp_path: Path,
+                                                          monkeypatch: Any) -> None:
+    """The scorer reads the per-step topics in bulk (rows of the bag's bytes, a channel's
+    first shape); decoding every message with the general decoder and reading it with the
+    contract's readers must give the same verdict, reason, metrics, trace and books, to the
+    last bit: on every fixture (other runs' messages, unusable ones, duplicates, a clock
+    flood, non-finite values, damage), both hand-made bags, 12 cuts and 12 bit flips."""
+    from xy_contour_control.tools import scoring
+
+    data = mcap_file(fixtures["good"]).read_bytes()
+    rng = random.Random(5)
+    bags = [p for p in fixtures.values() if p.exists()] + [
+        FIXTURES / "bag_0_1_m2_case2_delay1", REALTIME]
+    for i in range(12):
+        cut = tmp_path / f"cut{i}.mcap"
+        cut.write_bytes(data[:rng.randrange(len(MAGIC_AND_HEADER), len(data))])
+        flipped = bytearray(data)
+        flipped[rng.randrange(len(data))] ^= 1 << rng.randrange(8)
+        (tmp_path / f"flip{i}.mcap").write_bytes(bytes(flipped))
+        bags += [cut, tmp_path / f"flip{i}.mcap"]
+    bulk = {p: _everything_scored(p) for p in bags}
+    monkeypatch.setattr(scoring, "read_for_trace", read_bag)
+    for path in bags:
+        assert _everything_scored(path) == bulk[path], path
+    assert sum(isinstance(v, tuple) and v[0]["status"] == "complete" for v in bulk.values()) >= 3
+
+
+def test_the_per_step_topics_of_a_run_are_read_in_bulk(fixtures: dict[str, Path]) -> None:
+    """Of a run's bag, every per-step message is read in bulk but the reference's last
+    (a shorter window): a shape the bulk reader stopped recognising would cost the scorer
+    its speed with no answer changing."""
+    from xy_contour_control.tools.rebuild import read_for_trace
+
+    recorded = read_for_trace(fixtures["good"])
+    for topic in (*contract.PER_STEP_TOPICS, contract.REFERENCE):
+        rows = recorded.columns[topic]
+        assert rows.count == sum(len(part[1]) for part in rows.parts) + len(rows.decoded)
+        assert len(rows.decoded) <= (1 if topic == contract.REFERENCE else 0), topic
+        assert rows.count >= 500 // contract.REFERENCE_POINTS  # (a run of 500 steps)
+    assert set(recorded.messages) >= {contract.CONFIG, contract.RUN_END}

@@ -13,7 +13,7 @@ setup(
         ("share/" + package_name + "/config", [package_name + "/config/experiment.yaml"]),
     ],
     # ROS packages (rclpy and the messages) come from ROS: see package.xml
-    install_requires=["setuptools", "numpy", "scipy", "numba", "PyYAML", "mcap",
+    install_requires=["setuptools", "numpy", "scipy", "numba", "PyYAML", "mcap==1.6.0",
                       "mcap-ros2-support", "rosbags", "matplotlib", "xy_interfaces_py", "xy_graph",
                       "xy_plant_sim"],
     zip_safe=False,

@@ -113,11 +113,14 @@ class _Layout:
         self.at = 0  # offset from the end of the encapsulation header
         #: (offset, size, struct code, slot) of every field that changes between messages
         self.variables: list[tuple[int, int, str, Any]] = []
+        #: (offset, size) of the padding (a writer may leave anything there)
+        self.pads: list[tuple[int, int]] = []
 
     def _align(self, size: int) -> None:
         pad = -self.at % size
         if pad:
             self.parts.append(f"{pad}x")
+            self.pads.append((self.at + 4, pad))
             self.at += pad
 
     def u32(self, code: str = "I") -> None:
@@ -438,6 +441,35 @@ class Expected:
         return Clock(header.stamp)
 
 
+
+class Fixed:
+    """The byte layout of one shape of message (``sample``, a view as for :class:`Expected`)
+    for reading many messages at once with numpy (a bag's): a message of at least
+    :attr:`size` bytes is of that shape when its bytes at :attr:`compare` equal
+    :attr:`template`'s (the encapsulation, frame id, names, sequence lengths and
+    ``time_from_start``; not the stamp, the doubles or the padding), and then its stamp is
+    at bytes 4-11 and its doubles at :attr:`fields`. Any other goes through the full
+    decoder."""
+
+    def __init__(self, sample: Any) -> None:
+        import numpy as np
+
+        kind = type(sample)
+        layout, values = _plan(_PARTS[kind], sample)
+        template = layout.done().pack(*values)
+        self.size = len(template)
+        self.template = np.frombuffer(template, dtype=np.uint8)
+        keep = np.ones(self.size, dtype=bool)
+        for offset, size, _, _ in layout.variables:
+            keep[offset:offset + size] = False
+        for offset, size in layout.pads:
+            keep[offset:offset + size] = False
+        self.compare = np.flatnonzero(keep)
+        #: slot (as :class:`Expected`'s: 0-2 a JointState's sequences, ``(point, 0-3)`` a
+        #: JointTrajectory's) -> (offset, count of doubles)
+        self.fields: dict[Any, tuple[int, int]] = {
+            slot: (offset, size // 8) for offset, size, _, slot in layout.variables
+            if slot != "stamp"}
 
 
 # --- views the nodes fill and publish ------------------------------------------------------------

@@ -5,9 +5,9 @@ directory and its ``metadata.yaml`` and supplies the message definitions and typ
 ``.mcap`` itself is written by the ``mcap`` library (:class:`McapStorage`): profile ``ros2``,
 schema encoding ``ros2msg`` with the full definition text, message encoding ``cdr``, channel
 metadata ``offered_qos_profiles`` and ``topic_type_hash`` as rosbag2 writes them, the
-``rosbag2`` metadata record, log time = the message's sim-time stamp, LZ4-compressed chunks of
-128 KiB with CRCs, so that damage is detected and a file cut short loses little. Reading is
-``xy_contour_control.tools.bag_reader``'s.
+``rosbag2`` metadata record, log time = the message's sim-time stamp, LZ4-compressed chunks
+of 64 KiB (:data:`CHUNK_BYTES`) with CRCs, so that damage is detected and a file cut short
+loses little. Reading is ``xy_contour_control.tools.bag_reader``'s.
 """
 
 from __future__ import annotations
@@ -78,13 +78,27 @@ class WriteThrough:
             self._fd = -1
 
 
+#: The one ``mcap`` version whose private writer state :func:`_lean_add_message` updates
+#: (pinned in ``setup.py`` and ``requirements.txt``); with any other the library's own
+#: ``add_message`` writes.
+LEAN_FOR_MCAP = "1.6.0"
+
+
+def lean_writes() -> bool:
+    """Whether the installed ``mcap`` is the one :func:`_lean_add_message` was written for."""
+    from importlib.metadata import version
+
+    return version("mcap") == LEAN_FOR_MCAP
+
+
 def mcap_writer(stream: Any, lean: bool = True) -> Any:
     """The ``mcap`` library's Writer on ``stream`` (LZ4 chunks of :data:`CHUNK_BYTES`);
-    ``lean``: with :func:`_lean_add_message` as its ``add_message``."""
+    ``lean``: with :func:`_lean_add_message` as its ``add_message`` when the installed
+    ``mcap`` is :data:`LEAN_FOR_MCAP` (the library's own otherwise)."""
     from mcap.writer import CompressionType, Writer
 
     writer = Writer(stream, chunk_size=CHUNK_BYTES, compression=CompressionType.LZ4)
-    if lean:
+    if lean and lean_writes():
         writer.add_message = _lean_add_message.__get__(writer)  # type: ignore[method-assign]
     return writer
 

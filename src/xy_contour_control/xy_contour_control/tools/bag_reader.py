@@ -5,12 +5,19 @@ damage. Generic: it knows rosbag2's layout, not the project's topics."""
 from __future__ import annotations
 
 import struct
-from collections.abc import Iterator
-from dataclasses import dataclass
+import zlib
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+from io import BytesIO
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
+
+import numpy as np
+from mcap.exceptions import EndOfFile as EndOfFileError
+from numpy.typing import NDArray
 
 from xy_interfaces_py.errors import BagError, InputError
+from xy_interfaces_py.kernels import compiled, kernel
 
 
 def mcap_file(path: str | Path) -> Path:
@@ -63,6 +70,13 @@ class Recorded:
     ending: str = "complete"
     problem: str = ""
     size_bytes: int = 0
+    #: Topics read in bulk (``read_bag``'s ``columns``): not in :attr:`messages`.
+    columns: dict[str, Any] = field(default_factory=dict)
+
+    def count(self, topic: str) -> int:
+        """How many messages of ``topic`` the bag holds (up to its first damage)."""
+        bulk = self.columns.get(topic)
+        return len(self.messages.get(topic, ())) + (bulk.count if bulk is not None else 0)
 
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -77,14 +91,185 @@ class Reading:
     problem: str = ""
 
 
+@dataclass
+class Block:
+    """The message records of one chunk (or one message outside chunks), in file order:
+    per message its channel id, log time, and where its data lies in :attr:`data` (the
+    decompressed chunk)."""
+
+    data: bytes
+    channel: NDArray[np.int64]
+    log_time: NDArray[np.int64]
+    offset: NDArray[np.int64]
+    length: NDArray[np.int64]
+
+    def __len__(self) -> int:
+        return len(self.channel)
+
+    def message(self, i: int) -> bytes:
+        """The data of message ``i``."""
+        start = int(self.offset[i])
+        return self.data[start:start + int(self.length[i])]
+
+
+_MESSAGE, _SCHEMA, _CHANNEL = 0x05, 0x03, 0x04
+
+
+def _block(data: bytes, messages: list[tuple[int, int, int, int]]) -> Block:
+    table = np.asarray(messages, dtype=np.int64).reshape(-1, 4)
+    return Block(data, table[:, 0], table[:, 1], table[:, 2], table[:, 3])
+
+
+@kernel
+def chunk_records(data: Any, out: Any) -> int:
+    """Walk the records of a decompressed chunk (``data``, ``uint8``): per record, into a
+    row of ``out`` (``int64``, at least ``len(data) // 9 + 1`` rows): its opcode, where its
+    body starts, its length, and for a Message its channel id and log time. Returns how many
+    records there are, or -1 if they do not parse (a record running past the end, a length
+    of 4 GiB or more, a Message shorter than its header). Runs compiled
+    (:func:`~xy_interfaces_py.kernels.compiled`) or as Python."""
+    at = 0
+    n = 0
+    size = len(data)
+    while at < size:
+        if at + 9 > size:
+            return -1
+        if data[at + 5] != 0 or data[at + 6] != 0 or data[at + 7] != 0 or data[at + 8] != 0:
+            return -1
+        length = (int(data[at + 1]) | (int(data[at + 2]) << 8) | (int(data[at + 3]) << 16)
+                  | (int(data[at + 4]) << 24))
+        body = at + 9
+        if length > size - body:
+            return -1
+        opcode = int(data[at])
+        out[n, 0] = opcode
+        out[n, 1] = body
+        out[n, 2] = length
+        if opcode == 5:
+            if length < 22:
+                return -1
+            out[n, 3] = int(data[body]) | (int(data[body + 1]) << 8)
+            log_time = 0
+            for i in range(8):
+                log_time |= int(data[body + 6 + i]) << (8 * i)
+            out[n, 4] = log_time
+        n += 1
+        at = body + length
+    return n
+
+
+def _chunk(chunk: Any) -> Iterator[Any]:
+    """The records of a chunk: its schemas and channels as mcap records, its messages as
+    :class:`Block` runs between them. The uncompressed CRC is checked as mcap checks it; a
+    chunk whose records do not parse is handed to mcap's reader, whose error ends the read
+    as it always has."""
+    from mcap.data_stream import ReadDataStream
+    from mcap.records import Channel, Schema
+    from mcap.stream_reader import CRCValidationError, breakup_chunk, get_chunk_data_stream
+
+    if chunk.compression == "lz4":
+        import lz4.frame
+
+        data: bytes = lz4.frame.decompress(chunk.data)
+    elif chunk.compression == "":
+        data = chunk.data
+    else:
+        stream, length = get_chunk_data_stream(chunk, validate_crc=True)
+        data = stream.read(length)
+    if chunk.uncompressed_crc != 0:
+        crc = zlib.crc32(data)
+        if crc != chunk.uncompressed_crc:
+            raise CRCValidationError(expected=chunk.uncompressed_crc, actual=crc, record=chunk)
+    table = np.empty((len(data) // 9 + 1, 5), dtype=np.int64)
+    n = compiled(chunk_records)(np.frombuffer(data, dtype=np.uint8), table)
+    if n < 0:  # (what mcap makes of it: its exception, or its records where it reads them)
+        yield from _as_blocks(breakup_chunk(chunk, validate_crc=True))
+        return
+    table = table[:n]
+    opcode = table[:, 0]
+    out: list[Any] = []
+    try:
+        start = 0
+        for i in np.flatnonzero((opcode == _SCHEMA) | (opcode == _CHANNEL)).tolist():
+            out.append(_messages(data, table[start:i]))
+            body, length = int(table[i, 1]), int(table[i, 2])
+            record = ReadDataStream(BytesIO(data[body:body + length]))
+            out.append((Schema if opcode[i] == _SCHEMA else Channel).read(record))
+            start = i + 1
+        out.append(_messages(data, table[start:]))
+    except (struct.error, EndOfFileError, UnicodeDecodeError):
+        out = list(_as_blocks(breakup_chunk(chunk, validate_crc=True)))
+    yield from (record for record in out if not isinstance(record, Block) or len(record))
+
+
+def _as_blocks(found: list[Any]) -> Iterator[Any]:
+    """mcap's records, each Message as a :class:`Block` of one."""
+    from mcap.records import Message
+
+    for record in found:
+        yield (_block(record.data, [(record.channel_id, record.log_time, 0, len(record.data))])
+               if isinstance(record, Message) else record)
+
+
+def _messages(data: bytes, table: NDArray[np.int64]) -> Block:
+    """The Block of the Message records among ``table``'s rows (:func:`chunk_records`)."""
+    table = table[table[:, 0] == _MESSAGE]
+    return Block(data, table[:, 3], table[:, 4], table[:, 1] + 22, table[:, 2] - 22)
+
+
 def records(file: Path, reading: Reading) -> Iterator[Any]:
     """The records of an MCAP file in file order, chunk CRCs checked, up to its first damage
     (the end of a file cut short, a failed CRC, a record that cannot be parsed or
     decompressed); how it ended goes into ``reading``. BagError for an empty file or one
     that is not MCAP."""
+    from mcap.records import Message
+
+    for record in scan(file, reading):
+        if isinstance(record, Block):
+            for i in range(len(record)):
+                yield Message(channel_id=int(record.channel[i]),
+                              log_time=int(record.log_time[i]), data=record.message(i),
+                              publish_time=int(record.log_time[i]), sequence=0)
+        else:
+            yield record
+
+
+def _stream_reader(stream: Any) -> Any:
+    """mcap's StreamReader (CRCs checked, chunks whole). A bag holds a MessageIndex record per
+    channel after every chunk, one entry per message, which the library parses two fields a
+    call (half the reading time of a bag); no reader here uses them, so with the mcap
+    version pinned (:data:`~xy_contour_control.ros.bag_writer.LEAN_FOR_MCAP`) they are read
+    as the library reads them, the same bytes through the same stream (CRC and end of file
+    alike), in one call, their entries not kept."""
+    from mcap.opcode import Opcode
+    from mcap.records import MessageIndex
+    from mcap.stream_reader import StreamReader
+
+    from ..ros.bag_writer import lean_writes
+
+    class Reader(StreamReader):
+        def _read_record(self, opcode: int, length: int) -> Any:
+            if opcode != Opcode.MESSAGE_INDEX:
+                return super()._read_record(opcode, length)
+            data = self._stream
+            channel_id = data.read2()
+            records_length = data.read4()
+            whole = -(-records_length // 16) * 16  # (the library reads 16 bytes at a time)
+            if whole and len(data.read(whole)) < whole:
+                raise struct.error("a message index runs past the end of the file")
+            return MessageIndex(channel_id, [])
+
+    kind = Reader if lean_writes() else StreamReader
+    return kind(stream, validate_crcs=True, emit_chunks=True)
+
+
+def scan(file: Path, reading: Reading) -> Iterator[Any]:
+    """The records of an MCAP file in file order as :func:`records` gives them, but the
+    messages of a chunk as :class:`Block` runs (numpy columns over the decompressed chunk,
+    no object per message): the fast path of every reader."""
     from mcap.exceptions import EndOfFile, McapError
-    from mcap.records import Footer
-    from mcap.stream_reader import CRCValidationError, StreamReader
+    from mcap.records import Chunk, Footer
+    from mcap.stream_reader import CRCValidationError
 
     size = file.stat().st_size
     if size == 0:
@@ -95,9 +280,12 @@ def records(file: Path, reading: Reading) -> Iterator[Any]:
         stream.seek(0)
         footer = False
         try:
-            for record in StreamReader(stream, validate_crcs=True).records:
+            for record in _stream_reader(stream).records:
                 footer = footer or isinstance(record, Footer)
-                yield record
+                if isinstance(record, Chunk):
+                    yield from _chunk(record)
+                else:
+                    yield from _as_blocks([record])
         except (EndOfFile, struct.error):  # (a record that runs past the end: struct.error)
             reading.ending, reading.problem = "truncated", f"the file ends early ({size} bytes)"
         except CRCValidationError as exc:
@@ -109,11 +297,36 @@ def records(file: Path, reading: Reading) -> Iterator[Any]:
             reading.ending, reading.problem = "truncated", "the file has no footer"
 
 
-def read_bag(path: str | Path) -> Recorded:
+class Columns(Protocol):
+    """What :func:`read_bag` hands a topic's messages to instead of decoding each: it takes
+    the messages of a shape it reads in bulk from a :class:`Block` and is given the others
+    decoded, all with their index in the file's order."""
+
+    count: int
+
+    def matches(self, block: Block, rows: NDArray[np.int64], channel: int,
+                type_name: str) -> NDArray[np.bool_]:
+        """Which messages ``rows`` of ``block`` (all of ``channel``) it takes in bulk."""
+
+    def take(self, block: Block, rows: NDArray[np.int64], index: NDArray[np.int64]) -> None:
+        """Take messages ``rows`` of ``block`` (of one channel; ``index``: file order)."""
+
+    def add(self, index: int, message: Any) -> None:
+        """Take one decoded message (``index``: file order)."""
+
+
+def read_bag(path: str | Path, columns: Callable[[str], Columns | None] | None = None
+             ) -> Recorded:
     """Read every message of a bag (directory or ``.mcap``) record by record, so that a file
     cut short or damaged still yields what precedes the damage. Raises BagError when nothing
-    can be read: no such path, not a bag, an empty file, not MCAP."""
-    from mcap.records import Channel, Message, Schema
+    can be read: no such path, not a bag, an empty file, not MCAP.
+
+    ``columns`` (topic -> a :class:`Columns`, or None) takes a topic's messages in bulk
+    instead: they are in :attr:`Recorded.columns`, not in :attr:`Recorded.messages` (and
+    their log times are not kept). Whatever the bulk reader takes, the verdict is the one of
+    decoding every message: a message it does not take is decoded in file order, and the
+    first that cannot be ends the read there for every topic."""
+    from mcap.records import Channel, Schema
     from mcap_ros2.decoder import DecoderFactory
 
     file = mcap_file(path)
@@ -122,26 +335,79 @@ def read_bag(path: str | Path) -> Recorded:
     schemas: dict[int, Any] = {}
     channels: dict[int, Any] = {}
     decoders: dict[int, Any] = {}
+    bulk: dict[int, Columns | None] = {}
     reading = Reading()
+    index = 0
+
+    def decoder_of(channel_id: int) -> Any:
+        if channel_id not in decoders:
+            channel = channels[channel_id]
+            decoders[channel_id] = factory.decoder_for(channel.message_encoding,
+                                                       schemas.get(channel.schema_id))
+            if decoders[channel_id] is None:
+                raise BagError(f"{file}: no decoder for {channel.topic}")
+        return decoders[channel_id]
+
     try:
-        for record in records(file, reading):
+        for record in scan(file, reading):
             if isinstance(record, Schema):
                 schemas[record.id] = record
             elif isinstance(record, Channel):
                 channels[record.id] = record
                 out.types[record.topic] = schemas[record.schema_id].name \
                     if record.schema_id in schemas else ""
-            elif isinstance(record, Message):
-                channel = channels[record.channel_id]
-                if record.channel_id not in decoders:
-                    decoders[record.channel_id] = factory.decoder_for(
-                        channel.message_encoding, schemas.get(channel.schema_id))
-                decoder = decoders[record.channel_id]
-                if decoder is None:
-                    raise BagError(f"{file}: no decoder for {channel.topic}")
-                out.messages.setdefault(channel.topic, []).append(decoder(record.data))
-                out.log_times.setdefault(channel.topic, []).append(record.log_time)
+                collector = columns(record.topic) if columns is not None else None
+                if collector is not None:
+                    collector = out.columns.setdefault(record.topic, collector)
+                bulk[record.id] = collector
+            elif isinstance(record, Block):
+                index = _read_block(record, index, out, channels, bulk, decoder_of)
     except (KeyError, ValueError, IndexError, UnicodeDecodeError, RuntimeError) as exc:
         reading.ending, reading.problem = "corrupt", f"unreadable record: {exc!r}"
     out.ending, out.problem = reading.ending, reading.problem
     return out
+
+
+def _read_block(block: Block, index: int, out: Recorded, channels: dict[int, Any],
+                bulk: dict[int, Columns | None], decoder_of: Callable[[int], Any]) -> int:
+    """Read one :class:`Block` into ``out`` (its first message has file index ``index``);
+    the next file index. A message that cannot be decoded raises after everything before
+    it in the block was taken."""
+    taken: list[tuple[Columns, NDArray[np.int64]]] = []
+    one_by_one = np.zeros(len(block), dtype=bool)
+    for channel_id in np.unique(block.channel).tolist():
+        rows = np.flatnonzero(block.channel == channel_id)
+        collector = bulk.get(channel_id)
+        if collector is None:
+            one_by_one[rows] = True
+            continue
+        fast = collector.matches(block, rows, channel_id,
+                                 out.types.get(channels[channel_id].topic, ""))
+        one_by_one[rows[~fast]] = True
+        taken.append((collector, rows[fast]))
+    failure: Exception | None = None
+    end = len(block)
+    decoded: list[tuple[int, Any]] = []
+    for i in np.flatnonzero(one_by_one).tolist():
+        try:
+            decoded.append((i, decoder_of(int(block.channel[i]))(block.message(i))))
+        except (KeyError, ValueError, IndexError, UnicodeDecodeError, RuntimeError) as exc:
+            failure, end = exc, i
+            break
+    for collector, rows in taken:
+        rows = rows[rows < end]
+        collector.take(block, rows, index + rows)
+        collector.count += len(rows)
+    for i, message in decoded:
+        channel_id = int(block.channel[i])
+        collector = bulk.get(channel_id)
+        if collector is not None:
+            collector.add(index + i, message)
+            collector.count += 1
+        else:
+            topic = channels[channel_id].topic
+            out.messages.setdefault(topic, []).append(message)
+            out.log_times.setdefault(topic, []).append(int(block.log_time[i]))
+    if failure is not None:
+        raise failure
+    return index + len(block)

@@ -277,10 +277,9 @@ def cmd_graph(args: argparse.Namespace) -> int:
     print(format_metrics(result))
     if args.compare_offline:
         from ..core.simulator import simulate
-        from .bag_reader import read_bag
-        from .rebuild import rebuild
+        from .rebuild import read_for_trace, rebuild
 
-        changes = rebuild(read_bag(bag)).changes  # run-time changes: offline at their steps
+        changes = rebuild(read_for_trace(bag)).changes  # run-time changes: offline at their steps
         difference = _first_difference(trace.data, simulate(config, changes=changes).data)
         if difference:
             print(f"offline comparison: DIFFERENT, first at {difference}")

@@ -28,8 +28,8 @@ from xy_interfaces_py.errors import BagError, MessageError
 
 from ..core.coupling import CouplingLaw
 from ..core.trace import Trace
-from .bag_reader import Recorded, read_bag
-from .rebuild import BagTrace, of_run, rebuild, run_id_of
+from .bag_reader import Recorded
+from .rebuild import BagTrace, of_run, read_for_trace, rebuild, run_id_of
 
 INCOMPLETE_EXIT = 6
 #: Signals that must be finite for a step to be scored.
@@ -64,7 +64,7 @@ def run_end_of(recorded: Recorded) -> contract.RunEnd | None:
 
 def score_bag(path: str | Path, window: tuple[float, float] | None = None) -> Scored:
     """Score a bag (directory or ``.mcap``); BagError when nothing can be scored."""
-    recorded = read_bag(path)
+    recorded = read_for_trace(path)
     rebuilt = rebuild(recorded)
     trace = rebuilt.trace
     data = trace.data
@@ -104,7 +104,7 @@ def score_bag(path: str | Path, window: tuple[float, float] | None = None) -> Sc
                                                contract.CLOCK, contract.CONFIG)]
     not_due = ""
     if (marker is not None and marker.status != contract.RUN_COMPLETE and lacking
-            and len(recorded.messages.get(contract.STATE, [])) <= 1):
+            and recorded.count(contract.STATE) <= 1):
         # ended before the plant made its first step: step 0's outputs were not all due
         not_due = "the run ended before its first step: no " + ", ".join(lacking)
         lacking = [t for t in lacking if t in (contract.STATE, contract.CLOCK, contract.CONFIG)]
