@@ -647,16 +647,18 @@ def test_a_run_that_ended_after_its_first_step_misses_what_was_due(
 
 
 def test_the_damage_comes_first_in_the_reason(fixtures: dict[str, Path], tmp_path: Path) -> None:
-    """A bag both cut short and holding a non-finite value: the reason names the damage to
-    the file first, then the value, then the count."""
+    """A bag both cut short and holding a non-finite value: the cut outranks the value (the
+    status is truncated), and the reason names every finding in rank order: the damage to
+    the file first, then the value, the marker the cut took, then the count."""
     data = mcap_file(fixtures["nan_values"]).read_bytes()
     cut = tmp_path / "cut.mcap"
     cut.write_bytes(data[: int(len(data) * 0.8)])
     r = score_bag(cut).result
     parts = r["reason"].split("; ")
     assert r["status"] == "truncated" and "ends early" in parts[0], r["reason"]
-    assert parts[1].startswith("non-finite meas_x at step 100") and parts[2] == (
-        "100 of 500 steps scored"), r["reason"]
+    assert parts[1].startswith("non-finite meas_x at step 100") and parts[2:] == [
+        "no run-end marker", "100 of 500 steps scored"], r["reason"]
+    assert r["findings"] == ["cut_file", "not_finite", "no_marker", "steps_missing"]
 
 
 def test_a_damaged_chunk_comes_first_in_the_reason(fixtures: dict[str, Path],
@@ -893,3 +895,23 @@ def test_the_per_step_topics_of_a_run_are_read_in_bulk(fixtures: dict[str, Path]
         assert len(rows.decoded) <= (1 if topic == contract.REFERENCE else 0), topic
         assert rows.count >= 500 // contract.REFERENCE_POINTS  # (a run of 500 steps)
     assert set(recorded.messages) >= {contract.CONFIG, contract.RUN_END}
+
+
+@pytest.mark.parametrize("found, status", [
+    ({}, "complete"),
+    ({"FOREIGN": ""}, "corrupt"),
+    ({"RUN_ENDED": "tripped", "FOREIGN": "", "STEPS_MISSING": ""}, "tripped"),
+    ({"RUN_ENDED": "aborted", "STEPS_MISSING": ""}, "aborted"),
+    ({"CUT_FILE": "", "RUN_ENDED": "aborted"}, "truncated"),
+    ({"CUT_FILE": "", "NOT_FINITE": ""}, "truncated"),
+    ({"NOT_FINITE": "", "NO_MARKER": ""}, "corrupt"),
+    ({"TOPICS_MISSING": "", "RUN_ENDED": "tripped"}, "corrupt"),
+    ({"NO_MARKER": "", "STEPS_MISSING": "", "FOREIGN": ""}, "truncated"),
+    ({"DAMAGED_FILE": "", "RUN_ENDED": "tripped"}, "corrupt"),
+])
+def test_the_status_is_the_first_findings(found: dict[str, str], status: str) -> None:
+    """The status of a set of findings is the first's in rank order, whatever else is
+    found (the run's own verdict only when nothing outranks it)."""
+    from xy_contour_control.tools.scoring import Finding, status_of
+
+    assert status_of({Finding[k]: v for k, v in found.items()}) == status

@@ -9,6 +9,10 @@ Status of a run (``status`` in the ``xyc.metrics/1`` JSON):
 * ``corrupt``: a CRC or a record failed, a topic is missing, or a value is not finite; what
   precedes the damage is scored.
 
+The status is that of the first of the bag's findings in :class:`Finding`'s order (a file
+damaged or cut short outranks what its markers say, and so on); ``findings`` in the JSON
+names them all, and ``reason`` joins every finding's reason.
+
 ``xyc score`` exits 0 for a complete run, :data:`INCOMPLETE_EXIT` for a scored run that is not
 complete, and 5 (BagError) when nothing can be scored.
 """
@@ -16,6 +20,7 @@ complete, and 5 (BagError) when nothing can be scored.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from enum import IntEnum
 from pathlib import Path
 from typing import Any
 
@@ -62,8 +67,46 @@ def run_end_of(recorded: Recorded) -> contract.RunEnd | None:
     return next(iter(first or found), None)
 
 
+class Finding(IntEnum):
+    """What the scorer can find wrong with a bag, in rank order: the bag's status is that of
+    its first finding (``complete`` if it has none), and every finding's reason is kept.
+
+    The ranks say which evidence still holds given another: a file damaged or cut short
+    says nothing about what its lost part held (its missing topics are not judged), values
+    that are not finite end what can be scored, the run's own verdict (its run-end marker)
+    counts only on a record that is whole, and messages a node would not have taken
+    (a second writer, a forged clock, another controller's state names) make a record
+    corrupt only if nothing else is wrong with it."""
+
+    DAMAGED_FILE = 0  #: a CRC or a record failed: corrupt
+    CUT_FILE = 1  #: the file ends early or has no footer: truncated
+    NOT_FINITE = 2  #: a scored signal is NaN or infinite: corrupt
+    TOPICS_MISSING = 3  #: a topic of the run has no message (a whole file only): corrupt
+    RUN_ENDED = 4  #: the run-end marker says aborted or tripped: its status
+    NO_MARKER = 5  #: no run-end marker of the run: truncated
+    STEPS_MISSING = 6  #: fewer steps than the run had: truncated
+    FOREIGN = 7  #: a message no node would have taken: corrupt
+
+
+#: The status each finding gives (RUN_ENDED: the marker's).
+FINDING_STATUS = {Finding.DAMAGED_FILE: "corrupt", Finding.CUT_FILE: "truncated",
+                  Finding.NOT_FINITE: "corrupt", Finding.TOPICS_MISSING: "corrupt",
+                  Finding.NO_MARKER: "truncated", Finding.STEPS_MISSING: "truncated",
+                  Finding.FOREIGN: "corrupt"}
+
+
+def status_of(findings: dict[Finding, str]) -> str:
+    """The status of a bag with these findings (the status of the marker's RUN_ENDED
+    finding: :data:`~xy_interfaces_py.contract.RUN_TRIPPED` or ``ABORTED``)."""
+    if not findings:
+        return contract.RUN_COMPLETE
+    first = min(findings)
+    return findings[first] if first == Finding.RUN_ENDED else FINDING_STATUS[first]
+
+
 def score_bag(path: str | Path, window: tuple[float, float] | None = None) -> Scored:
-    """Score a bag (directory or ``.mcap``); BagError when nothing can be scored."""
+    """Score a bag (directory or ``.mcap``); BagError when nothing can be scored. The status
+    is :func:`status_of` the bag's :class:`Finding` s."""
     recorded = read_for_trace(path)
     rebuilt = rebuild(recorded)
     trace = rebuilt.trace
@@ -71,7 +114,7 @@ def score_bag(path: str | Path, window: tuple[float, float] | None = None) -> Sc
     n = len(data["t"])
     expected = rebuilt.steps_expected
     reasons: list[str] = []
-    status = contract.RUN_COMPLETE
+    findings: dict[Finding, str] = {}
     missing_eps = np.isnan(data["eps_est"])
     if (missing_eps.all() and contract.COMPENSATION in rebuilt.missing_topics) or (
             rebuilt.applied is not None and missing_eps.any()):
@@ -86,8 +129,9 @@ def score_bag(path: str | Path, window: tuple[float, float] | None = None) -> Sc
            if not np.isfinite(data[c]).all()]
     if bad:
         k, column = min(bad)
-        status = "corrupt"
-        reasons.append(f"non-finite {column} at step {k}: scored the steps before it")
+        findings[Finding.NOT_FINITE] = f"non-finite {column} at step {k}: scored the steps " \
+                                       "before it"
+        reasons.append(findings[Finding.NOT_FINITE])
         n = k
         if n == 0:
             raise BagError(f"{path}: nothing to score: non-finite {column} at step 0")
@@ -108,27 +152,23 @@ def score_bag(path: str | Path, window: tuple[float, float] | None = None) -> Sc
         # ended before the plant made its first step: step 0's outputs were not all due
         not_due = "the run ended before its first step: no " + ", ".join(lacking)
         lacking = [t for t in lacking if t in (contract.STATE, contract.CLOCK, contract.CONFIG)]
-    if recorded.ending == "corrupt":
-        status = "corrupt"
+    if recorded.ending != "complete":
+        damage = Finding.DAMAGED_FILE if recorded.ending == "corrupt" else Finding.CUT_FILE
+        findings[damage] = recorded.problem
         reasons.insert(0, recorded.problem)
-    elif recorded.ending == "truncated":
-        status = "truncated"
-        reasons.insert(0, recorded.problem)
-    elif lacking and status == contract.RUN_COMPLETE:
-        status = "corrupt"
-        reasons.append("topics missing: " + ", ".join(lacking))
-    if status == contract.RUN_COMPLETE:
-        if marker is not None and marker.status != contract.RUN_COMPLETE:
-            status = (marker.status if marker.status == contract.RUN_TRIPPED
-                      else contract.RUN_ABORTED)
-            reasons.extend(r for r in (marker.reason, not_due) if r)
-        elif marker is None:
-            status = "truncated"
-            reasons.append("no run-end marker")
-        elif n < expected:
-            status = "truncated"
+    elif lacking:  # (what a damaged or cut file lacks is what it lost)
+        findings[Finding.TOPICS_MISSING] = "topics missing: " + ", ".join(lacking)
+        reasons.append(findings[Finding.TOPICS_MISSING])
+    if marker is not None and marker.status != contract.RUN_COMPLETE:
+        findings[Finding.RUN_ENDED] = (marker.status if marker.status == contract.RUN_TRIPPED
+                                       else contract.RUN_ABORTED)
+        reasons.extend(r for r in (marker.reason, not_due) if r)
+    elif marker is None:
+        findings[Finding.NO_MARKER] = "no run-end marker"
+        reasons.append(findings[Finding.NO_MARKER])
     if n < expected:
-        reasons.append(f"{n} of {expected} steps scored")
+        findings[Finding.STEPS_MISSING] = f"{n} of {expected} steps scored"
+        reasons.append(findings[Finding.STEPS_MISSING])
     for counts, what in ((rebuilt.rejected, "unusable message(s)"),
                          (rebuilt.duplicates, "second message(s) for a step")):
         if counts:
@@ -138,10 +178,9 @@ def score_bag(path: str | Path, window: tuple[float, float] | None = None) -> Sc
     # judged as the wire judges: a second message for a step ends a run (it is a forged or a
     # second writer), and so does any /clock that is not the plant's one a step; a bag whose
     # messages say another controller than its configuration is not that run's record
-    foreign = (rebuilt.duplicates or rebuilt.rejected.get(contract.CLOCK)
-               or rebuilt.contradictions)
-    if foreign and status == contract.RUN_COMPLETE:
-        status = "corrupt"
+    if rebuilt.duplicates or rebuilt.rejected.get(contract.CLOCK) or rebuilt.contradictions:
+        findings[Finding.FOREIGN] = "messages no node would have taken"
+    status = status_of(findings)
     t_last = float(data["t"][-1])
     if window is None:
         experiment = trace.config.experiment
@@ -152,8 +191,8 @@ def score_bag(path: str | Path, window: tuple[float, float] | None = None) -> Sc
         window = (start, end)
     result = trace.metrics(window)
     result.update(status=status, reason="; ".join(r for r in reasons if r),
-                  steps_scored=n, steps_expected=expected, bag=str(path),
-                  config=dict(trace.config.values))
+                  findings=[f.name.lower() for f in sorted(findings)], steps_scored=n,
+                  steps_expected=expected, bag=str(path), config=dict(trace.config.values))
     if rebuilt.applied is not None:
         result["realtime"] = realtime_metrics(rebuilt.applied, marker)
     if rebuilt.changes:  # the config is the run's at its start; these came after
