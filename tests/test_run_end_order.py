@@ -127,3 +127,87 @@ def test_the_exit_waits_for_acknowledged_markers_unless_a_peer_is_lost(node: Any
     node.on_stop(peer_lost=True)  # (the launcher's lost-peer signal)
     assert node.run.over and len(acks.sent) == 1  # the marker went out
     assert node.flush_run_end() and acks.waits == [GRACE_S]  # and no wait for it
+
+
+def test_a_node_waits_for_the_bag_while_the_recorder_still_records(node: Any,
+                                                                  ros_context: Any) -> None:
+    """Once the run ended, a node waits for the bag ``graph.close_timeout_s`` (0.2 s here)
+    from the recorder's last acknowledgement, not from the run end: a recorder that drains
+    a backlog (one that was frozen, or starved of the CPU) keeps its peers, and with them
+    the writers that still hold what it has to receive; silent, it is given up on."""
+    import rclpy
+    from rclpy.serialization import serialize_message
+
+    from xy_interfaces_py.ros import messages
+
+    recorder = rclpy.create_node("recorder_stand_in", context=ros_context)
+    recorder.create_publisher(messages.message_type(contract.RECORDER_DONE),
+                              contract.RECORDER_DONE, messages.qos_for(contract.RECORDER_DONE))
+    try:
+        until = time.monotonic() + 2.0
+        while not node.count_publishers(contract.RECORDER_DONE) and time.monotonic() < until:
+            time.sleep(0.01)
+        marker(node, contract.RUN_ABORTED)
+        ack = serialize_message(contract.write_ack(messages.ack(RUN), 40, PERIOD))
+        other = serialize_message(contract.write_ack(messages.ack("another"), 40, PERIOD))
+        for _ in range(6):  # 0.6 s of a recorder that records (0.1 s apart)
+            deliver(node, contract.RECORDER_ACK, ack)
+            ticks(node, 0.1)
+            assert not node.finished
+        for _ in range(3):  # another run's recorder is no sign of this one
+            deliver(node, contract.RECORDER_ACK, other)
+            ticks(node, 0.1)
+        assert node.finished and node.run.status == contract.RUN_ABORTED
+    finally:
+        recorder.destroy_node()
+
+
+def test_an_aborted_runs_bag_waits_for_every_stepping_nodes_marker(ros_context: Any,
+                                                                    tmp_path: Any) -> None:
+    """A recorder that was frozen calls an aborted run drained only once every stepping
+    node's marker (its own or a follow-up saying where it stood) is in and the steps they
+    name: what it missed comes back at its writers' heartbeats, a follow-up too. Once the
+    launcher said a process is gone (its marker will never come), the markers in are all;
+    and for a recorder that ran all along (a dead peer without a launcher) as before."""
+    from rclpy.parameter import Parameter
+    from rclpy.serialization import serialize_message
+
+    from xy_contour_control.ros.recorder_node import PUBLISHED, RecorderNode
+    from xy_interfaces_py.ros import messages
+    from xy_interfaces_py.topology import PLANT
+
+    recorder = RecorderNode(bag_path=str(tmp_path / "bag"), progress=False,
+                            context=ros_context,
+                            parameter_overrides=[Parameter("graph.run_id", value=RUN)])
+    try:
+        from rclpy.lifecycle import TransitionCallbackReturn
+
+        assert recorder.trigger_configure() == TransitionCallbackReturn.SUCCESS
+
+        def end(node: str, progress: int) -> None:
+            recorder.note_end(serialize_message(messages.run_end(
+                progress, recorder.experiment.period_ns, contract.RUN_ABORTED, "why",
+                recorder.experiment.steps, RUN, node)))
+
+        end("trajectory_node", 30)  # the one that ended the run steps nothing recorded here
+        for topic in recorder.last_step:
+            recorder.last_step[topic] = 41
+        assert recorder.drained()  # (a recorder that ran all along: the markers in)
+        recorder._last_tick_at -= 2.0  # its ticks: it did not run for 2 s
+        recorder.on_tick()
+        assert recorder.was_frozen
+        assert not recorder.drained()
+        for name in sorted(set(PUBLISHED) - {PLANT}):
+            end(name, 41)  # (at 41: it published step 40 of its topics)
+            assert not recorder.drained(), name
+        end(PLANT, 41)  # (the plant's state and clock of step 41 too)
+        assert recorder.drained()
+        recorder.last_step[contract.CLOCK] = 40  # a step a marker names is not in
+        assert not recorder.drained()
+        recorder.last_step[contract.CLOCK] = 41
+        recorder.marked.clear()
+        assert not recorder.drained()
+        recorder.on_stop(peer_lost=True)  # the launcher: a process of the run is gone
+        assert recorder.drained()
+    finally:
+        recorder.destroy_node()

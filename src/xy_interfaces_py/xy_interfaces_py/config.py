@@ -614,9 +614,10 @@ class GraphParams(Section):
     startup_timeout_s: float = param(60.0, "steady time from a node's start to the run's "
                                      "first step before it ends the run, naming who is "
                                      "missing", "s", 0.0, exclusive_minimum=True)
-    close_timeout_s: float = param(10.0, "steady time a node waits, once the run ended, "
-                                   "for the recorder to close the bag before it exits (its "
-                                   "writers keep what a slow recorder has yet to receive)",
+    close_timeout_s: float = param(10.0, "steady time a node waits, once the run ended and "
+                                   "the recorder went silent, for it to close the bag before "
+                                   "it exits (its writers keep what a slow recorder has yet "
+                                   "to receive)",
                                    "s", 0.0, exclusive_minimum=True)
     run_id: str = param("", "the run's identity: every message of the run carries it "
                         "(header.frame_id, the text topics' first line); a node uses only "

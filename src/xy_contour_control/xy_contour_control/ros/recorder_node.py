@@ -27,7 +27,7 @@ from typing import Any
 from rclpy.serialization import serialize_message
 
 from xy_graph.core.phases import Phase
-from xy_graph.ros.node import SINGLE_WRITER, TICK_S, LockstepNode, console_main
+from xy_graph.ros.node import SINGLE_WRITER, STALL_S, TICK_S, LockstepNode, console_main
 from xy_interfaces_py import contract
 from xy_interfaces_py.errors import BagError, MessageError
 from xy_interfaces_py.parameters import ParamSpec, dump_params_file
@@ -88,7 +88,13 @@ class RecorderNode(LockstepNode):
         self._quiet_ticks = 0
         self._peer_lost_ticks: int | None = None
         self.expected_steps: dict[str, int] = {}
-        self._ended_ticks = 0
+        #: the stepping nodes whose run-end marker (their own or a follow-up) is in
+        self.marked: set[str] = set()
+        #: whether this recorder's process did not run for a while (its ticks say so)
+        self.was_frozen = False
+        self._last_tick_at = time.monotonic()
+        self._idle_ticks = 0
+        self._recorded_since_tick = False
         self._own_marker = b""
         self._started_at = 0.0
         self._next_report = max(1, steps // 10)
@@ -137,6 +143,8 @@ class RecorderNode(LockstepNode):
             self.reject(topic, f"stamp {log_time} ns is before step 0")
             return
         self.bag.write(topic, log_time, data)
+        self._idle_ticks = 0
+        self._recorded_since_tick = True
         if topic == contract.RUN_END:
             self.run_end_seen = True
             self.note_end(data)
@@ -164,6 +172,7 @@ class RecorderNode(LockstepNode):
         except Exception:  # noqa: BLE001 - an unreadable marker tells nothing more
             return
         progress = contract.stamp_ns(data) // self.experiment.period_ns
+        self.marked.add(end.node)
         last = self.experiment.steps - 1
         for topic, offset in PUBLISHED.get(end.node, {}).items():
             step = min(progress + offset, last)
@@ -173,7 +182,17 @@ class RecorderNode(LockstepNode):
     def drained(self) -> bool:
         """Whether every step the run-end markers say was published is in: the marker that
         ended the run and the follow-up of each node that saw it (where it stood). A node
-        that died sends none: nobody retransmits what it sent, so nothing is waited for."""
+        that died sends none: nobody retransmits what it sent, so nothing is waited for.
+
+        But what a recorder missed while it was frozen (:attr:`was_frozen`) comes back in
+        bursts, at its writers' heartbeats (Fast DDS: seconds apart), a follow-up marker
+        too: then quiet for a moment is no sign that all is in, and it waits for the marker
+        of every node that steps (:data:`PUBLISHED`) unless the launcher said a process of
+        the run is gone (its marker will never come); ``graph.close_timeout_s`` of nothing
+        recorded ends the wait at the latest (:meth:`on_tick`)."""
+        if (self.was_frozen and self._peer_lost_ticks is None
+                and not set(PUBLISHED) <= self.marked):
+            return False
         return all(self.last_step.get(t, -1) >= s for t, s in self.expected_steps.items())
 
     @staticmethod
@@ -216,6 +235,10 @@ class RecorderNode(LockstepNode):
             self.close()
 
     def on_tick(self) -> None:
+        now = time.monotonic()
+        if now - self._last_tick_at > STALL_S:  # (this process did not run meanwhile)
+            self.was_frozen = True
+        self._last_tick_at = now
         self._quiet_ticks += 1
         if self._peer_lost_ticks is not None:
             self._peer_lost_ticks += 1
@@ -227,15 +250,25 @@ class RecorderNode(LockstepNode):
             return
         if run.phase is Phase.ENDED:
             run.go(Phase.DRAINING)
-        # ticks, not the clock: a recorder that was frozen has its whole time to drain
-        self._ended_ticks += 1
+        # ticks, not the clock: a recorder that was frozen has its whole time to drain, and
+        # one that records still (a backlog coming in) is not given up on
+        self._idle_ticks += 1
+        if self._recorded_since_tick:  # draining: tell the peers, who wait for the bag
+            self._recorded_since_tick = False
+            self.ack_pub.publish(contract.write_ack(self.ack_msg, max(self.last_step[
+                contract.STATE], 0), self.experiment.period_ns))
+        complete = self.run_status == contract.RUN_COMPLETE
         # (a real-time run ends complete with the controllers' last steps never sent)
-        if ((self.run_status != contract.RUN_COMPLETE or self.graph.realtime_rate_hz)
+        if ((not complete or self.graph.realtime_rate_hz)
                 and self._quiet_ticks >= QUIET_TICKS and self.drained()):
             self.close()
-        elif self._ended_ticks * TICK_S > self.graph.close_timeout_s:
-            self.get_logger().error("run ended but some per-step topics are incomplete: "
-                                    f"{self.last_step}")
+        elif self._idle_ticks * TICK_S > self.graph.close_timeout_s:
+            unmarked = sorted(set(PUBLISHED) - self.marked)
+            self.get_logger().error(
+                f"run ended; nothing more came for {self.graph.close_timeout_s:g} s: "
+                + (f"no run-end marker from {', '.join(unmarked)}; " if unmarked
+                   and not complete else "")
+                + f"last steps {self.last_step}")
             self.close()
 
     def close(self) -> None:

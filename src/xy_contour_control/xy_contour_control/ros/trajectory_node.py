@@ -50,9 +50,11 @@ class TrajectoryNode(LockstepNode):
         self.publish_until(self.ahead - 1)
 
     def on_ack(self, msg: Any) -> None:
-        """The recorder holds step a: the plant is at most ``recorder_window_steps`` past."""
-        if not self.announced or msg.frame_id != self.run_id:
-            return  # (another run's recorder)
+        """The recorder holds step a: the plant is at most ``recorder_window_steps`` past
+        (once the run is over the plant makes no more steps: the recorder's acknowledgements
+        while it drains ask for nothing)."""
+        if not self.announced or msg.frame_id != self.run_id or not self.taking:
+            return  # (another run's recorder, or the run is over)
         self.follow(contract.RECORDER_ACK, lambda: contract.read_ack(
             msg, self.experiment.period_ns))
 

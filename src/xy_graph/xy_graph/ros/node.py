@@ -45,6 +45,7 @@ internals.
 from __future__ import annotations
 
 import faulthandler
+import math
 import os
 import signal
 import sys
@@ -179,6 +180,9 @@ class LockstepNode(LifecycleNode):
         #: steady time the recorder said the bag is closed while this node had not yet
         #: heard how the run ended (its marker comes on another topic: late, if resent)
         self._closed_unheard_at: float | None = None
+        #: steady time the recorder last said it recorded something (its acknowledgement):
+        #: a node waiting for the bag waits ``graph.close_timeout_s`` from then at most
+        self._recorder_seen_at = -math.inf
         self._watchdog: Watchdog | None = None
         self._gate: IntegrityGate | None = None
         self._inputs: list[Any] = []
@@ -272,6 +276,10 @@ class LockstepNode(LifecycleNode):
         self.subscribe(contract.PARAMETER_CHANGES, self._on_parameter_change, watched=False)
         self.subscribe(contract.RUN_END, self._on_run_end, watched=False)
         self.subscribe(contract.RECORDER_DONE, self._on_recorder_done, watched=False)
+        if not self.closes_the_bag:
+            self._ack_frame = contract.frame_id_bytes(self.run_id)
+            self.subscribe(contract.RECORDER_ACK, self._on_recorder_ack, raw=True,
+                           watched=False)
         self.setup_run()
 
     def _teardown(self) -> None:
@@ -665,6 +673,12 @@ class LockstepNode(LifecycleNode):
                 self.experiment.steps, self.run_id, self.get_name(),
                 ((contract.FOLLOWS_KEY, end.node),)))
 
+    def _on_recorder_ack(self, data: bytes) -> None:
+        """The recorder recorded something (its acknowledgement, also sent while it drains a
+        backlog after the run end): a node waiting for the bag gives it more time."""
+        if contract.of_run_cdr(data, self._ack_frame):
+            self._recorder_seen_at = time.monotonic()
+
     def _on_recorder_done(self, msg: Any) -> None:
         if contract.read_tagged(msg)[0] == self.run_id and self.run is not None:
             # the bag is closed: nothing this node sends is recorded any more; the run has
@@ -733,15 +747,19 @@ class LockstepNode(LifecycleNode):
             run.finish()
         if run.phase is Phase.ENDED and not self.closes_the_bag and run.ending is not None:
             # wait for the bag to close only where a recorder is there to close it, and not
-            # longer than graph.close_timeout_s (a dead recorder closes nothing)
+            # longer than graph.close_timeout_s since the later of the run end and the
+            # recorder's last sign that it records (a dead recorder closes nothing; one that
+            # drains what it missed while frozen is still closing)
             waited = now - run.ending.at_s
+            silent = now - max(run.ending.at_s, self._recorder_seen_at)
             recorder = (self.graph.recorder and not self.recorder_lost
                         and self.count_publishers(contract.RECORDER_DONE))
             if not recorder and waited > GRACE_S:
                 run.finish()
-            elif waited > self.graph.close_timeout_s:
-                self.get_logger().error(f"the recorder did not close the bag within "
-                                        f"{self.graph.close_timeout_s:g} s of the run end")
+            elif silent > self.graph.close_timeout_s:
+                self.get_logger().error(f"the recorder did not close the bag: nothing from it "
+                                        f"for {self.graph.close_timeout_s:g} s after the run "
+                                        "end")
                 run.finish()
         if self._active:
             self.on_tick()
