@@ -32,7 +32,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-ARGS = ["graph", "--duration", "0.01"]
+ARGS = ["graph", "--duration", "0.01", "--set", "experiment.window_start_s=0.0"]
 
 
 def spread(values: list[float]) -> str:
