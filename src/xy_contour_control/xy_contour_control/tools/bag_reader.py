@@ -149,8 +149,9 @@ def chunk_records(data: Any, out: Any) -> int:
             if length < 22:
                 return -1
             out[n, 3] = int(data[body]) | (int(data[body + 1]) << 8)
-            log_time = 0
-            for i in range(8):
+            top = int(data[body + 13])  # (the top byte signed: an int64 either way)
+            log_time = (top - 256 if top >= 128 else top) << 56
+            for i in range(7):
                 log_time |= int(data[body + 6 + i]) << (8 * i)
             out[n, 4] = log_time
         n += 1
@@ -158,7 +159,7 @@ def chunk_records(data: Any, out: Any) -> int:
     return n
 
 
-def _chunk(chunk: Any) -> Iterator[Any]:
+def _chunk(chunk: Any, fast: bool) -> Iterator[Any]:
     """The records of a chunk: its schemas and channels as mcap records, its messages as
     :class:`Block` runs between them. The uncompressed CRC is checked as mcap checks it; a
     chunk whose records do not parse is handed to mcap's reader, whose error ends the read
@@ -181,7 +182,10 @@ def _chunk(chunk: Any) -> Iterator[Any]:
         if crc != chunk.uncompressed_crc:
             raise CRCValidationError(expected=chunk.uncompressed_crc, actual=crc, record=chunk)
     table = np.empty((len(data) // 9 + 1, 5), dtype=np.int64)
-    n = compiled(chunk_records)(np.frombuffer(data, dtype=np.uint8), table)
+    # compiled for the scorer (which loads numba for the metrics anyway); interpreted for the
+    # other readers, which then need no numba (its import and a kernel: about 140 MB)
+    walk = compiled(chunk_records) if fast else chunk_records
+    n = walk(np.frombuffer(data, dtype=np.uint8), table)
     if n < 0:  # (what mcap makes of it: its exception, or its records where it reads them)
         yield from _as_blocks(breakup_chunk(chunk, validate_crc=True))
         return
@@ -263,7 +267,7 @@ def _stream_reader(stream: Any) -> Any:
     return kind(stream, validate_crcs=True, emit_chunks=True)
 
 
-def scan(file: Path, reading: Reading) -> Iterator[Any]:
+def scan(file: Path, reading: Reading, fast: bool = False) -> Iterator[Any]:
     """The records of an MCAP file in file order as :func:`records` gives them, but the
     messages of a chunk as :class:`Block` runs (numpy columns over the decompressed chunk,
     no object per message): the fast path of every reader."""
@@ -283,7 +287,7 @@ def scan(file: Path, reading: Reading) -> Iterator[Any]:
             for record in _stream_reader(stream).records:
                 footer = footer or isinstance(record, Footer)
                 if isinstance(record, Chunk):
-                    yield from _chunk(record)
+                    yield from _chunk(record, fast)
                 else:
                     yield from _as_blocks([record])
         except (EndOfFile, struct.error):  # (a record that runs past the end: struct.error)
@@ -349,7 +353,7 @@ def read_bag(path: str | Path, columns: Callable[[str], Columns | None] | None =
         return decoders[channel_id]
 
     try:
-        for record in scan(file, reading):
+        for record in scan(file, reading, fast=columns is not None):
             if isinstance(record, Schema):
                 schemas[record.id] = record
             elif isinstance(record, Channel):
