@@ -532,8 +532,9 @@ FAULTS: list[Fault] = [
           "scalars[11], scalars[12], scalars[13],", "scalars[12], scalars[11], scalars[13],",
           ("tests/test_limits.py",)),
     Fault("no run-end marker scores complete", CC + "tools/scoring.py",
-          'status = "truncated"\n            reasons.append("no run-end marker")',
-          "pass", ("tests/test_bags.py::test_every_status_and_reason_of_the_scorer",)),
+          '        findings[Finding.NO_MARKER] = "no run-end marker"\n'
+          "        reasons.append(findings[Finding.NO_MARKER])", "        pass",
+          ("tests/test_bags.py::test_every_status_and_reason_of_the_scorer",)),
     Fault("rejected messages not reported", CC + "tools/scoring.py",
           'for counts, what in ((rebuilt.rejected, "unusable message(s)"),',
           'for counts, what in (({}, "unusable message(s)"),',

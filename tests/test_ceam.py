@@ -14,10 +14,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from xy_contour_control.core import ceam, routh
+from xy_contour_control.core.ceam import coupled_system
 from xy_contour_control.core.experiment import load_experiment as load_config
 from xy_contour_control.core.gains import cascade_gains as configured_cascade_gains
 from xy_contour_control.core.gains import ladrc_gains as configured_ladrc_gains
 from xy_contour_control.core.simulator import simulate
+from xy_contour_control.core.stability import stability
 from xy_contour_control.core.tuning import ladrc_gains
 from xy_contour_control.tools.cli import main
 from xy_interfaces_py.config import ExperimentConfig
@@ -39,6 +41,20 @@ def rhp(poly: np.ndarray) -> int:
 def test_routh_on_polynomials_with_known_roots(roots, verdict, changes) -> None:  # type: ignore
     table = routh.routh(np.real(np.poly(roots)))
     assert table.verdict == verdict and table.sign_changes == changes
+
+
+def test_routh_of_leading_zeros_and_a_negative_leading_coefficient() -> None:
+    """Leading zero coefficients are no part of the polynomial, a negative leading one is the
+    same polynomial's sign, and the zero polynomial has no table."""
+    plain = routh.routh([1.0, 6.0, 11.0, 6.0])  # (s+1)(s+2)(s+3)
+    for same in ([0.0, 0.0, 1.0, 6.0, 11.0, 6.0], [-1.0, -6.0, -11.0, -6.0]):
+        table = routh.routh(same)
+        assert (table.verdict, table.sign_changes) == ("stable", 0)
+        assert np.allclose(np.array(table.rows), np.array(plain.rows), rtol=1e-12)
+    flipped = routh.routh([-1.0, 6.0, 11.0, 6.0])  # one root in the right half plane
+    assert (flipped.verdict, flipped.sign_changes) == ("unstable", 1)
+    with pytest.raises(ValueError, match="zero polynomial"):
+        routh.routh([0.0, 0.0, 0.0])
 
 
 def test_routh_zero_in_the_first_column() -> None:
@@ -316,3 +332,17 @@ def test_ceam_command_json_and_plots(tmp_path: Path, capsys) -> None:  # type: i
 def test_the_closed_form_of_the_cascade_refuses_m3() -> None:
     with pytest.raises(ValueError, match="cascade"):
         ceam.ceam_m12(load_config(None, {"experiment.controller": "M3"}), 0.5, np.array([1.0]))
+
+
+def test_the_stability_gate_judges_the_least_stable_path_angle_up_to_a_right_angle() -> None:
+    """The gate's table is that of the angle in [0, pi/2] whose roots reach farthest right,
+    recomputed here from ``coupled_system`` over the same 19 angles; for M3 with Y's loop
+    the slower one it is the Y axis' path, pi/2."""
+    config = load_config(None, {"experiment.controller": "M3",
+                                "control.ladrc.y.omega_c_rad_s": 300.0})
+    margins = [float(np.max(np.roots(coupled_system(config, th).characteristic()).real))
+               for th in np.linspace(0.0, math.pi / 2, 19)]
+    table, angle = stability(config)
+    assert angle == pytest.approx(math.pi / 2) and int(np.argmax(margins)) == 18
+    expected = routh.routh(coupled_system(config, math.pi / 2).characteristic())
+    assert table.rows == expected.rows and table.verdict == "stable"

@@ -16,7 +16,9 @@ from xy_contour_control.core import contour, engine, experiment
 from xy_contour_control.core.simulator import simulate
 from xy_contour_control.core.trace import TRACE_COLUMNS
 from xy_interfaces_py.config import load_config
-from xy_interfaces_py.errors import ConfigError, SafetyTrip
+from xy_interfaces_py.errors import ConfigError, InputError, SafetyTrip
+
+from .conftest import short_config
 
 #: Two user events: a force step that starts when X reaches 5 mm and lasts 50 ms, and a sine
 #: on Y from 0.1 s (a position trigger, a time trigger, a duration, a phase).
@@ -314,3 +316,46 @@ def test_an_edit_of_a_called_kernel_reaches_the_compiled_caller(tmp_path) -> Non
         assert done.stdout.strip() == expected, done.stderr
     folders = sorted(p.name for p in (pkg / "__pycache__").glob("xyc-*"))
     assert len(folders) == 2 and all(len(f.rsplit("-", 1)[1]) == 16 for f in folders)
+
+
+@pytest.mark.parametrize("kind", ["full", "metrics", "reference"])
+def test_the_memory_check_refuses_one_byte_short_and_accepts_the_exact_figure(
+        kind: str, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A run is refused before anything is allocated when its trace would need more than
+    ``MemAvailable``: at exactly what it needs it goes ahead, one byte less is refused with
+    both figures."""
+    config = short_config(0.01)
+    need = config.experiment.steps * engine.BYTES_PER_STEP[kind]
+    monkeypatch.setattr(engine, "available_memory_bytes", lambda: need)
+    engine.check_memory(config, kind)
+    monkeypatch.setattr(engine, "available_memory_bytes", lambda: need - 1)
+    with pytest.raises(InputError, match=r"0\.01 s run is 100 steps: its trace needs about"):
+        engine.check_memory(config, kind)
+    monkeypatch.setattr(engine, "available_memory_bytes", lambda: None)
+    engine.check_memory(config, kind)  # unknown: not refused
+
+
+def test_the_memory_figure_per_step_covers_what_a_fast_run_holds() -> None:
+    """``BYTES_PER_STEP`` against the arrays a fast run's trace really holds per step (its
+    columns and the reference; scoring adds its own, so the figure is at least this)."""
+    config = short_config(0.05)
+    steps = config.experiment.steps
+    for kind, full in (("full", True), ("metrics", False)):
+        held = sum(np.asarray(v).nbytes for v in engine.simulate_fast(config, full=full)
+                   .data.values() if np.ndim(v) == 1 and len(v) == steps)
+        assert held <= engine.BYTES_PER_STEP[kind] * steps, kind
+
+
+@pytest.mark.parametrize("name", ["reference", "fast"])
+def test_progress_is_reported_as_the_run_goes(name: str) -> None:
+    """The reference loop reports every twentieth of the run; the fast engine after each of
+    its compiled segments; both end at ``(n, n)`` and never go back."""
+    config = short_config(0.5)
+    n = config.experiment.steps
+    calls: list[tuple[int, int]] = []
+    simulate(config, progress=lambda k, total: calls.append((k, total)), engine=name)
+    if name == "reference":
+        assert calls == [(k, n) for k in range(n // 20, n + 1, n // 20)]
+    else:
+        expected = list(range(engine.SEGMENT_STEPS, n, engine.SEGMENT_STEPS)) + [n]
+        assert calls == [(k, n) for k in expected]

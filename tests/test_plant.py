@@ -3,6 +3,7 @@
 import math
 from dataclasses import replace
 
+import numpy as np
 import pytest
 from hypothesis import given
 from hypothesis import strategies as st
@@ -11,7 +12,7 @@ from xy_contour_control.core.experiment import load_experiment as load_config
 from xy_contour_control.core.simulator import simulate
 from xy_interfaces_py.config import PlantAxisParams, events_from_params
 from xy_interfaces_py.errors import ConfigError, InputError
-from xy_plant_sim.core.disturbance import DisturbanceEvent, DisturbanceSchedule
+from xy_plant_sim.core.disturbance import DisturbanceEvent, DisturbanceSchedule, paper_case
 from xy_plant_sim.core.plant import XyPlant
 from xy_plant_sim.core.pmlsm import PmlsmAxis, friction_n, siemens_optimum_current_pi
 
@@ -166,6 +167,21 @@ def test_schedule_time_and_position_triggers() -> None:
     assert fy == pytest.approx(10.0 * 0.5) and my == 0.0
 
 
+def test_a_position_trigger_fires_on_reaching_its_position_and_masses_go_to_their_axis() -> None:
+    """A position trigger fires at the sample whose position equals it (not only once the axis
+    is past it); an added mass counts on the axis it names."""
+    s = DisturbanceSchedule([DisturbanceEvent("b", "y", "force_step", 4.0, start_position_m=0.01),
+                             DisturbanceEvent("m", "x", "added_mass", 0.2)])
+    assert s.sample(0.0, 0.0, 0.0) == (0.0, 0.0, 0.2, 0.0)
+    assert s.sample(0.1, 0.0, 0.01) == (0.0, 4.0, 0.2, 0.0)
+
+
+def test_a_paper_case_other_than_0_1_2_is_refused() -> None:
+    for case in ("3", "", "1 "):
+        with pytest.raises(ConfigError, match="0, 1 or 2"):
+            paper_case(case, 0.5, 9.80665, -1.0, 1.0)
+
+
 def test_user_events_from_params() -> None:
     config = load_config(None, {
         "disturbance.events": ["kick"],
@@ -278,3 +294,28 @@ def test_an_encoder_far_out_reads_the_position_as_it_is() -> None:
     for position in (1e300, -1e300, 5e10):
         assert quantise(position, 1e-6) == pytest.approx(position, rel=1e-12)
     assert math.isinf(quantise(math.inf, 1e-6)) and math.isnan(quantise(math.nan, 1e-6))
+
+
+def test_the_traces_friction_and_disturbance_columns_are_the_model_written_out() -> None:
+    """The trace's friction and lumped-disturbance columns against the friction law of the
+    model (Coulomb with a Stribeck peak, tanh-regularised, plus viscous) and the nominal-mass
+    disturbance written out here in numpy, with every friction parameter set apart (and a
+    smoothing velocity large enough to matter along the run)."""
+    config = short_config(0.3, **{"plant.x.coulomb_n": 2.0, "plant.x.static_n": 5.0,
+                                  "plant.x.stribeck_velocity_mps": 0.02,
+                                  "plant.x.friction_smoothing_mps": 0.01,
+                                  "plant.x.viscous_n_s_per_m": 7.0,
+                                  "experiment.case": "1"})
+    data = simulate(config).data
+    v = data["vel_x"]
+    coulomb = 2.0 + (5.0 - 2.0) * np.exp(-(v / 0.02) ** 2)
+    expected = 7.0 * v + coulomb * np.tanh(v / 0.01)
+    assert np.allclose(data["x_friction_n"], expected, rtol=1e-12, atol=1e-12)
+    assert np.max(np.abs(np.tanh(v / 0.01) - np.sign(v))) > 0.1  # the smoothing shows
+    for axis in ("x", "y"):
+        true_inv = 1.0 / (config.plant.axis(axis).mass_kg + data[f"{axis}_added_mass_kg"])
+        nominal_inv = 1.0 / config.control.axis(axis).nominal_mass_kg
+        assert np.allclose(data[f"{axis}_disturbance_mps2"],
+                           (data[f"{axis}_load_n"] - data[f"{axis}_friction_n"]) * true_inv
+                           + data[f"{axis}_force_n"] * (true_inv - nominal_inv),
+                           rtol=1e-12, atol=1e-9)

@@ -7,6 +7,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
+from xy_contour_control.core import contour
 from xy_contour_control.core.contour import contour_error_estimate, normal, true_contour_error
 from xy_contour_control.core.trajectory import Circle, Clover, Line
 
@@ -181,3 +182,41 @@ def test_the_reference_table_in_chunks_is_the_samples_of_its_steps() -> None:
     for name in ("x", "y", "vx", "vy", "ax", "ay"):
         np.testing.assert_allclose(getattr(table, name), getattr(direct, name), rtol=0,
                                    atol=1e-15)
+
+
+def _line_table(n: int, spacing: float, speed: float = 0.1) -> np.ndarray:
+    """The dense table ``(x, y, vx, vy, ax, ay)`` of the line ``y = 0`` run at ``speed``."""
+    tau = np.arange(n) * spacing
+    zeros = np.zeros(n)
+    return np.column_stack([speed * tau, zeros, np.full(n, speed), zeros, zeros, zeros])
+
+
+def _circle_table(n: int, radius: float = 0.01) -> tuple[np.ndarray, float]:
+    """One turn of a circle run counter-clockwise in 1 s, ``n`` samples (periodic)."""
+    w = 2 * math.pi
+    tau = np.arange(n) / n
+    c, s = np.cos(w * tau), np.sin(w * tau)
+    r = radius
+    return np.column_stack([r * c, r * s, -r * w * s, r * w * c, -r * w * w * c,
+                            -r * w * w * s]), 1.0 / n
+
+
+def test_the_foot_search_stays_on_an_open_curve_and_wraps_on_a_closed_one() -> None:
+    """:func:`contour.foot_point` from a sample far from the foot: on an open curve (a line)
+    a point beyond the end has its foot index at the last sample, one before the start at the
+    first, at the perpendicular distance (left of the path negative); on a closed one (a
+    circle) the index wraps past the end to the foot's sample."""
+    spacing = 1e-3
+    line = _line_table(100, spacing)
+    for px, j0, j_end in ((0.2 * 0.1, 0, 99), (-0.05 * 0.1, 99, 0)):
+        for py, sign in ((2e-6, -1.0), (-3e-6, 1.0)):
+            dist, j = contour.foot_point(line, spacing, False, j0, px, py)
+            assert j == j_end
+            assert dist == pytest.approx(sign * abs(py), rel=1e-9)
+    circle, step = _circle_table(1000)
+    for seed, angle, expected in ((995, 0.0025 * 2 * math.pi, 2.5), (3, -0.004 * 2 * math.pi,
+                                                                       996.0)):
+        px, py = 0.0105 * math.cos(angle), 0.0105 * math.sin(angle)
+        dist, j = contour.foot_point(circle, step, True, seed, px, py)
+        assert abs(j - expected) <= 0.5  # the sample nearest the foot
+        assert dist == pytest.approx(0.0005, rel=1e-9)  # outside a counter-clockwise turn: right

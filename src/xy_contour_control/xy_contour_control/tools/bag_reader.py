@@ -319,6 +319,11 @@ class Columns(Protocol):
         """Take one decoded message (``index``: file order)."""
 
 
+#: What mcap-ros2-support's decoder raises for a message its schema does not describe (a
+#: field running past the message's end is a ``struct.error``).
+UNDECODABLE = (KeyError, ValueError, IndexError, UnicodeDecodeError, RuntimeError, struct.error)
+
+
 def read_bag(path: str | Path, columns: Callable[[str], Columns | None] | None = None
              ) -> Recorded:
     """Read every message of a bag (directory or ``.mcap``) record by record, so that a file
@@ -366,7 +371,7 @@ def read_bag(path: str | Path, columns: Callable[[str], Columns | None] | None =
                 bulk[record.id] = collector
             elif isinstance(record, Block):
                 index = _read_block(record, index, out, channels, bulk, decoder_of)
-    except (KeyError, ValueError, IndexError, UnicodeDecodeError, RuntimeError) as exc:
+    except UNDECODABLE as exc:
         reading.ending, reading.problem = "corrupt", f"unreadable record: {exc!r}"
     out.ending, out.problem = reading.ending, reading.problem
     return out
@@ -395,7 +400,7 @@ def _read_block(block: Block, index: int, out: Recorded, channels: dict[int, Any
     for i in np.flatnonzero(one_by_one).tolist():
         try:
             decoded.append((i, decoder_of(int(block.channel[i]))(block.message(i))))
-        except (KeyError, ValueError, IndexError, UnicodeDecodeError, RuntimeError) as exc:
+        except UNDECODABLE as exc:
             failure, end = exc, i
             break
     for collector, rows in taken:

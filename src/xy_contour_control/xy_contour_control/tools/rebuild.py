@@ -51,8 +51,10 @@ def config_from_bag(recorded: Recorded) -> ExperimentConfig:
 
     messages = recorded.messages.get(contract.CONFIG)
     if not messages:
+        ended = (f" (the reading ended early: {recorded.problem})"
+                 if recorded.ending != "complete" and recorded.problem else "")
         raise BagError(f"{recorded.path}: no {contract.CONFIG} message: the run's "
-                       "configuration is unknown")
+                       f"configuration is unknown{ended}")
     try:
         doc = load_yaml(contract.read_text(messages[0]), f"{recorded.path}: {contract.CONFIG}")
         params = doc["/**"]["ros__parameters"]
