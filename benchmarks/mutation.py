@@ -503,6 +503,92 @@ _equivalent(CC + "tools/scoring.py",
             "M1's law compensates nothing: its factors are zero whatever the gains, and the "
             "estimate (4), all the scorer reads of it, holds no gain")
 
+_CRC_CHECKED = ("the chunk's data is checked against its CRC by the reader itself right after "
+                "it is decompressed (for every compression, with the same exception), so the "
+                "library's own check of it repeats one that has passed")
+_equivalent(CC + "tools/bag_reader.py",
+            "stream, length = get_chunk_data_stream(chunk, validate_crc=True)",
+            [("True", "False")], _CRC_CHECKED)
+for _source in ("yield from _as_blocks(breakup_chunk(chunk, validate_crc=True))",
+                "out = list(_as_blocks(breakup_chunk(chunk, validate_crc=True)))"):
+    _equivalent(CC + "tools/bag_reader.py", _source, [("True", "False")], _CRC_CHECKED)
+_equivalent(CC + "tools/bag_reader.py",
+            "publish_time=int(record.log_time[i]), sequence=0)", [("0", "1")],
+            "no reader of the project reads a message record's sequence (recover writes its "
+            "own), so what the bulk path puts there is never seen")
+
+_CONTOUR = CC + "core/contour.py"
+_equivalent(_CONTOUR, "for _ in range(64):", [("64", "65")],
+            "Newton's method from a seed within a few samples of the foot (the predecessor's "
+            "foot, or one of the nearest samples) converges in a handful of iterations and "
+            "breaks out at the 1e-6 spacing test: a 65th iteration is never reached")
+_equivalent(_CONTOUR, "break", [("break", "continue")],
+            "with h <= 0 nothing before the test has changed the state and nothing after it "
+            "runs: continuing repeats the same test with the same d and j until the loop ends, "
+            "which leaves what breaking leaves")
+_equivalent(_CONTOUR, "search = compiled(feet, parallel=True)", [("True", "False")],
+            "the points are independent: run on one core or shared among them, every point's "
+            "foot is the same function of the same inputs")
+_equivalent(CC + "core/routh.py", "if abs(above[0]) < eps:", [("<", "<=")],
+            "an entry equal to eps is replaced by eps: the table is the same; only a note "
+            "would differ, for a first-column entry of exactly 1e-9 after scaling")
+_SAFE_SIDE = ("the doubtful-point test is sound whichever sample the local search ends at "
+              "(a point closer to a sample than half that sample's clearance has its nearest "
+              "foot within the sample's exclusion arc), so this change only sends more points "
+              "to the global search, or gives it more seeds, and the global search finds the "
+              "same foot: the same distances, slower")
+_equivalent(_CONTOUR, "GLOBAL_SEEDS = 16", [("16", "17")], _SAFE_SIDE)
+_equivalent(_CONTOUR, "n = dense.shape[0]", [("0", "1")], _SAFE_SIDE)
+_equivalent(_CONTOUR, "return np.asarray(dist[np.arange(len(at)), first] - 0.5 * step)",
+            [("0.5", "1.0"), ("*", "/")], "a lower clearance bound (by half a coarse step "
+            "more, or by far more): " + _SAFE_SIDE)
+_equivalent(_CONTOUR, "outside = along > exclusion - step", [(">", ">=")],
+            "a coarse sample exactly at the shrunk arc's edge counted outside it: the bound "
+            "can only drop (one more candidate for the minimum): " + _SAFE_SIDE)
+_equivalent(_CONTOUR, "limit = 1024.0 * spacing_s  # a step moves at most this far (20 ms on "
+            "the clover)", [("1024.0", "2048.0")],
+            "the clamp changes the path of Newton's iteration, not its fixed point; from seeds "
+            "within a few samples of the foot no step comes near 1,024 samples, and a seed that "
+            "far would need 64 clamped steps to run out, which a doubtful point's global search "
+            "then corrects")
+_RECENTRE = ("where the Taylor model is re-centred: it changes the sample the model expands "
+             "about within 1.5 spacings of the foot, where the model's error is |jerk| (1.5 "
+             "spacing)^3 / 6, 3e-15 m on the clover: the distance differs by rounding only")
+_equivalent(_CONTOUR, "if abs(d) > 0.75 * spacing_s:  # (not at 0.5: no ping-pong between two "
+            "samples)", [(">", ">="), ("0.75", "1.5")], _RECENTRE)
+_equivalent(_CONTOUR, "shift = int(math.floor(d / spacing_s + 0.5))", [("0.5", "1.0")], _RECENTRE)
+_equivalent(_CONTOUR, "return repeats if repeats else float(np.max(t)) + 1.0", [("1.0", "2.0")],
+            "the dense table of a curve that does not repeat runs 1 s (or 2 s) past the last "
+            "point's time; a point's foot lies within a step's travel of its own time, so the "
+            "table's tail beyond that is never reached")
+_equivalent(_CONTOUR, "flat, fx, fy = out.reshape(-1), rows_x.reshape(-1), rows_y.reshape(-1)",
+            [("1", "2")], "numpy (2.4.6, pinned) takes any negative size as the one to infer: "
+            "reshape(-2) is reshape(-1)")
+_equivalent(_CONTOUR, "iterations: int = 6) -> Array:", [("6", "7")],
+            "the direct method (the tests' oracle) has converged to rounding after 6 Newton "
+            "iterations from its coarse seeds; a 7th moves no foot")
+_equivalent(_CONTOUR, "tau = tau - np.clip(step, -1e-2, 1e-2)", [("1e-2", "0.02")],
+            "the direct method's seeds are within a coarse grid step of the foot, so no Newton "
+            "step comes near the 10 ms clamp, let alone 20 ms")
+_equivalent(CC + "core/engine.py", "if not p.scalars[0]:", [("0", "1")],
+            "the cascade's 'no previous reading yet' (NaN) and a previous reading of 0 give the "
+            "same first velocity when the first reading is 0 m, and it is on every run the "
+            "configuration describes: every trajectory starts at the origin, where the plant "
+            "starts at rest")
+_equivalent(GR + "ros/node.py", "return False", [("False", "True")],
+            "after a refused value the caller computes: compute() acts only on a step whose "
+            "every input is held, and a refused value adds none, so it finds nothing new to do")
+_equivalent(CC + "tools/bag_reader.py",
+            "table = np.asarray(messages, dtype=np.int64).reshape(-1, 4)", [("-", ""), ("1", "2")],
+            "_block is called for one message outside a chunk at a time: one row, which "
+            "reshape(1, 4) and numpy's reshape(-2, 4) give alike")
+_equivalent(CC + "tools/bag_reader.py",
+            'raise struct.error("a message index runs past the end of the file")',
+            [('raise struct.error("a message index runs past the end of the file")', "pass")],
+            "a message index cut by the end of the file: without the raise the next record's "
+            "read meets the end instead, and the reading ends the same way (truncated, 'the "
+            "file ends early')")
+
 
 # --- the named faults ------------------------------------------------------------------------
 

@@ -165,3 +165,58 @@ def test_a_reference_window_stops_at_its_first_refused_value(context: Any, path:
         assert node.inputs.held() == held
     finally:
         node.destroy_node()
+
+
+@pytest.mark.parametrize("path", ["bytes", "typed"])
+def test_a_step_is_computed_on_whichever_of_its_inputs_comes_last(context: Any,
+                                                                   path: str) -> None:
+    """Step 0's reference, compensation and state in every order: nothing is computed on the
+    first two, step 0 on the last (a reference window that completes a step computes it as
+    a state does)."""
+    import itertools
+
+    for order in itertools.permutations((contract.REFERENCE, contract.COMPENSATION,
+                                         contract.STATE)):
+        node = axis_node(context)
+        try:
+            deliver = as_bytes(node) if path == "bytes" else typed(node)
+            node.run.go(Phase.READY)
+            made = {contract.REFERENCE: reference(RUN, 0), contract.STATE: state(RUN, 0),
+                    contract.COMPENSATION: compensation(RUN, 0)}
+            for topic in order[:2]:
+                deliver(topic, made[topic])
+                assert node.progress == 0, order
+            deliver(order[2], made[order[2]])
+            assert node.progress == 1 and node.run.stepping, order
+        finally:
+            node.destroy_node()
+
+
+@pytest.mark.parametrize("path", ["bytes", "typed"])
+def test_nothing_is_taken_before_configure_or_once_the_run_ended(context: Any,
+                                                                 path: str) -> None:
+    """A message of the run before the node is configured, or after its run ended, is not
+    taken: nothing held, nothing rejected, nothing raised."""
+    from rclpy.parameter import Parameter
+
+    from xy_contour_control.ros.axis_node import AxisNode
+
+    fresh = AxisNode(axis="x", context=context, parameter_overrides=[
+        Parameter("graph.run_id", value=RUN)])
+    try:
+        assert fresh.run is None
+        assert fresh.take(contract.STATE, state(RUN, 0), contract.read_state) is None
+    finally:
+        fresh.destroy_node()
+    node = axis_node(context)
+    try:
+        deliver = as_bytes(node) if path == "bytes" else typed(node)
+        step_once(node, deliver)
+        node.run.end("aborted", "a test ends it", 1, 0.0)
+        held = node.inputs.held()
+        deliver(contract.REFERENCE, reference(RUN, 4))
+        deliver(contract.STATE, state(RUN, 1))
+        deliver(contract.COMPENSATION, compensation(RUN, 1))
+        assert node.inputs.held() == held and node.rejected == {} and node.progress == 1
+    finally:
+        node.destroy_node()

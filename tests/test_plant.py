@@ -14,7 +14,7 @@ from xy_interfaces_py.config import PlantAxisParams, events_from_params
 from xy_interfaces_py.errors import ConfigError, InputError
 from xy_plant_sim.core.disturbance import DisturbanceEvent, DisturbanceSchedule, paper_case
 from xy_plant_sim.core.plant import XyPlant
-from xy_plant_sim.core.pmlsm import PmlsmAxis, friction_n, siemens_optimum_current_pi
+from xy_plant_sim.core.pmlsm import PmlsmAxis, axis_step, friction_n, siemens_optimum_current_pi
 
 from .conftest import short_config
 
@@ -213,10 +213,15 @@ def test_finite_commands_give_finite_states(force: float, load: float, mass: flo
     assert math.isfinite(axis.position_m) and math.isfinite(axis.velocity_mps)
 
 
-def test_inlined_friction_matches_friction_n_bit_for_bit() -> None:
+@pytest.mark.parametrize("changes", [{}, {"coulomb_n": 2.0, "static_n": 5.0,
+                                          "stribeck_velocity_mps": 0.02,
+                                          "friction_smoothing_mps": 0.01,
+                                          "viscous_n_s_per_m": 7.0}])
+def test_inlined_friction_matches_friction_n_bit_for_bit(changes: dict[str, float]) -> None:
     """The hot path of PmlsmAxis.step inlines friction_n; a plain RK4 over friction_n must
-    give the very same numbers."""
-    prm = axis_params()
+    give the very same numbers (with the defaults, and with every friction parameter set
+    apart, so that no two of them can stand in for each other)."""
+    prm = axis_params(**changes)
     axis = PmlsmAxis(prm, substeps=2)
     p = v = 0.0
     for k in range(300):
@@ -319,3 +324,17 @@ def test_the_traces_friction_and_disturbance_columns_are_the_model_written_out()
                            (data[f"{axis}_load_n"] - data[f"{axis}_friction_n"]) * true_inv
                            + data[f"{axis}_force_n"] * (true_inv - nominal_inv),
                            rtol=1e-12, atol=1e-9)
+
+
+@pytest.mark.parametrize("bus", [0.5, 24.0])
+def test_the_current_loop_holds_its_integral_at_the_bus_limit(bus: float) -> None:
+    """Conditional integration: a period whose voltage the bus clips in the direction of the
+    current error leaves the PI's integral where it was (a bus below 1 V too); once the
+    error turns, the integral moves again."""
+    axis = PmlsmAxis(axis_params(), electrical=True, bus_voltage_v=bus)
+    for force in (216.0, -216.0):
+        _, _, _, integral, _ = axis_step(axis.constants, 0.0, 0.0, 0.0, 0.0, force, 0.0, 0.0, T)
+        assert integral == 0.0, force
+    small = 1e-3  # [N] a command whose voltage the bus does not clip
+    _, _, _, integral, _ = axis_step(axis.constants, 0.0, 0.0, 0.0, 0.0, small, 0.0, 0.0, T)
+    assert integral > 0.0

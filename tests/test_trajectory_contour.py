@@ -142,8 +142,9 @@ def test_the_foot_point_search_agrees_with_the_direct_method(traj) -> None:  # t
     assert clear.sum() > 300 and np.array_equal(np.sign(fast[clear]), np.sign(side[clear]))
 
 
-@pytest.mark.parametrize("traj", [Clover(), Circle(0.01, 2.0), Circle(0.001, 0.5)],
-                         ids=["clover", "circle", "small-circle"])
+@pytest.mark.parametrize("traj", [Clover(), Circle(0.01, 2.0), Circle(0.001, 0.5),
+                                  Clover(0.001, math.pi)],
+                         ids=["clover", "circle", "small-circle", "small-clover"])
 def test_the_path_clearance_bounds_the_distance_to_the_rest_of_the_curve(traj) -> None:  # type: ignore[no-untyped-def]
     """The clearance that decides which points need a global search is a lower bound of each
     sample's distance to the curve outside its exclusion arc (brute force over every dense
@@ -220,3 +221,11 @@ def test_the_foot_search_stays_on_an_open_curve_and_wraps_on_a_closed_one() -> N
         dist, j = contour.foot_point(circle, step, True, seed, px, py)
         assert abs(j - expected) <= 0.5  # the sample nearest the foot
         assert dist == pytest.approx(0.0005, rel=1e-9)  # outside a counter-clockwise turn: right
+
+
+def test_a_straight_path_has_the_widest_exclusion_arc() -> None:
+    """A line bends nowhere (no radius of curvature): its exclusion arc is the 1 mm cap."""
+    from xy_contour_control.core.contour import PathTable
+
+    table = PathTable.of(Line(), 2.0, False)
+    assert table.exclusion_m == 1e-3
