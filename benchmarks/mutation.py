@@ -1114,7 +1114,7 @@ def cmd_report(args: argparse.Namespace) -> int:
                 mutant = Mutant(doc["path"], doc["line"], 0, 0, doc["original"],
                                 doc["replacement"], doc["source"], doc.get("column", -1))
                 outcome = doc["outcome"]
-                if outcome in ("survived", "unjudged") and equivalence(mutant):
+                if outcome in ("survived", "unjudged", "uncovered") and equivalence(mutant):
                     outcome = "equivalent"
                 results.append(Result(mutant, outcome, doc["tests"], doc["detail"]))
         results.sort(key=lambda r: (r.mutant.path, r.mutant.line))

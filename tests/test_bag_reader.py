@@ -197,3 +197,24 @@ def test_a_folder_without_metadata_is_read_by_its_first_mcap_file(tmp_path: Path
     (tmp_path / "a.mcap").write_bytes(mcap_file(FIXTURE).read_bytes())
     assert mcap_file(tmp_path) == tmp_path / "a.mcap"
     assert read_bag(tmp_path).ending == "complete"
+
+
+def test_a_chunk_the_walker_refuses_is_read_as_mcap_reads_it(tmp_path: Path) -> None:
+    """A chunk with no CRC (0) whose first record's length has its high bytes set: the walker
+    refuses it (a length of 4 GiB), and the chunk is read the way mcap's own chunk reader
+    reads it (which parses a record by its fields): here every message, as in the intact
+    bag."""
+    data = bytearray(rewrite(tmp_path / "b.mcap", "none").read_bytes())
+    at = 8
+    while data[at] != 0x06:  # the first Chunk record
+        at += 9 + struct.unpack_from("<Q", data, at + 1)[0]
+    struct.pack_into("<I", data, at + 9 + 24, 0)  # no CRC
+    compression = struct.unpack_from("<I", data, at + 9 + 28)[0]
+    records = at + 9 + 28 + 4 + compression + 8
+    data[records + 5] = 0xFF  # the first record's length beyond 4 GiB
+    assert walk(bytes(data[records:records + 64]))[0] == -1
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(bytes(data))
+    recorded, whole = read_bag(bad), read_bag(mcap_file(FIXTURE))
+    assert recorded.ending == "complete"
+    assert recorded.log_times == whole.log_times
