@@ -588,6 +588,14 @@ _equivalent(CC + "tools/bag_reader.py",
             "a message index cut by the end of the file: without the raise the next record's "
             "read meets the end instead, and the reading ends the same way (truncated, 'the "
             "file ends early')")
+_PERIOD_NS = "if not (ns > 0 and abs(ns - self.period_s * 1e9) < 1e-3):"
+_equivalent(IF + "config.py", _PERIOD_NS, [(">", ">=", 11)],
+            "ns is 0 only for a period below 0.5 ns, which the period's own bound (at least "
+            "1e-6 s) refuses before this check runs")
+_equivalent(IF + "config.py", _PERIOD_NS, [("<", "<=", 49)],
+            "the bound is a tolerance for the product's rounding (below 1e-6 ns for periods up "
+            "to the 0.01 s maximum); only a period whose product lies exactly 1e-3 ns off a "
+            "whole number, to the last bit, would be accepted instead of refused")
 
 
 # --- the named faults ------------------------------------------------------------------------

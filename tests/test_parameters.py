@@ -35,6 +35,13 @@ def test_flatten_roundtrip() -> None:
     assert flatten(unflatten(flat)) == flat
 
 
+@pytest.mark.parametrize("flat", [{"a": 1, "a.b": 2}, {"a.b": 2, "a.b.c": 3}])
+def test_a_name_below_a_value_has_no_tree(flat: dict[str, object]) -> None:
+    """``a`` holds a value, so ``a.b`` has nowhere to go: refused with both names."""
+    with pytest.raises(ValueError, match=r"parameter a\.b(\.c)? lies below the value of (a|b)"):
+        unflatten(flat)
+
+
 @pytest.mark.parametrize("value", [math.nan, math.inf, -1.0, 0.0, True, "1"])
 def test_positive_float_refuses(value: object) -> None:
     spec = ParamSpec("p.mass_kg", 1.0, "mass", "kg", 0.0, exclusive_minimum=True)
