@@ -71,8 +71,8 @@ def fixtures(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 
     root = tmp_path_factory.mktemp("bags")
     config = short_config(0.05, experiment__controller="M2")
-    good = run_single_process(config, root / "good", random.randint(1, 100),
-                              recorder_progress=False)
+    # (no domain named: the launcher leases a free one, locked against the other workers)
+    good = run_single_process(config, root / "good", recorder_progress=False)
     out = {"good": good}
     data = mcap_file(good).read_bytes()
     (root / "truncated.mcap").write_bytes(data[: int(len(data) * 0.6)])

@@ -48,11 +48,10 @@ def test_graph_equals_offline_on_a_line_with_custom_events(tmp_path: Path,
 
 @pytest.fixture(scope="module")
 def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, object]:
-    import random
-
     config = short_config(0.03, experiment__controller="M2")
     bag = tmp_path_factory.mktemp("bag") / "run"
-    run_single_process(config, bag, random.randint(1, 100), recorder_progress=False)
+    # (no domain named: a random one could be another worker's; the launcher leases a free one)
+    run_single_process(config, bag, recorder_progress=False)
     return bag, config
 
 
