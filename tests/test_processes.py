@@ -21,6 +21,8 @@ from xy_graph.ros.launcher import executable
 from xy_interfaces_py import contract
 from xy_interfaces_py.topology import GRAPH
 
+from .tools.stops import run_shm, still_there
+
 #: Every test here starts processes or runs against the wall clock: the slow tier.
 pytestmark = [pytest.mark.slow, pytest.mark.alone]
 
@@ -122,7 +124,8 @@ def test_a_hand_started_node_is_driven_through_the_standard_lifecycle_services(
     from another process its standard lifecycle services take it through configure and
     activate (``/trajectory_node/get_state`` says so at each step, the transitions are
     published on ``/trajectory_node/transition_event``), and a shutdown ends it: the run it
-    had joined ends aborted with the reason, exit 4."""
+    had joined ends aborted with the reason, exit 4, and the shared memory that only it
+    mapped (its DDS participant's) is gone with it."""
     import rclpy
     from lifecycle_msgs.msg import TransitionEvent
     from lifecycle_msgs.srv import ChangeState, GetState
@@ -135,6 +138,12 @@ def test_a_hand_started_node_is_driven_through_the_standard_lifecycle_services(
         [str(executable(spec.package, spec.executable)), "--ros-args", "-p",
          "graph.autostart:=false", "-p", "graph.run_id:=rhand", "-p", "graph.recorder:=false"],
         env=env_for(domain_id), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    own: set[str] = set()  # its participant's segment, before this process has one to map
+    deadline = time.monotonic() + 60
+    while not own and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+        own = {name for name in run_shm([proc.pid]) if not name.startswith("fastrtps_port")}
+    assert own, "the node maps no segment of its own"
     context = rclpy.Context()
     rclpy.init(args=[], context=context, domain_id=domain_id)
     node = rclpy.create_node("lifecycle_tool", context=context)
@@ -178,6 +187,7 @@ def test_a_hand_started_node_is_driven_through_the_standard_lifecycle_services(
         assert proc.returncode == 4, err
         assert "shut down by its lifecycle manager" in err and "Traceback" not in err
         assert "(most recent call first)" in err and "in spin_nodes" in err, err
+        assert still_there(own) == [], "the node's participant was not deleted at its exit"
     finally:
         if proc.poll() is None:
             proc.kill()

@@ -616,6 +616,17 @@ class LockstepNode(LifecycleNode):
         self.get_logger().error(reason)
         self.end_run(contract.RUN_TRIPPED, reason, step, failure=True)
 
+    def destroy_node(self) -> None:
+        """Destroy the node now, its DDS participant with it when it is the process's last.
+
+        rclpy's ``LifecycleNode`` keeps its state machine, which holds the node's handle, after
+        ``destroy_node``: the node and the participant were freed only by the garbage collector
+        at the interpreter's exit, out of order and with no bound (see :func:`leave`)."""
+        super().destroy_node()
+        machine = getattr(self, "_state_machine", None)
+        if machine is not None:
+            machine.destroy_when_not_in_use()
+
     def flush_run_end(self) -> bool:
         """Before the process exits: wait (:data:`GRACE_S` at most) until every reader
         acknowledged this node's run-end markers, so that a marker lost on its way (a full
@@ -969,11 +980,32 @@ def run_exit_code(nodes: Sequence[LockstepNode], stopped_by: int | None) -> int:
     return 0
 
 
+def leave(code: int) -> None:
+    """End the process now with ``code``, skipping the interpreter's teardown.
+
+    By then the run is over and written: the bag closed, the nodes and their DDS participant
+    destroyed (:meth:`LockstepNode.destroy_node`), rclpy shut down. What is left is the
+    interpreter's teardown, a garbage collector's pass over whatever rclpy objects remain.
+    After a peer was killed (SIGKILL) that pass once hung (a node sat "Garbage-collecting"
+    with no Python frame until its launcher stopped it: exit 130 instead of 4) and once
+    crashed (exit 139), at the time when it also deleted the participant. Nothing of the run
+    is in it, so the process does not wait for it."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass  # (a closed or broken stream: nothing more can be said on it)
+    os._exit(code)
+
+
 def console_main(node_class: Callable[..., LockstepNode]) -> Callable[..., int]:
     """The console-script ``main`` of a one-node executable."""
 
     def main(args: Sequence[str] | None = None) -> int:
-        return main_for(lambda: [node_class()], args)
+        code = main_for(lambda: [node_class()], args)
+        if args is None:  # the console script: the process ends here
+            leave(code)
+        return code
 
     main.__doc__ = f"Run {node_class.__name__} until the run ends (console script)."
     return main
