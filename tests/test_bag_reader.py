@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import struct
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 import pytest
@@ -17,6 +16,8 @@ from xy_contour_control.tools.recover import recover
 from xy_contour_control.tools.scoring import score_bag
 from xy_interfaces_py.errors import BagError
 from xy_interfaces_py.kernels import compiled
+
+from .tools.mcap_rewrite import rewrite
 
 FIXTURE = Path(__file__).parent / "fixtures" / "bag_0_1_m2_case2_delay1"
 
@@ -66,39 +67,6 @@ def test_the_chunk_walker_refuses_records_that_do_not_parse(data: bytes, why: st
     assert walk(data)[0] == -1, why
 
 
-def rewrite(target: Path, compression: str = "lz4", chunked: bool = True,
-            edit: Any = None) -> Path:
-    """The fixture bag's records written again by mcap's writer, in the layout asked;
-    ``edit(index, topic, data)`` may replace a message's data."""
-    from mcap.records import Channel, Message, Schema
-    from mcap.stream_reader import StreamReader
-    from mcap.writer import CompressionType, Writer
-
-    kinds = {"lz4": CompressionType.LZ4, "zstd": CompressionType.ZSTD,
-             "none": CompressionType.NONE}
-    schemas: dict[int, int] = {}
-    channels: dict[int, tuple[int, str]] = {}
-    index = 0
-    with open(mcap_file(FIXTURE), "rb") as src, open(target, "wb") as dst:
-        writer = Writer(dst, chunk_size=16 * 1024, compression=kinds[compression],
-                        use_chunking=chunked)
-        writer.start(profile="ros2", library="xyc-tests")
-        for rec in StreamReader(src).records:
-            if isinstance(rec, Schema):
-                schemas[rec.id] = writer.register_schema(rec.name, rec.encoding, rec.data)
-            elif isinstance(rec, Channel):
-                channels[rec.id] = (writer.register_channel(
-                    rec.topic, rec.message_encoding, schemas[rec.schema_id], rec.metadata),
-                    rec.topic)
-            elif isinstance(rec, Message):
-                channel, topic = channels[rec.channel_id]
-                data = rec.data if edit is None else edit(index, topic, rec.data)
-                writer.add_message(channel, rec.log_time, data, rec.publish_time)
-                index += 1
-        writer.finish()
-    return target
-
-
 def plain_read(path: Path) -> list[tuple[str, int, bytes]]:
     """Every message of a bag as mcap's own reader gives it: topic, log time, data."""
     from mcap.reader import make_reader
@@ -115,7 +83,8 @@ def test_every_layout_reads_and_scores_as_the_recorders(tmp_path: Path, compress
     """The same messages in chunks compressed with zstd, lz4 or nothing, or in no chunks at
     all: every message read (topic, log time, decoded fields) equals mcap's own reading, and
     the score equals that of the recorder's file."""
-    bag = rewrite(tmp_path / "b.mcap", compression, chunked)
+    bag = rewrite(FIXTURE, tmp_path / "b.mcap", chunk_size=16 * 1024, compression=compression,
+                  chunked=chunked)
     recorded = read_bag(bag)
     assert recorded.ending == "complete"
     plain = plain_read(bag)
@@ -138,8 +107,9 @@ def test_a_message_that_does_not_decode_ends_the_reading_after_what_came_before(
     plain = plain_read(mcap_file(FIXTURE))
     bad = next(i for i, (topic, _, _) in enumerate(plain) if topic == "/xy/config")
     assert 0 < bad < len(plain) - 1
-    bag = rewrite(tmp_path / "b.mcap", edit=lambda i, topic, data: b"\x00\x01\x00\x00\xff"
-                  if i == bad else data)
+    index = iter(range(len(plain)))  # (the messages in file order)
+    bag = rewrite(FIXTURE, tmp_path / "b.mcap", lambda topic, t, data: b"\x00\x01\x00\x00\xff"
+                  if next(index) == bad else data, chunk_size=16 * 1024, compression="lz4")
     recorded = read_bag(bag)
     assert recorded.ending == "corrupt" and recorded.problem.startswith("unreadable record")
     before = plain[:bad]
@@ -204,7 +174,7 @@ def test_a_chunk_the_walker_refuses_is_read_as_mcap_reads_it(tmp_path: Path) -> 
     refuses it (a length of 4 GiB), and the chunk is read the way mcap's own chunk reader
     reads it (which parses a record by its fields): here every message, as in the intact
     bag."""
-    data = bytearray(rewrite(tmp_path / "b.mcap", "none").read_bytes())
+    data = bytearray(rewrite(FIXTURE, tmp_path / "b.mcap", chunk_size=16 * 1024).read_bytes())
     at = 8
     while data[at] != 0x06:  # the first Chunk record
         at += 9 + struct.unpack_from("<Q", data, at + 1)[0]

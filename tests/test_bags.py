@@ -23,43 +23,7 @@ from xy_graph.ros.launcher import run_single_process
 from xy_interfaces_py import contract
 
 from .conftest import short_config
-
-
-def rewrite(source: Path, target: Path, edit=None, chunk_size: int = 64 * 1024) -> Path:  # type: ignore
-    """Copy a bag's records into a new MCAP (with chunk CRCs), ``edit(topic, log_time, data)``
-    returning new bytes, None to drop the message, or a list of messages to write in its
-    place (in that order, at its log time; an item ``(topic, bytes)`` goes on that topic's
-    channel instead)."""
-    from mcap.records import Channel, Message, Schema
-    from mcap.stream_reader import StreamReader
-    from mcap.writer import CompressionType, Writer
-
-    schemas: dict[int, int] = {}
-    channels: dict[int, tuple[int, str]] = {}
-    by_topic: dict[str, int] = {}
-    with open(mcap_file(source), "rb") as src, open(target, "wb") as dst:
-        writer = Writer(dst, chunk_size=chunk_size, compression=CompressionType.NONE)
-        writer.start(profile="ros2", library="xyc-tests")
-        for record in StreamReader(src).records:
-            if isinstance(record, Schema):
-                schemas[record.id] = writer.register_schema(record.name, record.encoding,
-                                                            record.data)
-            elif isinstance(record, Channel):
-                channels[record.id] = (writer.register_channel(
-                    record.topic, record.message_encoding, schemas[record.schema_id],
-                    record.metadata), record.topic)
-                by_topic[record.topic] = channels[record.id][0]
-            elif isinstance(record, Message):
-                channel, topic = channels[record.channel_id]
-                data = record.data if edit is None else edit(topic, record.log_time,
-                                                             record.data)
-                for item in ([] if data is None else data if isinstance(data, list)
-                             else [data]):
-                    on, payload = ((by_topic[item[0]], item[1]) if isinstance(item, tuple)
-                                   else (channel, item))
-                    writer.add_message(on, record.log_time, payload, record.publish_time)
-        writer.finish()
-    return target
+from .tools.mcap_rewrite import rewrite
 
 
 @pytest.fixture(scope="module")
