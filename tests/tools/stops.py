@@ -233,7 +233,7 @@ def kill_coupling(tmp_path: Path, domain_id: int) -> Outcome:
     codes = exits(graph.stderr)
     assert codes.pop("coupling_node") == 137, graph.stderr
     assert codes and set(codes.values()) == {4}, graph.stderr
-    assert took < WATCHDOG_S, took  # the launcher's signal ended it, not the watchdog
+    assert took < WATCHDOG_S, (took, graph.stderr)  # the launcher's signal, not the watchdog
     assert "Traceback" not in graph.stderr
     assert "xyc: error: run aborted by" in graph.stderr, graph.stderr
     rc, result, _ = score(tmp_path / "bag", tmp_path)

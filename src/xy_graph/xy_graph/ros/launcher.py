@@ -514,8 +514,9 @@ def run_multi_process(config: ExperimentConfig, bag: str | Path, domain_id: int 
         procs.kill_left()
         if manager is not None:  # (its own participant maps the domain's files too)
             manager.close()
-        if any(c > 128 for c in procs.exits().values()):
-            clean_shm(domain.domain, segments)  # a killed process's files, this run's only
+        # the run's files, this run's only: a killed process's, and every node's participant
+        # (a node under a launcher exits without deleting it: LockstepNode.destroy_node)
+        clean_shm(domain.domain, segments)
         os.close(params)
         domain.release()
         for sig, handler in previous.items():

@@ -617,14 +617,22 @@ class LockstepNode(LifecycleNode):
         self.end_run(contract.RUN_TRIPPED, reason, step, failure=True)
 
     def destroy_node(self) -> None:
-        """Destroy the node now, its DDS participant with it when it is the process's last.
+        """Destroy the node's publishers, subscriptions and services; then, unless its
+        launcher said a process of the run is gone (:attr:`peer_lost`) or is gone itself, the
+        node itself and with the process's last node its DDS participant.
 
         rclpy's ``LifecycleNode`` keeps its state machine, which holds the node's handle, after
         ``destroy_node``: the node and the participant were freed only by the garbage collector
-        at the interpreter's exit, out of order and with no bound (see :func:`leave`)."""
+        at the interpreter's exit. Freed here instead, in order, a node leaves nothing in
+        ``/dev/shm``. After a peer was killed (SIGKILL), though, Fast DDS's deletion of the
+        participant has crashed (exit 139, twice in about 100 runs), hung until the launcher
+        stopped the node (exit 130, once) and taken some 20 s (once), first in the garbage
+        collector and then here. So then the participant is left to the process's end
+        (:func:`leave`): the launcher removes the run's shared memory once its processes are
+        gone, and an orphaned node's reaper what it mapped."""
         super().destroy_node()
         machine = getattr(self, "_state_machine", None)
-        if machine is not None:
+        if machine is not None and not self.peer_lost and not _orphaned():
             machine.destroy_when_not_in_use()
 
     def flush_run_end(self) -> bool:
@@ -983,13 +991,13 @@ def run_exit_code(nodes: Sequence[LockstepNode], stopped_by: int | None) -> int:
 def leave(code: int) -> None:
     """End the process now with ``code``, skipping the interpreter's teardown.
 
-    By then the run is over and written: the bag closed, the nodes and their DDS participant
-    destroyed (:meth:`LockstepNode.destroy_node`), rclpy shut down. What is left is the
-    interpreter's teardown, a garbage collector's pass over whatever rclpy objects remain.
-    After a peer was killed (SIGKILL) that pass once hung (a node sat "Garbage-collecting"
-    with no Python frame until its launcher stopped it: exit 130 instead of 4) and once
-    crashed (exit 139), at the time when it also deleted the participant. Nothing of the run
-    is in it, so the process does not wait for it."""
+    By then the run is over and written: the bag closed, the nodes destroyed
+    (:meth:`LockstepNode.destroy_node`), rclpy shut down. What is left is the interpreter's
+    teardown: a garbage collector's pass over the rclpy objects still alive, and in it the
+    DDS participant's deletion where the launcher left it. After a peer was killed (SIGKILL)
+    that pass once hung (a node sat "Garbage-collecting" with no Python frame until its
+    launcher stopped it: exit 130 instead of 4) and once crashed (exit 139). Nothing of the
+    run is in it, so the process does not wait for it."""
     for stream in (sys.stdout, sys.stderr):
         try:
             stream.flush()
