@@ -26,9 +26,11 @@ if [ "$fast" = 1 ]; then
   exec "$venv/bin/python" -m pytest -m "not slow" -n 2 --dist loadscope "$@"
 fi
 status=0
-"$venv/bin/python" -m pytest -m "not alone" -n 2 --dist loadscope "$@" || status=$?
+# (the slowest tests named at the end of each part: where the suite's time goes)
+"$venv/bin/python" -m pytest -m "not alone" -n 2 --dist loadscope --durations=10 "$@" \
+  || status=$?
 alone=0
-"$venv/bin/python" -m pytest -m alone "$@" || alone=$?
+"$venv/bin/python" -m pytest -m alone --durations=15 "$@" || alone=$?
 # 5: no test of that part was selected (a file of the other part named)
 if [ "$status" = 5 ]; then status=$alone; elif [ "$alone" != 5 ] && [ "$alone" != 0 ]; then
   status=$alone; fi
