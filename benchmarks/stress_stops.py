@@ -84,6 +84,17 @@ def spread(values: list[float]) -> str:
     return (f"{min(values):.2f} / {statistics.median(values):.2f} / {max(values):.2f}")
 
 
+#: The CPU-bound process of ``--load``: it spins until its parent is gone (a stress run killed
+#: with SIGKILL runs no ``finally``, and a hog left behind would load every later run).
+HOG = """
+import os
+parent = os.getppid()
+while os.getppid() == parent:
+    for _ in range(1_000_000):
+        pass
+"""
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--repeat", type=int, default=3)
@@ -94,8 +105,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.repeat >= 1:
         parser.error("--repeat must be >= 1")
     rows = [r for r in ROWS if not args.row or r.name in args.row]
-    hog = (subprocess.Popen([sys.executable, "-c", "while True: pass"]) if args.load
-           else None)
+    hog = (subprocess.Popen([sys.executable, "-c", HOG]) if args.load else None)
     results: dict[str, list[dict[str, object]]] = {}
     started = time.monotonic()
     try:
