@@ -85,7 +85,7 @@ def spread(values: list[float]) -> str:
 
 
 #: The CPU-bound process of ``--load``: it spins until its parent is gone (a stress run killed
-#: with SIGKILL runs no ``finally``, and a hog left behind would load every later run).
+#: by SIGTERM or SIGKILL runs no ``finally``, and a hog left behind loads every later run).
 HOG = """
 import os
 parent = os.getppid()
