@@ -273,39 +273,6 @@ def test_a_domain_id_ros_refuses_is_one_line(capsys: Any, monkeypatch: Any,
     assert err.count("ROS_DOMAIN_ID") == 2 and len(err.strip().splitlines()) == 2, err
 
 
-def test_the_recorder_process_loads_the_loopback_profile_unless_it_was_given_one() -> None:
-    """The recorder's console script asks for the project's Fast DDS profile before rclpy
-    makes its participant, the other nodes' do not (the environment every process gets
-    leaves it out); the profile is set where the caller set none and a caller's own is
-    kept; it makes a participant receive its topics over UDP on 127.0.0.1 only (a default
-    unicast locator list of one UDPv4 loopback locator: no shared-memory port)."""
-    import xml.etree.ElementTree as ET
-
-    from xy_contour_control.ros.recorder_node import RecorderNode
-    from xy_graph.core.environment import (
-        FASTDDS_PROFILE,
-        ensure_ros_environment,
-        receive_over_loopback_udp,
-    )
-    from xy_graph.ros.launcher import node_class
-    from xy_interfaces_py.topology import GRAPH
-
-    name = "FASTRTPS_DEFAULT_PROFILES_FILE"
-    assert name not in ensure_ros_environment({})
-    assert receive_over_loopback_udp({})[name] == str(FASTDDS_PROFILE)
-    assert receive_over_loopback_udp({name: ""})[name] == str(FASTDDS_PROFILE)
-    assert receive_over_loopback_udp({name: "/etc/mine.xml"})[name] == "/etc/mine.xml"
-    udp = {spec.name for spec in GRAPH if node_class(spec).receives_over_udp}
-    assert udp == {"recorder"} and RecorderNode.receives_over_udp
-    ns = {"p": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
-    root = ET.parse(FASTDDS_PROFILE).getroot()
-    (participant,) = root.findall("p:participant", ns)
-    assert participant.get("is_default_profile") == "true"
-    locators = participant.findall("p:rtps/p:defaultUnicastLocatorList/p:locator", ns)
-    assert [[(child.tag.split("}")[1], child.findtext("p:address", None, ns))
-             for child in loc] for loc in locators] == [[("udpv4", "127.0.0.1")]]
-
-
 def test_a_log_folder_rcl_cannot_write_is_one_line_or_avoided(tmp_path: Path) -> None:
     """rcl refuses to start (a traceback) where it cannot make its log folder. A ``HOME``
     whose ``.ros/log`` cannot be made is treated as no ``HOME``: the logs go to the temporary

@@ -194,29 +194,6 @@ def run_shm(pids: list[int]) -> set[str]:
     return {name for name in mapped_shm(pids) if "fastrtps_" in name}
 
 
-def shm_ports_of(pid: int, domain_id: int) -> set[str]:
-    """The Fast DDS shared-memory port files of ``domain_id`` that process ``pid`` listens
-    on: one for each UDP port of the domain it binds (Fast DDS numbers a participant's
-    shared-memory ports as its UDP ports); none for a participant that receives over UDP
-    only."""
-    from xy_graph.core.domains import ports_of
-
-    inodes = set()
-    for fd in Path(f"/proc/{pid}/fd").iterdir():
-        try:
-            target = os.readlink(fd)
-        except OSError:
-            continue
-        if target.startswith("socket:["):
-            inodes.add(target[len("socket:["):-1])
-    ports = {int(fields[1].split(":")[1], 16)
-             for fields in (line.split() for line in
-                            Path("/proc/net/udp").read_text().splitlines()[1:])
-             if fields[9] in inodes}
-    return {f"fastrtps_port{p}" for p in ports
-            if p in ports_of(domain_id) and Path(f"/dev/shm/fastrtps_port{p}").exists()}
-
-
 def still_there(names: set[str]) -> list[str]:
     """Those of ``names`` still in /dev/shm."""
     from xy_graph.core.domains import SHM_DIR
@@ -313,17 +290,12 @@ def freeze_recorder(tmp_path: Path, domain_id: int) -> Outcome:
     """SIGSTOP of the recorder for longer than the watchdog: the plant stops at its window,
     the others end the run (peer lost: no progress) and wait for the bag; after SIGCONT the
     recorder records what the peers sent while it was frozen before it closes: the bag
-    holds every step the plant made. (The recorder receives over UDP loopback: over shared
-    memory a frozen recorder once lost a writer's messages for good.)"""
+    holds every step the plant made."""
     bag = tmp_path / "bag"
     graph = Graph(bag, domain_id, "--set", f"graph.timeout_s={FROZEN_WATCHDOG_S}",
                   duration=3.0)
     graph.wait_for("recorder: ", timeout_s=DEADLINE_S)
     pid = victim("recorder --ros-args", graph)
-    # the recorder receives over UDP loopback (xy_graph/fastdds_profile.xml), its peers
-    # over shared memory
-    assert not shm_ports_of(pid, domain_id), shm_ports_of(pid, domain_id)
-    assert shm_ports_of(victim("plant_node --ros-args", graph), domain_id)
     os.kill(pid, signal.SIGSTOP)
     stopped = time.monotonic()
     time.sleep(FROZEN_WATCHDOG_S + 2.0)

@@ -59,10 +59,6 @@ QUIET_TICKS = 13
 class RecorderNode(LockstepNode):
     follows_run_end = False
     closes_the_bag = True
-    # in its own process it receives over UDP loopback: over Fast DDS's shared memory a
-    # recorder stopped for more than 1 s could lose one writer's messages for good
-    # (xy_graph/fastdds_profile.xml says how)
-    receives_over_udp = True
 
     def __init__(self, bag_path: str | None = None, progress: bool = True,
                  **kwargs: Any) -> None:

@@ -6,12 +6,6 @@ import os
 import sys
 import tempfile
 from collections.abc import MutableMapping
-from pathlib import Path
-
-#: The Fast DDS profile of a process that must not lose what it receives while it is stopped
-#: (the recorder): its topics come over UDP loopback, not shared memory (why: the file's
-#: comment)
-FASTDDS_PROFILE = Path(__file__).resolve().parent.parent / "fastdds_profile.xml"
 
 
 def writable_dir(path: str) -> bool:
@@ -65,18 +59,6 @@ def check_ros_environment(environ: MutableMapping[str, str] | None = None,
         if not writable_dir(folder):
             raise InputError(f"{name} {env[name]}: ROS writes its logs in {folder}, which "
                              "cannot be made or written; set it to a writable folder")
-
-
-def receive_over_loopback_udp(environ: MutableMapping[str, str] | None = None
-                              ) -> MutableMapping[str, str]:
-    """Make this process's DDS participant (made after this call) receive its topics over UDP
-    on 127.0.0.1 instead of Fast DDS's shared memory: ``FASTRTPS_DEFAULT_PROFILES_FILE`` =
-    :data:`FASTDDS_PROFILE`, unless the caller set a profile of their own. Changes
-    ``os.environ`` unless a mapping is given; returns it."""
-    env: MutableMapping[str, str] = os.environ if environ is None else environ
-    if not env.get("FASTRTPS_DEFAULT_PROFILES_FILE"):
-        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = str(FASTDDS_PROFILE)
-    return env
 
 
 def ros_environment(domain_id: int) -> dict[str, str]:

@@ -75,11 +75,7 @@ from xy_interfaces_py.parameters import ParamSpec
 from xy_interfaces_py.ros import messages
 
 from ..core.domains import check_domain, mapped_shm, start_reaper
-from ..core.environment import (
-    check_ros_environment,
-    ensure_ros_environment,
-    receive_over_loopback_udp,
-)
+from ..core.environment import check_ros_environment, ensure_ros_environment
 from ..core.integrity import IntegrityGate, Verdict
 from ..core.phases import Phase, Run
 from ..core.watchdog import Alarm, Watchdog
@@ -151,10 +147,6 @@ class LockstepNode(LifecycleNode):
     #: whether the node itself closes the bag (the recorder): it then finishes when it has
     #: closed it, instead of waiting for the recorder
     closes_the_bag = False
-    #: whether the node's own process receives its topics over UDP loopback instead of shared
-    #: memory (:func:`~xy_graph.core.environment.receive_over_loopback_udp`): the recorder,
-    #: which must get after a stop what its peers sent meanwhile
-    receives_over_udp = False
 
     def __init__(self, name: str, extra: Sequence[ParamSpec] = (),
                  loader: Loader = load_interfaces_config, **kwargs: Any) -> None:
@@ -1018,8 +1010,6 @@ def console_main(node_class: Callable[..., LockstepNode]) -> Callable[..., int]:
     """The console-script ``main`` of a one-node executable."""
 
     def main(args: Sequence[str] | None = None) -> int:
-        if getattr(node_class, "receives_over_udp", False):
-            receive_over_loopback_udp()  # (before rclpy makes the participant)
         code = main_for(lambda: [node_class()], args)
         if args is None:  # the console script: the process ends here
             leave(code)
