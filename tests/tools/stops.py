@@ -311,7 +311,29 @@ def freeze_recorder(tmp_path: Path, domain_id: int) -> Outcome:
     made = min(progress(graph.stderr, "(?:plant|axis_x|axis_y|coupling_node)"))
     kept = int(result["steps_scored"])  # type: ignore[call-overload]
     assert kept >= made, (kept, made, graph.stderr)
+    # the resumed recorder subscribed again through a second participant (a writer's
+    # shared-memory port can be lost to a frozen listener: recorder_node.Rescue), and what
+    # came twice is in the bag once
+    assert "subscribed again through a second DDS participant" in graph.stderr, graph.stderr
+    assert not copies(bag), copies(bag)[:10]
     return Outcome(None if detected is None else detected - stopped, kept, made)
+
+
+def copies(bag: Path) -> list[tuple[str, int]]:
+    """The (topic, log time) pairs of the stepped topics that ``bag`` holds more than once
+    (a step's message is recorded once)."""
+    from collections import Counter
+
+    from mcap.reader import make_reader
+
+    from xy_interfaces_py import contract
+
+    stepped = {*contract.PER_STEP_TOPICS, contract.REFERENCE}
+    with open(bag / "bag.mcap", "rb") as f:
+        seen = Counter((channel.topic, message.log_time)
+                       for _, channel, message in make_reader(f).iter_messages()
+                       if channel.topic in stepped)
+    return sorted(key for key, n in seen.items() if n > 1)
 
 
 def stop_run(sig: int) -> Callable[[Path, int], Outcome]:

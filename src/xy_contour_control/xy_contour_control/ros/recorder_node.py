@@ -20,7 +20,9 @@ Run: ``ros2 run xy_contour_control recorder --ros-args --params-file experiment.
 from __future__ import annotations
 
 import sys
+import threading
 import time
+from collections import Counter, deque
 from collections.abc import Callable
 from typing import Any
 
@@ -54,6 +56,74 @@ UNWATCHED = (contract.RUN_END, contract.PARAMETER_CHANGES, contract.APPLIED)
 #: each) in a row with no message between them: counted in ticks, not read off the clock,
 #: so that a recorder that was frozen (SIGSTOP) drains its queue before it calls it quiet.
 QUIET_TICKS = 13
+
+
+class Rescue:
+    """A second DDS participant in the recorder's process, subscribed to every recorded topic
+    again: made once the recorder was stopped for more than :data:`STALL_S` (SIGSTOP, or
+    starved of the CPU), so that what a writer sent meanwhile reaches the bag even when the
+    recorder's first participant will never get it.
+
+    Why: under ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` rmw_fastrtps_cpp gives every
+    participant Fast DDS's shared-memory transport with a fixed 1 s health check. A listener
+    that has not moved for 1 s is marked dead by the processes that write to it; they make
+    new port files under its name, and when it resumes it makes one of its own. A writer
+    that opened one in between is left sending into a deleted file for good (its sends
+    succeed; nobody reads them; the reliable protocol's resends go the same way): a frozen
+    recorder once got nothing more from the coupling node. The new participant has a port
+    of its own, which every writer opens afresh, and the topics are transient-local with a
+    depth of 4,000 messages: each writer sends it what it still holds, which covers the
+    plant's window. The recorder records what it did not have (:meth:`RecorderNode.record`
+    drops what it has). Its callbacks only queue the bytes (:attr:`inbox`): the recorder
+    takes them on its own thread at each tick."""
+
+    def __init__(self, name: str, domain_id: int) -> None:
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.signals import SignalHandlerOptions
+
+        self.inbox: deque[tuple[str, bytes]] = deque()
+        #: messages it received, by topic
+        self.received: Counter[str] = Counter()
+        self.context = rclpy.Context()
+        rclpy.init(args=[], context=self.context, domain_id=domain_id,
+                   signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node(name, context=self.context, enable_rosout=False,
+                                      start_parameter_services=False)
+        for topic in contract.RECORDED_TOPICS:
+            self.node.create_subscription(messages.message_type(topic), topic,
+                                          self._queue(topic), messages.qos_for(topic),
+                                          raw=True)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._stop = threading.Event()
+        self.thread = threading.Thread(target=self._spin, name=name, daemon=True)
+        self.thread.start()
+
+    def _queue(self, topic: str) -> Callable[[bytes], None]:
+        def queue(data: bytes) -> None:
+            self.received[topic] += 1
+            self.inbox.append((topic, data))
+        return queue
+
+    def _spin(self) -> None:
+        while not self._stop.is_set():
+            try:
+                self.executor.spin_once(timeout_sec=0.05)
+            except Exception:  # noqa: BLE001 - the context shut down under it: done
+                return
+
+    def close(self, delete: bool) -> None:
+        """Stop taking messages; ``delete``: also delete the participant (not when that is
+        unsafe: :attr:`LockstepNode.may_delete_participant`; the process's end frees it)."""
+        import rclpy
+
+        self._stop.set()
+        self.thread.join(timeout=2.0)
+        if delete and not self.thread.is_alive():
+            self.executor.shutdown(timeout_sec=1.0)
+            self.node.destroy_node()
+            rclpy.try_shutdown(context=self.context)
 
 
 class RecorderNode(LockstepNode):
@@ -92,6 +162,12 @@ class RecorderNode(LockstepNode):
         self.marked: set[str] = set()
         #: whether this recorder's process did not run for a while (its ticks say so)
         self.was_frozen = False
+        #: the second participant made after such a stop (:class:`Rescue`)
+        self.rescue: Rescue | None = None
+        #: what the run's topics that are not stepped carried so far (:meth:`content`: the
+        #: rescue's copies of them are dropped), and the last stamp of what the plant applied
+        self._seen: set[str] = set()
+        self._last_applied = -1
         self._last_tick_at = time.monotonic()
         self._idle_ticks = 0
         self._recorded_since_tick = False
@@ -122,7 +198,9 @@ class RecorderNode(LockstepNode):
     def record(self, topic: str, data: bytes) -> None:
         """:meth:`on_message`'s work (BagError: the bag cannot take it)."""
         if topic == contract.CONFIG:
-            if self.config_run(data) == self.run_id:
+            if self.config_run(data) == self.run_id and (
+                    seen := self.content(topic, data)) not in self._seen:
+                self._seen.add(seen)
                 self.bag.write(topic, 0, data)
             return
         if topic == contract.RUN_END and data == self._own_marker:
@@ -142,6 +220,12 @@ class RecorderNode(LockstepNode):
         if log_time < 0:
             self.reject(topic, f"stamp {log_time} ns is before step 0")
             return
+        if self.rescue is not None and self.had(topic, log_time, data):
+            return  # (both participants get it: the first copy is in)
+        if topic in (contract.RUN_END, contract.PARAMETER_CHANGES):
+            self._seen.add(self.content(topic, data))
+        elif topic == contract.APPLIED:
+            self._last_applied = max(self._last_applied, log_time)
         self.bag.write(topic, log_time, data)
         self._idle_ticks = 0
         self._recorded_since_tick = True
@@ -159,6 +243,29 @@ class RecorderNode(LockstepNode):
                 self.set_sim_time(log_time)
             if self.run_end_seen:
                 self.maybe_close()
+
+    def had(self, topic: str, log_time: int, data: bytes) -> bool:
+        """Whether the bag has this message already. Each topic of the run has one writer,
+        whose messages come in order, each step once: a stepped topic's message of a step
+        not past the last one recorded is a copy, and so is another topic's message with the
+        same content as one recorded (what the plant applied: by its stamp)."""
+        if topic in self.last_step:
+            return log_time // self.experiment.period_ns <= self.last_step[topic]
+        if topic == contract.APPLIED:
+            return log_time <= self._last_applied
+        return self.content(topic, data) in self._seen
+
+    @staticmethod
+    def content(topic: str, data: bytes) -> str:
+        """What a message of a topic that is not stepped says, whoever serialized it: its
+        fields (rclpy's serialization leaves the padding bytes as they were in memory, so
+        two serializations of one message can differ)."""
+        from rclpy.serialization import deserialize_message
+
+        try:
+            return repr(deserialize_message(data, messages.message_type(topic)))
+        except Exception:  # noqa: BLE001 - bytes that are no message: the bytes themselves
+            return data.hex()
 
     def note_end(self, data: bytes) -> None:
         """From a node's run-end marker (stamped at its progress ``P``: steps ``0 .. P - 1``
@@ -238,7 +345,12 @@ class RecorderNode(LockstepNode):
         now = time.monotonic()
         if now - self._last_tick_at > STALL_S:  # (this process did not run meanwhile)
             self.was_frozen = True
+            if self.rescue is None and not self.bag.closed:
+                self.start_rescue(now - self._last_tick_at)
         self._last_tick_at = now
+        inbox = self.rescue.inbox if self.rescue is not None else None
+        while inbox:
+            self.on_message(*inbox.popleft())
         self._quiet_ticks += 1
         if self._peer_lost_ticks is not None:
             self._peer_lost_ticks += 1
@@ -270,6 +382,13 @@ class RecorderNode(LockstepNode):
                    and not complete else "")
                 + f"last steps {self.last_step}")
             self.close()
+
+    def start_rescue(self, stopped_s: float) -> None:
+        """Make the second participant (:class:`Rescue`) after a stop of ``stopped_s``."""
+        print(f"recorder: this process did not run for {stopped_s:.1f} s; subscribed again "
+              "through a second DDS participant (what a writer sent meanwhile may not reach "
+              "the first)", file=sys.stderr, flush=True)
+        self.rescue = Rescue(f"{self.get_name()}_rescue", self.context.get_domain_id())
 
     def close(self) -> None:
         if self.bag.closed:
@@ -326,6 +445,7 @@ class RecorderNode(LockstepNode):
                                   self.run_id, self.get_name())
         data = serialize_message(marker)
         self._own_marker = data
+        self._seen.add(self.content(contract.RUN_END, data))
         try:
             self.bag.write(contract.RUN_END, contract.stamp_ns(data), data)
         except BagError as exc:
@@ -339,6 +459,8 @@ class RecorderNode(LockstepNode):
     def destroy_node(self) -> None:
         if self.run is not None:
             self.close()
+        if self.rescue is not None:
+            self.rescue.close(delete=self.may_delete_participant)
         super().destroy_node()
 
 

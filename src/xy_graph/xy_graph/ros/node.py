@@ -632,8 +632,15 @@ class LockstepNode(LifecycleNode):
         gone, and an orphaned node's reaper what it mapped."""
         super().destroy_node()
         machine = getattr(self, "_state_machine", None)
-        if machine is not None and not self.peer_lost and not _orphaned():
+        if machine is not None and self.may_delete_participant:
             machine.destroy_when_not_in_use()
+
+    @property
+    def may_delete_participant(self) -> bool:
+        """Whether a DDS participant of this process may be deleted now (see
+        :meth:`destroy_node`): not once the launcher said a process of the run is gone
+        (:attr:`peer_lost`) or is gone itself."""
+        return not self.peer_lost and not _orphaned()
 
     def flush_run_end(self) -> bool:
         """Before the process exits: wait (:data:`GRACE_S` at most) until every reader
