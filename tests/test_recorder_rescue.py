@@ -90,3 +90,28 @@ def test_a_stopped_recorder_takes_what_it_missed_through_a_second_participant(
     finally:
         plant.destroy_node()
         recorder.destroy_node()
+
+
+def test_the_time_before_activation_is_no_stop(ros_context: Any, tmp_path: Path) -> None:
+    """A recorder's ticks count from its activation: configured, then activated seconds
+    later (a lifecycle manager's pace), it was not stopped and makes no second participant;
+    stopped once active, it does."""
+    from rclpy.lifecycle import TransitionCallbackReturn
+    from rclpy.parameter import Parameter
+
+    from xy_contour_control.ros.recorder_node import RecorderNode
+
+    recorder = RecorderNode(bag_path=str(tmp_path / "bag"), progress=False,
+                            context=ros_context,
+                            parameter_overrides=[Parameter("graph.run_id", value=RUN)])
+    try:
+        assert recorder.trigger_configure() == TransitionCallbackReturn.SUCCESS
+        recorder._last_tick_at -= 2.0  # configured 2 s before its activation
+        assert recorder.trigger_activate() == TransitionCallbackReturn.SUCCESS
+        recorder.on_tick()
+        assert not recorder.was_frozen and recorder.rescue is None
+        recorder._last_tick_at -= 2.0  # active, and then 2 s without a tick
+        recorder.on_tick()
+        assert recorder.was_frozen and recorder.rescue is not None
+    finally:
+        recorder.destroy_node()

@@ -425,6 +425,13 @@ class RecorderNode(LockstepNode):
         else:
             self.record_own_end("stopped by a signal")
 
+    def on_activate(self, state: Any) -> Any:
+        """As every node's; its ticks (:meth:`on_tick`, which tell a stop of this process)
+        count from here: a node is not ticked before (the time from configure to activate,
+        seconds under a lifecycle manager, is no stop)."""
+        self._last_tick_at = time.monotonic()
+        return super().on_activate(state)
+
     def on_shutdown(self, state: Any) -> Any:
         """As every node's; one that was never active (the run did not start) closes its bag
         at once, with its own aborted marker."""
