@@ -211,3 +211,61 @@ def test_an_aborted_runs_bag_waits_for_every_stepping_nodes_marker(ros_context: 
         assert recorder.drained()
     finally:
         recorder.destroy_node()
+
+
+def test_a_node_leaves_its_participant_to_the_process_end_after_a_lost_peer(
+        ros_context: Any) -> None:
+    """``destroy_node`` frees the node's state machine (it holds the node's handle, and with
+    it the DDS participant) unless the launcher said a process of the run is gone: Fast
+    DDS's deletion after a SIGKILLed peer crashed or hung, and the process's end frees it
+    then (``leave``)."""
+    from rclpy.parameter import Parameter
+
+    from xy_contour_control.ros.axis_node import AxisNode
+
+    class Machine:
+        calls = 0
+
+        def destroy_when_not_in_use(self) -> None:
+            self.calls += 1
+
+    for lost, freed in ((False, 1), (True, 0)):
+        made = AxisNode(axis="x", context=ros_context,
+                        parameter_overrides=[Parameter("graph.run_id", value=RUN)])
+        real, made._state_machine = made._state_machine, Machine()
+        made.peer_lost = lost
+        assert made.may_delete_participant is not lost
+        made.destroy_node()
+        assert made._state_machine.calls == freed, lost
+        assert not made.participant_stuck
+        real.destroy_when_not_in_use()
+
+
+def test_a_participant_deletion_that_hangs_is_left_behind(ros_context: Any,
+                                                          monkeypatch: Any) -> None:
+    """The deletion in order is waited for ``DELETE_S`` at most (it hung once with no peer
+    killed): past it the node says so and is marked, and its process ends without rclpy's
+    shutdown (``main_for``)."""
+    import threading
+
+    from rclpy.parameter import Parameter
+
+    from xy_contour_control.ros.axis_node import AxisNode
+    from xy_graph.ros import node as runtime
+
+    monkeypatch.setattr(runtime, "DELETE_S", 0.05)
+    release = threading.Event()
+
+    class Hung:
+        def destroy_when_not_in_use(self) -> None:
+            release.wait(30)
+
+    made = AxisNode(axis="x", context=ros_context,
+                    parameter_overrides=[Parameter("graph.run_id", value=RUN)])
+    real, made._state_machine = made._state_machine, Hung()
+    try:
+        made.destroy_node()
+        assert made.participant_stuck
+    finally:
+        release.set()
+        real.destroy_when_not_in_use()

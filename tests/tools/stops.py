@@ -470,7 +470,9 @@ def term_recorder(tmp_path: Path, domain_id: int) -> Outcome:
     took = time.monotonic() - sent
     assert code == 4, graph.stderr
     codes = exits(graph.stderr)
+    assert len(codes) == 6, graph.stderr  # (every node exited on its own: none was killed)
     assert codes.pop("recorder") == 143 and set(codes.values()) == {4}, graph.stderr
+    assert took < CLOSE_S, (took, graph.stderr)  # at once, not at a bound
     rc, result, _ = score(bag, tmp_path)
     assert rc == 6 and result["status"] == "aborted", result
     assert "recorder: stopped by a signal" in str(result["reason"]), result

@@ -49,6 +49,7 @@ import math
 import os
 import signal
 import sys
+import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
@@ -96,6 +97,9 @@ STACKS_SIGNAL = signal.SIGQUIT
 TICK_S = 0.02
 #: A gap between two ticks longer than this means the process itself did not run.
 STALL_S = 1.0
+#: How long a node waits for its DDS participant's deletion as it exits [s] (milliseconds
+#: when it goes well; see :meth:`LockstepNode.destroy_node`)
+DELETE_S = 2.0
 #: The topics with exactly one writer in a run (the topology's).
 SINGLE_WRITER = (*contract.PER_STEP_TOPICS, contract.REFERENCE)
 #: The environment variable a launcher sets to its pid in the processes it starts: each
@@ -629,11 +633,33 @@ class LockstepNode(LifecycleNode):
         stopped the node (exit 130, once) and taken some 20 s (once), first in the garbage
         collector and then here. So then the participant is left to the process's end
         (:func:`leave`): the launcher removes the run's shared memory once its processes are
-        gone, and an orphaned node's reaper what it mapped."""
+        gone, and an orphaned node's reaper what it mapped. The deletion in order is waited
+        for :data:`DELETE_S` at most: it hung once too with no peer killed (after the
+        recorder's SIGTERM, 1 run in about 45); past the bound the process ends without it
+        (:attr:`participant_stuck`), and what it leaves in ``/dev/shm`` is the launcher's to
+        remove."""
+        try:
+            name = self.get_name()  # (not to be had once the node is destroyed)
+        except Exception:  # noqa: BLE001 - destroyed before: its name is gone with it
+            name = "node"
         super().destroy_node()
         machine = getattr(self, "_state_machine", None)
         if machine is not None and self.may_delete_participant:
-            machine.destroy_when_not_in_use()
+            # bounded: the deletion also hung once with no peer killed (the trajectory node,
+            # after the recorder's SIGTERM: 20 s, until its launcher killed it)
+            deleting = threading.Thread(target=machine.destroy_when_not_in_use,
+                                        name="participant deletion", daemon=True)
+            deleting.start()
+            deleting.join(DELETE_S)
+            if deleting.is_alive():
+                self.participant_stuck = True
+                print(f"{name}: warning: the DDS participant's deletion did not "
+                      f"end within {DELETE_S:g} s; the process ends without it",
+                      file=sys.stderr, flush=True)
+
+    #: whether the participant's deletion did not end within :data:`DELETE_S` (the process
+    #: then ends without rclpy's shutdown: :func:`main_for`)
+    participant_stuck = False
 
     @property
     def may_delete_participant(self) -> bool:
@@ -970,7 +996,8 @@ def main_for(make_nodes: Callable[[], Sequence[LockstepNode]],
         for node in nodes:
             node.flush_run_end()
             node.destroy_node()
-        rclpy.try_shutdown()
+        if not any(node.participant_stuck for node in nodes):
+            rclpy.try_shutdown()  # (else it would wait for the stuck deletion)
         if orphaned is not None:
             try:
                 start_reaper(check_domain(os.environ.get("ROS_DOMAIN_ID", "0")), orphaned)
