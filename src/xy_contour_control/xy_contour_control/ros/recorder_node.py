@@ -129,6 +129,9 @@ class Rescue:
 class RecorderNode(LockstepNode):
     follows_run_end = False
     closes_the_bag = True
+    #: the second participant made after a stop of this process (:class:`Rescue`); none
+    #: before, nor in a recorder whose bag could not be made
+    rescue: Rescue | None = None
 
     def __init__(self, bag_path: str | None = None, progress: bool = True,
                  **kwargs: Any) -> None:
@@ -162,8 +165,7 @@ class RecorderNode(LockstepNode):
         self.marked: set[str] = set()
         #: whether this recorder's process did not run for a while (its ticks say so)
         self.was_frozen = False
-        #: the second participant made after such a stop (:class:`Rescue`)
-        self.rescue: Rescue | None = None
+        self.rescue = None
         #: what the run's topics that are not stepped carried so far (:meth:`content`: the
         #: rescue's copies of them are dropped), and the last stamp of what the plant applied
         self._seen: set[str] = set()
