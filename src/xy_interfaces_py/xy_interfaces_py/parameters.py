@@ -83,10 +83,14 @@ class ParamSpec:
     def check(self, value: object) -> ParamValue:
         """Return ``value`` converted to this parameter's type, or raise ConfigError."""
         kind = self.kind
-        bad = ConfigError(self.name, self.expected(), value)
+        given = value
+
+        def bad() -> ConfigError:  # (made only when raised: its sentence costs a parse's time)
+            return ConfigError(self.name, self.expected(), given)
+
         if kind is bool:
             if not isinstance(value, bool):
-                raise bad
+                raise bad()
             return value
         if kind is str:
             if not isinstance(value, str):
@@ -94,31 +98,31 @@ class ParamSpec:
                 if isinstance(value, int) and not isinstance(value, bool):
                     value = str(value)
                 else:
-                    raise bad
+                    raise bad()
             if self.choices is not None and value not in self.choices:
-                raise bad
+                raise bad()
             return value
         if kind is list:
             if not isinstance(value, (list, tuple)) or not all(isinstance(v, str) for v in value):
-                raise bad
+                raise bad()
             return list(value)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise bad
+            raise bad()
         if kind is int:
             if not isinstance(value, int):
-                raise bad
+                raise bad()
             number: float = value
         else:
             number = float(value)
         if not math.isfinite(number):
-            raise bad
+            raise bad()
         if self.minimum is not None:
             if self.exclusive_minimum and not (number > self.minimum):
-                raise bad
+                raise bad()
             if not (number >= self.minimum):
-                raise bad
+                raise bad()
         if self.maximum is not None and not (number <= self.maximum):
-            raise bad
+            raise bad()
         return value if kind is int else float(number)
 
 
