@@ -346,3 +346,63 @@ def test_the_stability_gate_judges_the_least_stable_path_angle_up_to_a_right_ang
     assert angle == pytest.approx(math.pi / 2) and int(np.argmax(margins)) == 18
     expected = routh.routh(coupled_system(config, math.pi / 2).characteristic())
     assert table.rows == expected.rows and table.verdict == "stable"
+
+
+@pytest.mark.parametrize("controller", ["M1", "M2", "M3"])
+def test_the_line_matrices_are_the_coupled_systems(controller: str) -> None:
+    """line_matrices builds every angle's A at once; each is coupled_system's."""
+    from xy_contour_control.core.ceam import line_matrices
+
+    config = load_config(None, {"experiment.controller": controller, "plant.y.mass_kg": 6.5,
+                                "control.m2.cx": 900.0, "control.m3.mx": 0.8})
+    thetas = np.linspace(0.0, math.pi / 2, 7)
+    stacked = line_matrices(config, thetas)
+    for theta, a in zip(thetas, stacked):
+        expected = coupled_system(config, float(theta)).A
+        assert np.allclose(a, expected, rtol=1e-12, atol=1e-9 * np.abs(expected).max())
+
+
+def test_the_gate_screen_never_passes_what_routh_refuses() -> None:
+    """On random parameter sets of the three controllers (masses, gains, coupling), stable
+    and unstable: every set the eigenvalue screen passes, Routh finds stable, and the gate's
+    verdict is Routh's (the screen passes most of the stable sets)."""
+    from xy_contour_control.core.stability import check_stable, clearly_stable
+    from xy_interfaces_py.config import load_config as load_unchecked
+
+    rng = np.random.default_rng(7)
+    verdicts = {"screened": 0, "stable": 0, "unstable": 0}
+    for k in range(120):
+        controller = ("M1", "M2", "M3")[k % 3]
+        values: dict[str, object] = {
+            "experiment.controller": controller,
+            "plant.x.mass_kg": float(rng.uniform(2.0, 60.0)),
+            "plant.y.mass_kg": float(rng.uniform(1.0, 20.0)),
+            "plant.x.viscous_n_s_per_m": float(rng.uniform(0.0, 40.0)),
+            "control.cascade.x.position_kt": float(rng.uniform(0.05, 0.6)),
+            "control.m2.cc": float(rng.uniform(0.0, 3.0)),
+            "control.m2.cx": float(10 ** rng.uniform(1.0, 4.6)),
+            "control.m2.cy": float(10 ** rng.uniform(1.0, 4.6)),
+            "control.ladrc.x.omega_c_rad_s": float(rng.uniform(100.0, 900.0)),
+            "control.ladrc.x.omega_o_rad_s": float(rng.uniform(1000.0, 5000.0)),
+            "control.m3.cc": float(rng.uniform(0.0, 3.0)),
+            "control.m3.cx": float(10 ** rng.uniform(3.0, 6.5)),
+            "control.m3.mx": float(rng.uniform(-2.0, 3.0)),
+            "control.x.nominal_mass_kg": float(rng.uniform(5.0, 60.0)),
+        }
+        try:
+            config = load_unchecked(None, values)  # (the gate not run at load)
+        except ConfigError:
+            continue
+        routh_stable = stability(config)[0].stable
+        verdicts["stable" if routh_stable else "unstable"] += 1
+        if clearly_stable(config):
+            verdicts["screened"] += 1
+            assert routh_stable, values
+        try:
+            check_stable(config)
+            gate = True
+        except ConfigError:
+            gate = False
+        assert gate == routh_stable, values
+    assert verdicts["unstable"] >= 10 and verdicts["stable"] >= 10, verdicts
+    assert verdicts["screened"] >= 0.8 * verdicts["stable"], verdicts

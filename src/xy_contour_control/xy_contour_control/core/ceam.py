@@ -178,6 +178,35 @@ def coupled_system(config: ExperimentConfig, theta: float) -> StateSpace:
     return StateSpace(a, bm, c, d)
 
 
+def line_matrices(config: ExperimentConfig, thetas: Any) -> NDArray[np.float64]:
+    """The ``A`` of :func:`coupled_system` at every angle of ``thetas`` [rad] at once, shape
+    ``(len(thetas), n, n)``: the axis loops are built once, and the coupling adds
+    ``-n_a(theta) n_b(theta) u_a c_b^T`` for each pair of axes ``a, b`` (``u_a``: axis
+    ``a``'s state derivative per unit of ``eps``, ``c_b``: axis ``b``'s position output),
+    which is the outer product ``comp e_x^T`` of :func:`coupled_system` written out."""
+    thetas = np.atleast_1d(np.asarray(thetas, dtype=np.float64))
+    parts = {ax: _axis(config, ax) for ax in ("x", "y")}
+    gains = coupling_vectors(config)
+    sizes = [parts[ax][0].shape[0] for ax in ("x", "y")]
+    n = sum(sizes)
+    offset = {"x": 0, "y": sizes[0]}
+    a0 = np.zeros((n, n))
+    u = {ax: np.zeros(n) for ax in ("x", "y")}
+    c = {ax: np.zeros(n) for ax in ("x", "y")}
+    for ax in ("x", "y"):
+        ai, bi, ci = parts[ax]
+        o, k = offset[ax], ai.shape[0]
+        a0[o:o + k, o:o + k] = ai
+        u[ax][o:o + k] = bi[:, 3:6] @ gains[ax]
+        c[ax][o:o + k] = ci
+    nvec = {"x": -np.sin(thetas), "y": np.cos(thetas)}
+    out = np.repeat(a0[None], len(thetas), axis=0)
+    for a in ("x", "y"):
+        for b in ("x", "y"):
+            out -= (nvec[a] * nvec[b])[:, None, None] * np.outer(u[a], c[b])[None]
+    return out
+
+
 def ceam_m12(config: ExperimentConfig, theta: float, freq_hz: Array) -> dict[str, Any]:
     """The closed-form CEAM of M1/M2 (module docstring): ``eps / r_x``, ``eps / r_y``,
     ``eps / D_x``, ``eps / D_y`` at ``freq_hz``."""
