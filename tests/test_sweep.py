@@ -87,10 +87,13 @@ def test_local_workers_give_the_results_of_one_process(tmp_path: Path) -> None:
         "control.ladrc.form": "tracking", "disturbance.case2_time_s": 0.03}
     results = []
     for workers in (1, 2):
-        doc = sweep.run_sweep(base, {}, ["disturbance.case2_time_s"], pts,
-                              LocalExecutor(workers), tmp_path / f"w{workers}.json",
-                              chunk_size=3)
-        results.append(doc["points"])
+        out = tmp_path / f"w{workers}.json"
+        summary = sweep.run_sweep(base, {}, ["disturbance.case2_time_s"], pts,
+                                  LocalExecutor(workers), out, chunk_size=3)
+        assert summary.total == 8 and sum(summary.counts.values()) == 8
+        results.append(json.loads(out.read_text())["points"])
+        assert list(summary.points()) == results[-1]
+        assert not sweep.parts_path(out).exists()
     assert len(results[0]) == 8 and results[0] == results[1]
 
 
@@ -272,3 +275,118 @@ def test_a_first_ctrl_c_stops_the_sweep_after_its_chunk_a_second_at_once() -> No
             for _ in range(1000):  # (the handler runs at the next bytecode boundary)
                 pass
     assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_a_plan_makes_the_points_of_the_lists_one_at_a_time() -> None:
+    """A grid's plan (GridSets, Plan) gives the points the lists give, in their order, and a
+    sample's sets are the sample's; nothing is made before it is asked for."""
+    axes = [("control.m2.cc", [0.5, 1.0, 2.0]), ("control.m2.cx", [10.0, 20.0]),
+            ("experiment.coupling_delay_steps", [0, 1])]
+    fixed = sweep.as_sets(sweep.grid(axes))
+    lazy = sweep.GridSets(axes)
+    assert len(lazy) == 12 and list(lazy) == fixed and lazy[-1] == fixed[-1]
+    plan = sweep.Plan(["M1", "M3-tracking"], ["0", "2"], lambda variant: lazy)
+    listed = sweep.points(["M1", "M3-tracking"], ["0", "2"], lambda variant: fixed)
+    assert len(plan) == 48 and list(plan) == listed
+    assert [plan[i] for i in (0, 13, 47)] == [listed[i] for i in (0, 13, 47)]
+    assert plan[47]["parameters"]["control.ladrc.form"] == "tracking"
+    with pytest.raises(IndexError):
+        plan[48]
+    huge = sweep.GridSets([("plant.x.mass_kg", list(range(1000))),
+                           ("plant.y.mass_kg", list(range(1000)))])
+    assert len(huge) == 10**6 and huge[999_999][1] == {"plant.x.mass_kg": 999,
+                                                         "plant.y.mass_kg": 999}
+    ranges = [sweep.parse_range("plant.y.mass_kg=2:6"),
+              sweep.parse_range("experiment.coupling_delay_steps=0:10")]
+    drawn = sweep.SampleSets(ranges, 16, seed=3)
+    assert [p for _, p in drawn] == sweep.sample(ranges, 16, seed=3)
+
+
+def test_an_executor_draws_a_chunk_only_when_a_worker_is_free() -> None:
+    """However many chunks there are, at most the limit are submitted and not finished."""
+    from xy_contour_control.tools.executors import bounded
+
+    drawn, running, most = [], set(), [0]
+
+    def chunks():  # a lazy source: records how far it was drawn
+        for i in range(100):
+            drawn.append(i)
+            yield i
+
+    def submit(chunk: int) -> int:
+        running.add(chunk)
+        most[0] = max(most[0], len(running))
+        return chunk
+
+    def wait_one(pending: set[int]) -> int:
+        done = min(pending)
+        running.discard(done)
+        return done
+
+    seen = []
+    for index, done in bounded(submit, wait_one, chunks(), 4):
+        assert len(drawn) <= index + 5
+        seen.append((index, done))
+    assert most[0] == 4 and sorted(seen) == [(i, i) for i in range(100)]
+
+
+def test_a_killed_sweep_resumes_from_its_parts_file(tmp_path: Path) -> None:
+    """A sweep killed after some chunks leaves its parts file (a point a line, the last maybe
+    cut short) and the file of its start: --resume keeps the points of the parts file
+    (not run again) and runs the rest; the whole file is the uninterrupted sweep's."""
+    argv = ["sweep", *SHORT, "--vary", "control.ladrc.x.xi=0.8:1.2:5", "--workers", "1",
+            "--chunk", "2"]
+    whole = tmp_path / "whole.json"
+    assert main([*argv, "--json", str(whole)]) == 0
+    assert not sweep.parts_path(whole).exists()
+    doc = json.loads(whole.read_text())
+    assert [p["index"] for p in doc["points"]] == list(range(5))
+    assert [p["index"] for p in sweep.read_points(whole)] == list(range(5))
+    # what a kill after two chunks leaves: the start's file and the parts of two chunks
+    out = tmp_path / "killed.json"
+    out.write_text(json.dumps({**doc, "complete": False, "points": []}))
+    kept = [dict(p) for p in doc["points"][:4]]
+    kept[3]["metrics"] = {**kept[3]["metrics"], "marker": "kept"}
+    header = {k: doc[k] for k in ("base", "varied", "controllers", "cases")}
+    lines = [json.dumps({"schema": "xyc.sweep-parts/1", **header})]
+    lines += [json.dumps(p) for p in reversed(kept)]  # (in the order chunks finished)
+    sweep.parts_path(out).write_text("\n".join(lines) + "\n" + json.dumps(doc["points"][4])[:40])
+    assert main([*argv, "--json", str(out), "--resume"]) == 0
+    resumed = json.loads(out.read_text())
+    assert resumed["complete"] is True and not sweep.parts_path(out).exists()
+    assert resumed["points"][3]["metrics"]["marker"] == "kept"
+    del resumed["points"][3]["metrics"]["marker"]
+    assert resumed == doc
+
+
+def test_a_parts_file_of_another_sweep_is_refused(tmp_path: Path,
+                                                  capsys: pytest.CaptureFixture[str]) -> None:
+    argv = ["sweep", *SHORT, "--vary", "control.ladrc.x.xi=0.8:1.2:2", "--workers", "1"]
+    out = tmp_path / "s.json"
+    assert main([*argv, "--json", str(out)]) == 0
+    header = {"schema": "xyc.sweep-parts/1", "base": {"experiment.case": "9"},
+              "varied": ["control.ladrc.x.xi"]}
+    sweep.parts_path(out).write_text(json.dumps(header) + "\n")
+    capsys.readouterr()
+    assert main([*argv, "--json", str(out), "--resume"]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "another base configuration" in err[0], err
+
+
+def test_a_damaged_parts_file_is_one_line(tmp_path: Path,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    """A parts line that is not a point (not JSON, or a point of the wrong shape) before the
+    last line is refused in one line naming the file, exit 3; nothing is run."""
+    argv = ["sweep", *SHORT, "--vary", "control.ladrc.x.xi=0.8:1.2:2", "--workers", "1"]
+    out = tmp_path / "s.json"
+    assert main([*argv, "--json", str(out)]) == 0
+    doc = json.loads(out.read_text())
+    header = {"schema": "xyc.sweep-parts/1",
+              **{k: doc[k] for k in ("base", "varied", "controllers", "cases")}}
+    for bad in ("{not json", json.dumps({**doc["points"][0], "status": 7})):
+        sweep.parts_path(out).write_text("\n".join(
+            [json.dumps(header), bad, json.dumps(doc["points"][1])]) + "\n")
+        capsys.readouterr()
+        assert main([*argv, "--json", str(out), "--resume"]) == 3
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and "s.json.parts" in err[0] and "Traceback" not in err[0], err

@@ -470,6 +470,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     variants = _list(args.controller, tuple(sweep.VARIANTS), "--controller") \
         if args.controller else None
     cases = _list(args.case, CASES, "--case") if args.case else None
+    points: Sequence[dict[str, Any]]
     if args.preset:
         points, varied = _preset_points(args.preset, base, variants, cases)
         n_sets = len({json.dumps(p["coordinates"], sort_keys=True) for p in points})
@@ -477,48 +478,43 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         per_set = len(variants or ["M3"]) * len(cases or ["0"])
         if args.sample is not None:
             ranges = [sweep.parse_range(r) for r in args.range]
-            sweep.check_size(args.sample * per_set)
-            sets = sweep.sample(ranges, args.sample, args.seed, args.method)
+            sweep.check_size(args.sample * per_set, Path(args.json).parent)
+            sets: Any = sweep.SampleSets(ranges, args.sample, args.seed, args.method)
             varied = [name for name, _, _ in ranges]
         else:
             axes = [sweep.parse_vary(v) for v in args.vary]
-            sweep.check_size(math.prod(len(values) for _, values in axes) * per_set)
-            sets, varied = sweep.grid(axes), [name for name, _ in axes]
-        fixed = sweep.as_sets(sets)
-        points = sweep.points(variants or ["M3"], cases or ["0"], lambda variant: fixed)
-        n_sets = len(fixed)
-    controllers = sorted({p["variant"] for p in points})
-    cases = sorted({p["case"] for p in points})
+            sweep.check_size(math.prod(len(values) for _, values in axes) * per_set,
+                             Path(args.json).parent)
+            sets, varied = sweep.GridSets(axes), [name for name, _ in axes]
+        points = sweep.Plan(variants or ["M3"], cases or ["0"], lambda variant: sets)
+        n_sets = len(sets)
     out = Path(args.json)
-    previous = (sweep.read_previous(out, base.values, varied) if args.resume and out.exists()
-                else None)
-    finished = sum(1 for p in points if previous and sweep.point_key(p) in previous)
     if not args.resume and out.exists():
         raise InputError(f"{out} exists: --resume finishes it, or choose another --json")
+    base_overrides = {k: v for k, v in base.values.items() if PARAMETERS.defaults().get(k) != v}
+    study = sweep.Sweep(dict(base.values), base_overrides, varied, points, out, args.resume)
     where = (f"on the Dask cluster at {args.scheduler or os.environ['DASK_SCHEDULER_ADDRESS']}"
              if args.scheduler or os.environ.get("DASK_SCHEDULER_ADDRESS") else
              f"{args.workers or os.cpu_count()} local worker(s)")
-    print(f"sweep: {len(points)} points ({len(controllers)} controller(s) x {len(cases)} "
-          f"case(s) x {n_sets} parameter set(s)), {finished} already done, {where}",
+    n_controllers, n_cases = (len(study.header[k]) for k in ("controllers", "cases"))
+    print(f"sweep: {len(points)} points ({n_controllers} controller(s) x {n_cases} "
+          f"case(s) x {n_sets} parameter set(s)), {study.finished} already done, {where}",
           file=sys.stderr)
-    base_overrides = {k: v for k, v in base.values.items() if PARAMETERS.defaults().get(k) != v}
-    progress = sweep.Progress(len(points), finished)
+    progress = sweep.Progress(len(points), study.finished)
     executor = executor_for(args.scheduler, args.workers, args.connect_timeout)
     try:
-        document = sweep.run_sweep(dict(base.values), base_overrides, varied, points,
-                                   executor, out, previous, args.chunk, progress)
+        summary = study.run(executor, args.chunk, progress)
     except KeyboardInterrupt:
         print(f"\nxyc: interrupted; {out} holds the points finished so far (--resume "
               "finishes it)", file=sys.stderr)
         return 130
-    counts = {s: sum(1 for p in document["points"] if p["status"] == s)
-              for s in ("ok", "unstable", "refused", "tripped")}
-    print("sweep: " + ", ".join(f"{n} {s}" for s, n in counts.items()) + f"; {out}")
+    print("sweep: " + ", ".join(f"{n} {s}" for s, n in summary.counts.items()) + f"; {out}")
     if args.csv:
-        sweep.write_csv(Path(args.csv), document)
+        sweep.write_csv(Path(args.csv), varied, summary.points())
     if args.plot:
         from .plots import plot_sweep
 
+        document = {"varied": varied, "points": [sweep.plotted(p) for p in summary.points()]}
         for path in plot_sweep(document, args.plot):
             print(path)
     return 0

@@ -1,10 +1,13 @@
 """Where a study's scenarios run: one interface, local worker processes by default.
 
 An executor takes a picklable function and chunks of work and yields ``(chunk index, results)``
-as chunks finish, in any order. :class:`LocalExecutor` runs them in worker processes on this
-machine (the ``spawn`` start method: nothing of the parent, rclpy included, is inherited);
-``workers = 1`` runs them in this process, in order. :class:`DaskExecutor` sends them to a Dask
-cluster instead (:func:`executor_for` picks one).
+as chunks finish, in any order. The chunks may be a lazy iterable: an executor draws the next
+one only when a worker is free (at most :data:`IN_FLIGHT` per worker are submitted and not yet
+finished), so a study of a million points never holds them all, as work or as futures.
+:class:`LocalExecutor` runs them in worker processes on this machine (the ``spawn`` start
+method: nothing of the parent, rclpy included, is inherited); ``workers = 1`` runs them in
+this process, in order. :class:`DaskExecutor` sends them to a Dask cluster instead
+(:func:`executor_for` picks one).
 """
 
 from __future__ import annotations
@@ -18,12 +21,37 @@ from typing import Any, Protocol
 
 #: One task's work: whatever the function given to :meth:`Executor.run` takes.
 Chunk = Any
+#: Chunks submitted per worker and not yet finished (one running, one waiting to start)
+IN_FLIGHT = 2
+
+
+def bounded(submit: Callable[[Chunk], Any], wait_one: Callable[[set[Any]], Any],
+            chunks: Iterable[Chunk], limit: int) -> Iterator[tuple[int, Any]]:
+    """``(chunk index, finished future)`` for every chunk, submitted through ``submit`` with
+    at most ``limit`` unfinished at a time; ``wait_one(pending)`` returns one finished future
+    of ``pending``."""
+    pending: dict[Any, int] = {}
+    source = iter(enumerate(chunks))
+    exhausted = False
+    while True:
+        while not exhausted and len(pending) < limit:
+            try:
+                index, chunk = next(source)
+            except StopIteration:
+                exhausted = True
+                break
+            pending[submit(chunk)] = index
+        if not pending:
+            return
+        done = wait_one(set(pending))
+        yield pending.pop(done), done
 
 
 class Executor(Protocol):
-    def run(self, fn: Callable[[Chunk], list[Any]], chunks: Sequence[Chunk]
+    def run(self, fn: Callable[[Chunk], list[Any]], chunks: Iterable[Chunk]
             ) -> Iterator[tuple[int, list[Any]]]:
-        """Run ``fn`` on every chunk; yield ``(index of the chunk, fn(chunk))`` as each ends."""
+        """Run ``fn`` on every chunk; yield ``(index of the chunk, fn(chunk))`` as each ends
+        (the chunks drawn as workers free up)."""
         ...
 
     def close(self) -> None:
@@ -38,7 +66,7 @@ class LocalExecutor:
         self.workers = max(1, workers or os.cpu_count() or 1)
         self._pool: concurrent.futures.ProcessPoolExecutor | None = None
 
-    def run(self, fn: Callable[[Chunk], list[Any]], chunks: Sequence[Chunk]
+    def run(self, fn: Callable[[Chunk], list[Any]], chunks: Iterable[Chunk]
             ) -> Iterator[tuple[int, list[Any]]]:
         if self.workers == 1:
             for index, chunk in enumerate(chunks):
@@ -47,9 +75,16 @@ class LocalExecutor:
         if self._pool is None:  # one pool for every run until close()
             self._pool = concurrent.futures.ProcessPoolExecutor(
                 self.workers, mp_context=multiprocessing.get_context("spawn"))
-        futures = {self._pool.submit(fn, chunk): i for i, chunk in enumerate(chunks)}
-        for future in concurrent.futures.as_completed(futures):
-            yield futures[future], future.result()
+        pool = self._pool
+
+        def wait_one(pending: set[Any]) -> Any:
+            done, _ = concurrent.futures.wait(
+                pending, return_when=concurrent.futures.FIRST_COMPLETED)
+            return next(iter(done))
+
+        for index, future in bounded(lambda chunk: pool.submit(fn, chunk), wait_one, chunks,
+                                     IN_FLIGHT * self.workers):
+            yield index, future.result()
 
     def close(self) -> None:
         if self._pool is not None:
@@ -72,7 +107,7 @@ class DaskExecutor:
         except (OSError, TimeoutError, ValueError) as exc:
             raise InputError(f"no Dask scheduler reached at {address} within {timeout_s:g} s "
                              f"({type(exc).__name__}: {exc})") from None
-        self._futures: list[Any] = []
+        self._futures: set[Any] = set()
         # a scheduler with no workers would take the tasks and never run them: wait for one
         # (saying so), then refuse
         if not self.client.scheduler_info().get("workers"):
@@ -86,18 +121,29 @@ class DaskExecutor:
                                  f"joined within {timeout_s:g} s): start one with `dask "
                                  f"worker {address}`") from None
 
-    def run(self, fn: Callable[[Chunk], list[Any]], chunks: Sequence[Chunk]
+    def run(self, fn: Callable[[Chunk], list[Any]], chunks: Iterable[Chunk]
             ) -> Iterator[tuple[int, list[Any]]]:
-        from distributed import as_completed
+        from distributed import wait
 
-        self._futures = [self.client.submit(fn, chunk, pure=False) for chunk in chunks]
-        index = {future.key: i for i, future in enumerate(self._futures)}
-        for future in as_completed(self._futures):
-            yield index[future.key], future.result()
+        def submit(chunk: Chunk) -> Any:
+            future = self.client.submit(fn, chunk, pure=False)
+            self._futures.add(future)
+            return future
+
+        def wait_one(pending: set[Any]) -> Any:
+            return next(iter(wait(list(pending), return_when="FIRST_COMPLETED").done))
+
+        # two chunks in flight per thread the cluster has when the run starts
+        threads = sum(w.get("nthreads", 1) for w in
+                      self.client.scheduler_info().get("workers", {}).values())
+        for index, future in bounded(submit, wait_one, chunks, IN_FLIGHT * max(1, threads)):
+            self._futures.discard(future)
+            yield index, future.result()
 
     def close(self) -> None:
         for future in self._futures:
             future.cancel()
+        self._futures.clear()
         self.client.close()
 
 

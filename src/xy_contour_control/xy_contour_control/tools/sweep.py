@@ -8,8 +8,12 @@ rule ``xyc sim`` applies; a point the CEAM gate finds unstable is recorded as ``
 the Routh entry, not run and not dropped; a point whose values break a rule is ``refused``; a
 run that trips a safety limit is ``tripped``.
 
-Results (``xyc.sweep/1`` JSON, rewritten after every finished chunk so that an interrupted
-sweep leaves a valid partial file; ``--resume`` finishes it without redoing finished points)
+Results (``xyc.sweep/1`` JSON) stream: every finished chunk is appended to a parts file beside
+it (``OUT.parts``, a JSON line a point) and the file is gathered from it at the end or at an
+interruption (Ctrl-C leaves a valid partial file; a killed sweep leaves its parts file);
+``--resume`` finishes either without redoing finished points. The plan of points is made a
+point at a time, and an executor is handed the next chunk only when a worker is free, so
+memory is bounded by the chunks in flight, not by the number of points. The results
 hold the base configuration, the varied names (the axes) and per point its coordinates on
 them, the parameters it sets, its controller (and variant: ``M3-tracking`` is M3 in the
 tracking form), case,
@@ -19,16 +23,19 @@ status, stability verdict, the ``xyc.metrics/1`` object (force figures included)
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 import json
 import math
 import os
+import re
 import shlex
 import signal
 import sys
 import threading
 import time
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -102,27 +109,42 @@ def parse_vary(text: str) -> tuple[str, list[object]]:
 
 #: The most values one grid axis may have
 MAX_AXIS_VALUES = 1_000_000
-#: What a point costs in memory, its result and its share of the sweep file included
-#: (measured: about 1.7 kB a point before it runs; a result and its JSON add the rest) [bytes]
-POINT_BYTES = 8_000
+#: What a point costs in memory while its sweep runs: a flag, the draw of a sample, and on a
+#: resume a digest and an offset (results are on disk, not in memory) [bytes]
+POINT_BYTES = 128
+#: What a point costs on disk: its line of the parts file and of the gathered file, and the
+#: gathered file's new copy while it is written (measured: about 1.06 kB a line) [bytes]
+POINT_DISK_BYTES = 3_300
 #: Above this many points the sweep says what it is building before it builds it
 ANNOUNCE_POINTS = 10_000
 
 
-def check_size(n_points: int) -> None:
-    """Refuse (InputError) a sweep of ``n_points`` that cannot fit in memory, with the figure,
-    before anything is built; announce a large one that fits (building it takes a while)."""
+def check_size(n_points: int, folder: Path | None = None) -> None:
+    """Refuse (InputError) a sweep of ``n_points`` whose results cannot fit on the disk of
+    ``folder`` or whose run cannot fit in memory, with the figure, before anything is built;
+    announce a large one that fits."""
+    import shutil
+
     from ..core.engine import available_memory_bytes
 
-    need = n_points * POINT_BYTES
+    need, disk = n_points * POINT_BYTES, n_points * POINT_DISK_BYTES
     free = available_memory_bytes()
     if free is not None and need > free:
         raise InputError(f"a sweep of {n_points:,} points needs about {need / 1e9:,.1f} GB "
-                         f"({POINT_BYTES / 1e3:g} kB a point) and {free / 1e9:.1f} GB are "
-                         "available; sample fewer points or split the sweep")
+                         f"of memory ({POINT_BYTES} bytes a point) and {free / 1e9:.1f} GB "
+                         "are available; sample fewer points or split the sweep")
+    try:
+        room = shutil.disk_usage(folder).free if folder is not None else None
+    except OSError:
+        room = None
+    if room is not None and disk > room:
+        raise InputError(f"a sweep of {n_points:,} points needs about {disk / 1e9:,.1f} GB "
+                         f"of disk for its results ({POINT_DISK_BYTES / 1e3:g} kB a point) "
+                         f"and {room / 1e9:.1f} GB are free in {folder}; sample fewer "
+                         "points or split the sweep")
     if n_points > ANNOUNCE_POINTS:
-        print(f"sweep: building {n_points:,} points (about {need / 1e9:.2g} GB) ...",
-              file=sys.stderr, flush=True)
+        print(f"sweep: {n_points:,} points (results about {disk / 1e9:.2g} GB on disk while "
+              "it runs) ...", file=sys.stderr, flush=True)
 
 
 def parse_range(text: str) -> tuple[str, float, float]:
@@ -152,42 +174,110 @@ def sample(ranges: Sequence[tuple[str, float, float]], count: int, seed: int,
            method: str = "lhs") -> list[dict[str, object]]:
     """``count`` parameter sets in the ranges: a Latin hypercube (scipy.stats.qmc) or
     uniform random, reproducible from ``seed``."""
-    if not (count >= 1):
-        raise InputError(f"--sample must be >= 1, got {count}")
-    if not ranges:
-        raise InputError("--sample needs at least one --range NAME=LOW:HIGH")
-    if method == "lhs":
-        from scipy.stats import qmc
+    return [parameters for _, parameters in SampleSets(ranges, count, seed, method)]
 
-        unit = qmc.LatinHypercube(d=len(ranges), seed=seed).random(count)
-    else:
-        unit = np.random.default_rng(seed).random((count, len(ranges)))
-    out = []
-    for row in unit:
+
+class SampleSets(Sequence[ParameterSet]):
+    """The sets of :func:`sample` as :data:`ParameterSet` s, each made when it is asked for
+    (the draw is held as one array: 16 bytes a point for two ranges)."""
+
+    def __init__(self, ranges: Sequence[tuple[str, float, float]], count: int, seed: int,
+                 method: str = "lhs") -> None:
+        if not (count >= 1):
+            raise InputError(f"--sample must be >= 1, got {count}")
+        if not ranges:
+            raise InputError("--sample needs at least one --range NAME=LOW:HIGH")
+        if method == "lhs":
+            from scipy.stats import qmc
+
+            self.unit = qmc.LatinHypercube(d=len(ranges), seed=seed).random(count)
+        else:
+            self.unit = np.random.default_rng(seed).random((count, len(ranges)))
+        self.ranges = list(ranges)
+        self.integer = [PARAMETERS[name].kind is int for name, _, _ in ranges]
+
+    def __len__(self) -> int:
+        return len(self.unit)
+
+    def __getitem__(self, i: Any) -> Any:
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
         point: dict[str, object] = {}
-        for (name, low, high), u in zip(ranges, row):
+        for (name, low, high), integer, u in zip(self.ranges, self.integer, self.unit[i]):
             value = low + float(u) * (high - low)
-            point[name] = int(round(value)) if PARAMETERS[name].kind is int else value
-        out.append(point)
-    return out
+            point[name] = int(round(value)) if integer else value
+        return point, dict(point)
+
+
+class GridSets(Sequence[ParameterSet]):
+    """Every combination of the varied values as :data:`ParameterSet` s, each made when it is
+    asked for (the last axis varies fastest, as in :func:`grid`): a grid of a million points
+    holds its axes, not its sets."""
+
+    def __init__(self, varied: Sequence[tuple[str, Sequence[object]]]) -> None:
+        self.names = [name for name, _ in varied]
+        self.values = [list(values) for _, values in varied]
+        self._len = math.prod(len(v) for v in self.values)
+
+    def __len__(self) -> int:
+        return self._len
+
+    def __getitem__(self, i: Any) -> Any:
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(self._len))]
+        if not -self._len <= i < self._len:
+            raise IndexError(i)
+        i %= self._len
+        combo: list[object] = []
+        for values in reversed(self.values):
+            i, at = divmod(i, len(values))
+            combo.append(values[at])
+        point = dict(zip(self.names, reversed(combo)))
+        return point, dict(point)
+
+
+class Plan(Sequence[Point]):
+    """The sweep's points, each made when it is asked for: every parameter set
+    (``sets_for(variant)``, a sequence) for every controller variant (:data:`VARIANTS`) and
+    case, in that order."""
+
+    def __init__(self, variants: Sequence[str], cases: Sequence[str],
+                 sets_for: Callable[[str], Sequence[ParameterSet]],
+                 preset: str | None = None) -> None:
+        self.cases, self.preset = list(cases), preset
+        self.blocks = [(variant, sets_for(variant)) for variant in variants]
+        self.starts = list(itertools.accumulate(
+            (len(self.cases) * len(sets) for _, sets in self.blocks), initial=0))
+
+    def __len__(self) -> int:
+        return self.starts[-1]
+
+    def __getitem__(self, i: Any) -> Any:
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        if not 0 <= i < len(self):
+            raise IndexError(i)
+        block = next(b for b in range(len(self.blocks)) if i < self.starts[b + 1])
+        variant, sets = self.blocks[block]
+        case, at = divmod(i - self.starts[block], len(sets))
+        controller, extra = VARIANTS[variant]
+        coordinates, parameters = sets[at]
+        point: Point = {"index": i, "variant": variant, "controller": controller,
+                        "case": self.cases[case], "coordinates": dict(coordinates),
+                        "parameters": {**extra, **parameters}}
+        if self.preset is not None:
+            point["preset"] = self.preset
+        return point
+
+    def __iter__(self) -> Iterator[Point]:
+        return (self[i] for i in range(len(self)))
 
 
 def points(variants: Sequence[str], cases: Sequence[str],
            sets_for: Callable[[str], Sequence[ParameterSet]], preset: str | None = None
            ) -> list[Point]:
-    """The sweep's points: every parameter set (``sets_for(variant)``) for every controller
-    variant (:data:`VARIANTS`) and case."""
-    out: list[Point] = []
-    for variant in variants:
-        controller, extra = VARIANTS[variant]
-        for case, (coordinates, parameters) in itertools.product(cases, sets_for(variant)):
-            point: Point = {"index": len(out), "variant": variant, "controller": controller,
-                            "case": case, "coordinates": dict(coordinates),
-                            "parameters": {**extra, **parameters}}
-            if preset is not None:
-                point["preset"] = preset
-            out.append(point)
-    return out
+    """The sweep's points as a list (:class:`Plan`)."""
+    return list(Plan(variants, cases, sets_for, preset))
 
 
 def as_sets(parameter_sets: Sequence[Mapping[str, object]]) -> list[ParameterSet]:
@@ -276,14 +366,15 @@ _FIGURES = Maybe(Each(Each((float, type(None)))))  # (kind or axis -> statistic 
 #: What a point's metrics must hold for the figures (:func:`figures`; other fields allowed)
 _METRICS = {"contour_error_um": _FIGURES, "axis_error_um": _FIGURES, "force_n": _FIGURES}
 #: What ``--resume`` needs of an ``xyc.sweep/1`` file (other fields are allowed)
+#: What a point of a sweep file (or a parts file's line) must hold
+POINT_SHAPE = {
+    "index": int, "variant": frozenset(VARIANTS), "controller": str, "case": str,
+    "coordinates": Each(object), "parameters": Each(object),
+    "status": frozenset({*FINISHED, ""}), "reason": str, "stable": (bool, type(None)),
+    "metrics": (_METRICS, type(None)), "preset": Maybe(str), "command": Maybe(str)}
 SHAPE = {
     "schema": frozenset({SCHEMA}), "complete": bool, "base": Each(object),
-    "varied": [str], "points": [{
-        "index": int, "variant": frozenset(VARIANTS), "controller": str, "case": str,
-        "coordinates": Each(object), "parameters": Each(object),
-        "status": frozenset({*FINISHED, ""}), "reason": str, "stable": (bool, type(None)),
-        "metrics": (_METRICS, type(None)), "preset": Maybe(str),
-        "command": Maybe(str)}],
+    "varied": [str], "points": [POINT_SHAPE],
 }
 
 
@@ -303,29 +394,8 @@ def read_previous(path: Path, base: Mapping[str, object] | None = None,
     if not isinstance(doc, dict) or doc.get("schema") != SCHEMA:
         raise InputError(f"cannot resume from {path}: not an {SCHEMA} file")
     check_shape(doc, SHAPE, what)
-    if base is not None:
-        mine, theirs = _plain(dict(base)), doc["base"]
-        assert isinstance(mine, dict)
-        for name in sorted(set(mine) | set(theirs)):
-            if mine.get(name) != theirs.get(name):
-                raise InputError(
-                    f"cannot resume from {path}: it was made with {name} = "
-                    f"{theirs.get(name, '(unset)')!r}, this sweep has "
-                    f"{mine.get(name, '(unset)')!r} (another base configuration)")
-    if varied is not None and list(varied) != doc["varied"]:
-        raise InputError(f"cannot resume from {path}: it varies {doc['varied']}, this sweep "
-                         f"{list(varied)}")
+    _same_sweep(path, doc, base, varied)
     return {point_key(p): p for p in doc["points"] if p["status"] in FINISHED}
-
-
-def write_json(path: Path, document: Mapping[str, Any]) -> None:
-    """Write atomically: a reader (or an interruption) never sees half a file."""
-    tmp = path.with_name(path.name + ".tmp")
-    try:
-        tmp.write_text(json.dumps(document, indent=1) + "\n", encoding="utf-8")
-        os.replace(tmp, path)
-    except OSError as exc:
-        raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
 
 
 class Progress:
@@ -381,56 +451,242 @@ class StopAfterChunk:
             raise KeyboardInterrupt
 
 
+def parts_path(out: Path) -> Path:
+    """Where a sweep appends its finished points as they finish: beside its JSON."""
+    return out.with_name(out.name + ".parts")
+
+
+PARTS_SCHEMA = "xyc.sweep-parts/1"
+_INDEX = re.compile(rb'\{"index": (\d+),')
+#: The line that opens the points of a gathered ``xyc.sweep/1`` file (one point a line after)
+_POINTS_OPEN = ' "points": [\n'
+
+
+def _line(point: Mapping[str, Any]) -> str:
+    """A point as one line of JSON, its index first (what :func:`gather` sorts by)."""
+    return json.dumps({"index": point["index"],
+                       **{k: v for k, v in point.items() if k != "index"}},
+                      default=str) + "\n"
+
+
+def _digest(point: Mapping[str, Any]) -> int:
+    return int.from_bytes(hashlib.blake2b(point_key(point).encode(), digest_size=8).digest(),
+                          "little")
+
+
+def _parts_lines(path: Path) -> Iterator[tuple[int, bytes]]:
+    """``(offset, line)`` of every whole line of a parts file after its header (a line cut
+    short by a kill is not whole: passed over)."""
+    with open(path, "rb") as stream:
+        stream.readline()
+        while True:
+            at = stream.tell()
+            line = stream.readline()
+            if not line.endswith(b"\n"):
+                return
+            yield at, line
+
+
+def _check_header(path: Path, header: Any, base: Mapping[str, object] | None,
+                  varied: Sequence[str] | None) -> None:
+    if not isinstance(header, dict) or header.get("schema") != PARTS_SCHEMA:
+        raise InputError(f"cannot resume from {path}: not an {PARTS_SCHEMA} file")
+    check_shape(header, {"schema": str, "base": Each(object), "varied": [str]}, str(path))
+    _same_sweep(path, header, base, varied)
+
+
+def _same_sweep(path: Path, doc: Mapping[str, Any], base: Mapping[str, object] | None,
+                varied: Sequence[str] | None) -> None:
+    """InputError if ``doc`` (a sweep file or a parts header) was made with another base
+    configuration or other varied parameters, naming the first difference."""
+    if base is not None:
+        mine, theirs = _plain(dict(base)), doc["base"]
+        assert isinstance(mine, dict)
+        for name in sorted(set(mine) | set(theirs)):
+            if mine.get(name) != theirs.get(name):
+                raise InputError(
+                    f"cannot resume from {path}: it was made with {name} = "
+                    f"{theirs.get(name, '(unset)')!r}, this sweep has "
+                    f"{mine.get(name, '(unset)')!r} (another base configuration)")
+    if varied is not None and list(varied) != doc["varied"]:
+        raise InputError(f"cannot resume from {path}: it varies {doc['varied']}, this sweep "
+                         f"{list(varied)}")
+
+
+class Sweep:
+    """One run of a sweep over ``plan`` (a sequence of points: :class:`Plan`), results to
+    ``out``. Each finished chunk is appended to :func:`parts_path` ``(out)`` (one JSON line a
+    point) and nothing of it is kept in memory; at the end (or at an interruption) the
+    points are gathered in index order into the ``xyc.sweep/1`` file ``out``, written
+    atomically, and the parts file is removed once the sweep is complete. A sweep killed
+    before it could gather leaves its parts file: ``resume`` reads it (and ``out``, an
+    earlier gathered file) and runs only the points not finished in either. Memory: the
+    chunks in flight, and with ``resume`` a digest and an offset per finished point."""
+
+    def __init__(self, base: Mapping[str, object], base_overrides: Mapping[str, object],
+                 varied: Sequence[str], plan: Sequence[Point], out: Path,
+                 resume: bool = False) -> None:
+        self.base, self.base_overrides = dict(base), dict(base_overrides)
+        self.varied, self.plan, self.out = list(varied), plan, out
+        self.parts = parts_path(out)
+        self.counts = dict.fromkeys(FINISHED, 0)
+        if isinstance(plan, Plan):
+            variants = [variant for variant, _ in plan.blocks]
+            cases = plan.cases
+        else:
+            variants = [p["variant"] for p in plan]
+            cases = [p["case"] for p in plan]
+        self.header: dict[str, Any] = {
+            "schema": SCHEMA, "complete": False, "base": self.base, "varied": self.varied,
+            "controllers": sorted(set(variants)), "cases": sorted(set(cases))}
+        self.done = np.zeros(len(plan), dtype=bool)
+        self._start(resume)
+
+    @property
+    def finished(self) -> int:
+        """How many points of the plan were finished before this run."""
+        return int(np.count_nonzero(self.done))
+
+    def _start(self, resume: bool) -> None:
+        """A new parts file holding the plan's points that earlier runs finished."""
+        in_doc: dict[str, Point] = {}
+        in_parts: dict[int, int] = {}
+        if resume and self.out.exists():
+            in_doc = read_previous(self.out, self.base, self.varied)
+        if resume and self.parts.exists():
+            with open(self.parts, "rb") as stream:
+                first = stream.readline()
+            _check_header(self.parts, load_json(first.decode("utf-8", "replace"),
+                                                str(self.parts)), self.base, self.varied)
+            for at, line in _parts_lines(self.parts):
+                point = load_json(line.decode("utf-8", "replace"), str(self.parts))
+                check_shape(point, POINT_SHAPE, str(self.parts))
+                if point["status"] in FINISHED:
+                    in_parts.setdefault(_digest(point), at)
+        tmp = self.parts.with_name(self.parts.name + ".tmp")
+        try:
+            with open(tmp, "w", encoding="utf-8") as stream, \
+                    open(self.parts if in_parts else os.devnull, "rb") as old:
+                header = {k: v for k, v in self.header.items() if k != "complete"}
+                stream.write(json.dumps({**header, "schema": PARTS_SCHEMA}) + "\n")
+                if in_doc or in_parts:
+                    for point in self.plan:
+                        earlier = in_doc.get(point_key(point))
+                        if earlier is None and in_parts:
+                            where = in_parts.get(_digest(point))
+                            if where is not None:
+                                old.seek(where)
+                                earlier = json.loads(old.readline())
+                        if earlier is not None:
+                            self.done[point["index"]] = True
+                            self.counts[earlier["status"]] += 1
+                            stream.write(_line({**earlier, "index": point["index"]}))
+            os.replace(tmp, self.parts)
+        except OSError as exc:
+            raise InputError(f"cannot write {self.parts}: {exc.strerror or exc}") from None
+
+    def _chunks(self, chunk_size: int) -> Iterator[tuple[dict[str, object], list[Point]]]:
+        todo = np.flatnonzero(~self.done)
+        for i in range(0, len(todo), chunk_size):
+            yield self.base, [self.plan[int(k)] for k in todo[i:i + chunk_size]]
+
+    def run(self, executor: Executor, chunk_size: int = 32,
+            progress: Callable[[int], None] | None = None) -> Summary:
+        """Run the points not finished before; the summary of the whole sweep."""
+        self.gather(complete=False)
+        complete = False
+        try:
+            with open(self.parts, "a", encoding="utf-8") as stream, \
+                    StopAfterChunk() as stop:
+                for _, finished in executor.run(run_chunk, self._chunks(chunk_size)):
+                    for result in finished:
+                        result["command"] = replay_command(self.base_overrides, result)
+                        self.counts[result["status"]] += 1
+                        stream.write(_line(result))
+                    stream.flush()
+                    if progress is not None:
+                        progress(len(finished))
+                    stop.check()
+            complete = True
+        except OSError as exc:
+            raise InputError(f"cannot write {self.parts}: {exc.strerror or exc}") from None
+        finally:
+            executor.close()
+            self.gather(complete)
+        self.parts.unlink(missing_ok=True)
+        return Summary(self.out, len(self.plan), dict(self.counts))
+
+    def gather(self, complete: bool) -> None:
+        """Write ``out`` from the parts file: its header, then every point in index order,
+        one a line; atomically (a reader or an interruption never sees half a file)."""
+        index: list[int] = []
+        offset: list[int] = []
+        for at, line in _parts_lines(self.parts):
+            found = _INDEX.match(line)
+            index.append(int(found.group(1)) if found else int(json.loads(line)["index"]))
+            offset.append(at)
+        order = np.argsort(np.asarray(index, dtype=np.int64), kind="stable")
+        head = json.dumps({**self.header, "complete": complete}, indent=1)
+        tmp = self.out.with_name(self.out.name + ".tmp")
+        try:
+            with open(tmp, "w", encoding="utf-8") as stream, open(self.parts, "rb") as parts:
+                stream.write(head[:-2] + ",\n" + _POINTS_OPEN)
+                for n, k in enumerate(order.tolist()):
+                    parts.seek(offset[k])
+                    text = parts.readline().decode("utf-8").rstrip("\n")
+                    stream.write(text + (",\n" if n + 1 < len(order) else "\n"))
+                stream.write(" ]\n}\n")
+            os.replace(tmp, self.out)
+        except OSError as exc:
+            raise InputError(f"cannot write {self.out}: {exc.strerror or exc}") from None
+
+
+@dataclass
+class Summary:
+    """What a sweep's run left: its file, its points and how many ended in each status."""
+
+    path: Path
+    total: int
+    counts: dict[str, int]
+
+    def points(self) -> Iterator[Point]:
+        """The points of the sweep's file, in index order (:func:`read_points`)."""
+        return read_points(self.path)
+
+
+def read_points(path: Path) -> Iterator[Point]:
+    """The points of an ``xyc.sweep/1`` file one at a time: read a line at a time from a
+    file a sweep gathered (one point a line), else from the whole document."""
+    with open(path, encoding="utf-8") as stream:
+        for line in stream:
+            if line == _POINTS_OPEN:
+                for item in stream:
+                    if item.startswith(" ]"):
+                        return
+                    yield json.loads(item.rstrip().rstrip(","))
+                return
+    doc = load_json(read_text(path, "sweep file", SWEEP_LIMIT_BYTES), f"sweep file {path}")
+    yield from doc["points"]
+
+
 def run_sweep(base: Mapping[str, object], base_overrides: Mapping[str, object],
               varied: Sequence[str], all_points: Sequence[Point], executor: Executor,
-              out: Path, previous: Mapping[str, Point] | None = None, chunk_size: int = 32,
-              progress: Callable[[int], None] | None = None) -> dict[str, Any]:
-    """Run the points not finished in ``previous``, writing ``out`` after every chunk."""
-    results: list[Point | None] = [None] * len(all_points)
-    todo: list[Point] = []
-    for point in all_points:
-        done = (previous or {}).get(point_key(point))
-        if done is not None:
-            results[point["index"]] = {**done, "index": point["index"]}
-        else:
-            todo.append(point)
-    document: dict[str, Any] = {
-        "schema": SCHEMA, "complete": False, "base": dict(base), "varied": list(varied),
-        "controllers": sorted({p["variant"] for p in all_points}),
-        "cases": sorted({p["case"] for p in all_points}), "points": []}
-
-    def save(complete: bool) -> None:
-        document["complete"] = complete
-        document["points"] = [r for r in results if r is not None]
-        write_json(out, document)
-
-    chunks = [todo[i:i + chunk_size] for i in range(0, len(todo), chunk_size)]
-    save(not chunks)
-    try:
-        with StopAfterChunk() as stop:
-            for index, finished in executor.run(run_chunk,
-                                                [(dict(base), c) for c in chunks]):
-                for result in finished:
-                    result["command"] = replay_command(base_overrides, result)
-                    results[result["index"]] = result
-                save(False)
-                if progress is not None:
-                    progress(len(chunks[index]))
-                stop.check()
-    finally:
-        executor.close()
-    save(True)
-    return document
+              out: Path, resume: bool = False, chunk_size: int = 32,
+              progress: Callable[[int], None] | None = None) -> Summary:
+    """Run a sweep (:class:`Sweep`): the points not finished before when ``resume``."""
+    return Sweep(base, base_overrides, varied, all_points, out, resume).run(
+        executor, chunk_size, progress)
 
 
-def summary_rows(document: Mapping[str, Any]) -> Iterable[dict[str, object]]:
+def summary_rows(varied: Sequence[str], points: Iterable[Mapping[str, Any]]
+                 ) -> Iterator[dict[str, object]]:
     """One flat row per point (the CSV)."""
-    for p in document["points"]:
+    for p in points:
         row: dict[str, object] = {"index": p["index"], "variant": p["variant"],
                                   "controller": p["controller"], "case": p["case"]}
         if "preset" in p:
             row["preset"] = p["preset"]
-        row.update({name: p["coordinates"].get(name) for name in document["varied"]})
+        row.update({name: p["coordinates"].get(name) for name in varied})
         row.update(status=p["status"], stable=p["stable"])
         row.update(figures(p.get("metrics")))
         yield row
@@ -457,14 +713,29 @@ def figures(metrics: Mapping[str, Any] | None) -> dict[str, float | None]:
     return out
 
 
-def write_csv(path: Path, document: Mapping[str, Any]) -> None:
+def plotted(point: Mapping[str, Any]) -> Point:
+    """What :func:`~.plots.plot_sweep` reads of a point (its place, status and the figures
+    drawn), so that a large sweep's points are held small while its figures are drawn."""
+    slim: Point = {k: point[k] for k in ("index", "variant", "controller", "case",
+                                         "coordinates", "status", "preset") if k in point}
+    metrics = point.get("metrics")
+    slim["metrics"] = None if metrics is None else {
+        k: metrics[k] for k in ("contour_error_um", "force_n") if k in metrics}
+    return slim
+
+
+def write_csv(path: Path, varied: Sequence[str], points: Iterable[Mapping[str, Any]]) -> None:
+    """The points' rows (:func:`summary_rows`) as CSV, a row at a time."""
     import csv
 
-    rows = list(summary_rows(document))
+    rows = summary_rows(varied, points)
     try:
         with open(path, "w", newline="", encoding="utf-8") as stream:
-            writer = csv.DictWriter(stream, fieldnames=list(rows[0]) if rows else ["index"])
+            first = next(rows, None)
+            writer = csv.DictWriter(stream, fieldnames=list(first) if first else ["index"])
             writer.writeheader()
-            writer.writerows(rows)
+            if first is not None:
+                writer.writerow(first)
+                writer.writerows(rows)
     except OSError as exc:
         raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
