@@ -8,7 +8,9 @@ import shlex
 import signal
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -306,9 +308,11 @@ def test_an_executor_draws_a_chunk_only_when_a_worker_is_free() -> None:
     """However many chunks there are, at most the limit are submitted and not finished."""
     from xy_contour_control.tools.executors import bounded
 
-    drawn, running, most = [], set(), [0]
+    drawn: list[int] = []
+    running: set[int] = set()
+    most = [0]
 
-    def chunks():  # a lazy source: records how far it was drawn
+    def chunks() -> Iterator[int]:  # a lazy source: records how far it was drawn
         for i in range(100):
             drawn.append(i)
             yield i
@@ -390,3 +394,35 @@ def test_a_damaged_parts_file_is_one_line(tmp_path: Path,
         assert main([*argv, "--json", str(out), "--resume"]) == 3
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and "s.json.parts" in err[0] and "Traceback" not in err[0], err
+
+
+def test_a_large_sweep_map_is_drawn(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """A map of 60 x 60 points (some not run) is drawn with thinned ticks and a cross per
+    point that did not run: each point found in its cell by a lookup, not a search."""
+    from matplotlib import pyplot as plt
+
+    from xy_contour_control.tools.plots import plot_sweep
+
+    points: list[dict[str, Any]] = []
+    for i in range(60):
+        for j in range(60):
+            ok = (i + j) % 97 != 0
+            metrics = {"contour_error_um": {"true": {"rms": float(i + j)}}} if ok else None
+            points.append({"index": len(points), "variant": "M3", "controller": "M3",
+                           "case": "0", "coordinates": {"a": float(i), "b": float(j)},
+                           "status": "ok" if ok else "unstable", "metrics": metrics})
+    shown: list[Any] = []
+    real_savefig = plt.Figure.savefig
+
+    def savefig(fig: Any, *args: Any, **kwargs: Any) -> Any:
+        shown.append(fig)
+        return real_savefig(fig, *args, **kwargs)
+
+    monkeypatch.setattr(plt.Figure, "savefig", savefig)
+    written = plot_sweep({"varied": ["a", "b"], "points": points}, tmp_path)
+    assert [p.name for p in written] == ["sweep_map.png"] and written[0].stat().st_size > 0
+    ax = shown[0].axes[0]
+    assert len(ax.get_xticks()) <= 13 and len(ax.texts) == 0
+    crosses = [line for line in ax.lines if line.get_marker() == "x"]
+    assert len(crosses) == 1 and len(crosses[0].get_xdata()) == sum(
+        p["status"] != "ok" for p in points)

@@ -180,6 +180,12 @@ def _leaf_tips(d: dict[str, Any]) -> list[tuple[float, float]]:
     return order
 
 
+#: A sweep map larger than this names no point that did not run (a cross marks each)
+MAP_LABELLED_CELLS = 400
+#: About how many ticks an axis of a sweep map has at most
+MAP_TICKS = 12
+
+
 def plot_sweep(document: dict[str, Any], out: str | Path) -> list[Path]:
     """Figures of an ``xyc.sweep/1`` result: with one varied parameter, curves of the estimated
     and true contour error and the X force change against it (one line per controller and
@@ -240,19 +246,26 @@ def plot_sweep(document: dict[str, Any], out: str | Path) -> list[Path]:
         for ax, ((controller, case), pts) in zip(axes.flat, sorted(groups.items())):
             xs = sorted({p["coordinates"][a] for p in pts})
             ys = sorted({p["coordinates"][b] for p in pts})
+            col = {x: i for i, x in enumerate(xs)}
+            row = {y: i for i, y in enumerate(ys)}
             grid = np.full((len(ys), len(xs)), np.nan)
             for p in pts:
-                grid[ys.index(p["coordinates"][b]), xs.index(p["coordinates"][a])] = figure(
+                grid[row[p["coordinates"][b]], col[p["coordinates"][a]]] = figure(
                     p, ("contour_error_um", "true", "rms"))
             image = ax.pcolormesh(np.arange(len(xs) + 1), np.arange(len(ys) + 1), grid,
                                   shading="flat")
-            for p in pts:
-                if p["status"] != "ok":
-                    ax.text(xs.index(p["coordinates"][a]) + 0.5,
-                            ys.index(p["coordinates"][b]) + 0.5, f"x\n{p['status']}",
-                            ha="center", va="center", fontsize=8)
-            ax.set_xticks(np.arange(len(xs)) + 0.5, [f"{x:.3g}" for x in xs], fontsize=7)
-            ax.set_yticks(np.arange(len(ys)) + 0.5, [f"{y:.3g}" for y in ys], fontsize=7)
+            bad = [(col[p["coordinates"][a]] + 0.5, row[p["coordinates"][b]] + 0.5,
+                    p["status"]) for p in pts if p["status"] != "ok"]
+            if len(xs) * len(ys) <= MAP_LABELLED_CELLS:  # each point that did not run named
+                for x, y, status in bad:
+                    ax.text(x, y, f"x\n{status}", ha="center", va="center", fontsize=8)
+            elif bad:  # a large map: a cross on each, in one call
+                ax.plot([x for x, _, _ in bad], [y for _, y, _ in bad], "x", ls="none",
+                        color="white", ms=3)
+            for values, set_ticks in ((xs, ax.set_xticks), (ys, ax.set_yticks)):
+                step = max(1, len(values) // MAP_TICKS)
+                set_ticks(np.arange(0, len(values), step) + 0.5,
+                          [f"{v:.3g}" for v in values[::step]], fontsize=7)
             ax.set(xlabel=a, ylabel=b, title=f"{controller} case {case}: true eps rms [um]")
             fig.colorbar(image, ax=ax)
         for ax in list(axes.flat)[n:]:
