@@ -237,35 +237,58 @@ def test_a_node_leaves_its_participant_to_the_process_end_after_a_lost_peer(
         assert made.may_delete_participant is not lost
         made.destroy_node()
         assert made._state_machine.calls == freed, lost
-        assert not made.participant_stuck
         real.destroy_when_not_in_use()
 
 
-def test_a_participant_deletion_that_hangs_is_left_behind(ros_context: Any,
-                                                          monkeypatch: Any) -> None:
-    """The deletion in order is waited for ``DELETE_S`` at most (it hung once with no peer
-    killed): past it the node says so and is marked, and its process ends without rclpy's
-    shutdown (``main_for``)."""
-    import threading
+def test_a_process_end_that_hangs_with_the_gil_held_is_bounded(tmp_path: Any,
+                                                               domain_id: int) -> None:
+    """The participant's deletion hung once keeping the GIL (no Python timer can fire then):
+    ``main_for`` bounds the process's end in the C library, and the process ends with the
+    code of its run all the same, its threads' stacks in its log. Here a refusal (exit 2)
+    and an rclpy shutdown that sleeps in C with the GIL held."""
+    import os
+    import subprocess
+    import sys
 
-    from rclpy.parameter import Parameter
+    script = tmp_path / "hangs.py"
+    script.write_text(
+        "import ctypes, rclpy\n"
+        "from xy_graph.ros import node\n"
+        "from xy_interfaces_py.errors import ConfigError\n"
+        "node.DELETE_S = 0.3\n"
+        "rclpy.try_shutdown = lambda: ctypes.PyDLL(None).sleep(60)\n"
+        "def refused():\n"
+        "    raise ConfigError('graph.run_id', 'a name', '!')\n"
+        "raise SystemExit(node.main_for(refused, ['hangs']))\n")
+    env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
+           "ROS_DOMAIN_ID": str(domain_id)}
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          env=env, timeout=30)  # (the hard deadline: the sleep is 60 s)
+    assert done.returncode == 2, done.stderr
+    assert "hangs: error:" in done.stderr, done.stderr
+    assert "Timeout" in done.stderr and "in <lambda>" in done.stderr, done.stderr
+    assert "Traceback" not in done.stderr, done.stderr
 
-    from xy_contour_control.ros.axis_node import AxisNode
-    from xy_graph.ros import node as runtime
 
-    monkeypatch.setattr(runtime, "DELETE_S", 0.05)
-    release = threading.Event()
+def test_an_exit_bound_left_in_time_ends_nothing(tmp_path: Any) -> None:
+    """Leaving the bounded block in time disarms it: the process goes on past the bound and
+    ends with its own code, no stacks written; a bound that is not positive is refused."""
+    import subprocess
+    import sys
 
-    class Hung:
-        def destroy_when_not_in_use(self) -> None:
-            release.wait(30)
+    from xy_graph.core.exit_bound import ExitBound
 
-    made = AxisNode(axis="x", context=ros_context,
-                    parameter_overrides=[Parameter("graph.run_id", value=RUN)])
-    real, made._state_machine = made._state_machine, Hung()
-    try:
-        made.destroy_node()
-        assert made.participant_stuck
-    finally:
-        release.set()
-        real.destroy_when_not_in_use()
+    script = tmp_path / "in_time.py"
+    script.write_text(
+        "import time\n"
+        "from xy_graph.core.exit_bound import ExitBound\n"
+        "with ExitBound(0.2, 9) as bound:\n"
+        "    assert bound.exact\n"
+        "time.sleep(0.6)\n"
+        "raise SystemExit(3)\n")
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          timeout=30)
+    assert done.returncode == 3, done.stderr
+    assert "Timeout" not in done.stderr, done.stderr
+    with pytest.raises(ValueError):
+        ExitBound(0.0, 1)

@@ -49,7 +49,6 @@ import math
 import os
 import signal
 import sys
-import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
@@ -77,6 +76,7 @@ from xy_interfaces_py.ros import messages
 
 from ..core.domains import check_domain, mapped_shm, start_reaper
 from ..core.environment import check_ros_environment, ensure_ros_environment
+from ..core.exit_bound import ExitBound
 from ..core.integrity import IntegrityGate, Verdict
 from ..core.phases import Phase, Run
 from ..core.watchdog import Alarm, Watchdog
@@ -97,8 +97,8 @@ STACKS_SIGNAL = signal.SIGQUIT
 TICK_S = 0.02
 #: A gap between two ticks longer than this means the process itself did not run.
 STALL_S = 1.0
-#: How long a node waits for its DDS participant's deletion as it exits [s] (milliseconds
-#: when it goes well; see :meth:`LockstepNode.destroy_node`)
+#: How long the DDS participants' deletion may take as a process ends [s] (milliseconds
+#: when it goes well; see :meth:`LockstepNode.destroy_node` and :func:`teardown_bound_s`)
 DELETE_S = 2.0
 #: The topics with exactly one writer in a run (the topology's).
 SINGLE_WRITER = (*contract.PER_STEP_TOPICS, contract.REFERENCE)
@@ -633,33 +633,13 @@ class LockstepNode(LifecycleNode):
         stopped the node (exit 130, once) and taken some 20 s (once), first in the garbage
         collector and then here. So then the participant is left to the process's end
         (:func:`leave`): the launcher removes the run's shared memory once its processes are
-        gone, and an orphaned node's reaper what it mapped. The deletion in order is waited
-        for :data:`DELETE_S` at most: it hung once too with no peer killed (after the
-        recorder's SIGTERM, 1 run in about 45); past the bound the process ends without it
-        (:attr:`participant_stuck`), and what it leaves in ``/dev/shm`` is the launcher's to
-        remove."""
-        try:
-            name = self.get_name()  # (not to be had once the node is destroyed)
-        except Exception:  # noqa: BLE001 - destroyed before: its name is gone with it
-            name = "node"
+        gone, and an orphaned node's reaper what it mapped. The deletion in order hung once too
+        with no peer killed, keeping the GIL: a process's end is bounded in the C library for
+        that (:func:`main_for`, :class:`~xy_graph.core.exit_bound.ExitBound`)."""
         super().destroy_node()
         machine = getattr(self, "_state_machine", None)
         if machine is not None and self.may_delete_participant:
-            # bounded: the deletion also hung once with no peer killed (the trajectory node,
-            # after the recorder's SIGTERM: 20 s, until its launcher killed it)
-            deleting = threading.Thread(target=machine.destroy_when_not_in_use,
-                                        name="participant deletion", daemon=True)
-            deleting.start()
-            deleting.join(DELETE_S)
-            if deleting.is_alive():
-                self.participant_stuck = True
-                print(f"{name}: warning: the DDS participant's deletion did not "
-                      f"end within {DELETE_S:g} s; the process ends without it",
-                      file=sys.stderr, flush=True)
-
-    #: whether the participant's deletion did not end within :data:`DELETE_S` (the process
-    #: then ends without rclpy's shutdown: :func:`main_for`)
-    participant_stuck = False
+            machine.destroy_when_not_in_use()
 
     @property
     def may_delete_participant(self) -> bool:
@@ -977,7 +957,8 @@ def main_for(make_nodes: Callable[[], Sequence[LockstepNode]],
         for node in nodes:  # a node started on its own configures and activates at once
             if node.autostart and not node.start():
                 assert node.error is not None  # (its line is out: on_configure printed it)
-                return node.error.exit_code
+                code = node.error.exit_code
+                return code
         spin_nodes(nodes, stop)
         code = run_exit_code(nodes, stop.signal)
     except XycError as exc:
@@ -992,18 +973,28 @@ def main_for(make_nodes: Callable[[], Sequence[LockstepNode]],
         # every peer it wrote to stay marked in use: the launcher is not there to remove
         # them, and every process of the run maps them until it exits, so an orphaned node
         # leaves a reaper behind that removes them once the run's last process is gone
-        orphaned = mapped_shm([os.getpid()]) if _orphaned() else None
-        for node in nodes:
-            node.flush_run_end()
-            node.destroy_node()
-        if not any(node.participant_stuck for node in nodes):
-            rclpy.try_shutdown()  # (else it would wait for the stuck deletion)
-        if orphaned is not None:
+        # (the reaper waits for this process too: started first, a bounded end keeps it)
+        if _orphaned():
             try:
-                start_reaper(check_domain(os.environ.get("ROS_DOMAIN_ID", "0")), orphaned)
+                start_reaper(check_domain(os.environ.get("ROS_DOMAIN_ID", "0")),
+                             mapped_shm([os.getpid()]))
             except (InputError, OSError):
                 pass  # (no domain of ours, or no process to be had: nothing more to do)
+        # (an error on its way out ends the process with 1, as Python would end it)
+        with ExitBound(teardown_bound_s(len(nodes)), 1 if sys.exc_info()[0] else code):
+            for node in nodes:
+                node.flush_run_end()
+                node.destroy_node()
+            rclpy.try_shutdown()
     return code
+
+
+def teardown_bound_s(nodes: int) -> float:
+    """How long the end of a process of ``nodes`` nodes may take at most [s]: each waits
+    :data:`GRACE_S` for its markers' acknowledgements, and the deletions :data:`DELETE_S`
+    (milliseconds when it goes well). Past it the process ends with its exit code all the
+    same (:class:`~xy_graph.core.exit_bound.ExitBound`): the run is written by then."""
+    return DELETE_S + GRACE_S * max(nodes, 1)
 
 
 def run_exit_code(nodes: Sequence[LockstepNode], stopped_by: int | None) -> int:
