@@ -436,3 +436,39 @@ def test_every_bound_refuses_the_value_just_past_it() -> None:
                                           and spec["exclusive_minimum"]):
                 assert specs[name].check(bound) == bound, (name, bound)
     assert probed > 80
+
+
+_numbers = st.floats(0.25, 4.0)
+
+
+@settings(max_examples=400, deadline=None)
+@given(base=st.sampled_from([{}, {"experiment.controller": "M1"},
+                             {"experiment.controller": "M2", "experiment.case": "2"}]),
+       picks=st.lists(st.tuples(st.integers(0, 10_000), st.one_of(_numbers, _values)),
+                      min_size=1, max_size=4))
+def test_a_derived_configuration_is_the_loaded_one(base: dict[str, object],
+                                                   picks: list[tuple[int, object]]) -> None:
+    """``derive`` (a sweep's points) gives what ``load_config`` of the whole values gives:
+    the same configuration and values, or the same refusal word for word. Changes of any
+    parameter, several sections at once, the defaults scaled (mostly taken) or any value."""
+    from xy_interfaces_py.config import EVENT_PREFIX, derive
+
+    names = [*PARAMETERS.names(), f"{EVENT_PREFIX}kick.force_n", "no.such.parameter"]
+    start = load_config(None, base)
+    changes: dict[str, object] = {}
+    for index, value in picks:
+        name = names[index % len(names)]
+        spec = PARAMETERS[name] if name in PARAMETERS else None
+        if isinstance(value, float) and spec is not None and spec.kind is float:
+            value = float(spec.default) * value  # type: ignore[arg-type]
+        changes[name] = value
+    try:
+        expected = load_config(None, {**start.values, **changes})
+    except ConfigError as exc:
+        with pytest.raises(ConfigError) as refused:
+            derive(start, changes)
+        assert str(refused.value) == str(exc)
+        return
+    got = derive(start, changes)
+    assert got == expected
+    assert got.values == expected.values and list(got.values) == list(expected.values)

@@ -141,13 +141,22 @@ def parameter_specs(cls: type[Section], prefix: str = "", label: str = "",
     return out
 
 
-def build(cls: type[S], values: Mapping[str, object], prefix: str = "") -> S:
+def build(cls: type[S], values: Mapping[str, object], prefix: str = "",
+          reuse: S | None = None, changed: tuple[str, ...] = ()) -> S:
     """The section ``cls`` from flat ``values`` (dotted names under ``prefix``); an error of the
-    section's own checks is reported under the dotted name."""
+    section's own checks is reported under the dotted name. With ``reuse`` (the same section
+    built before from values that differ only in the names ``changed``), a subsection that
+    holds none of them is taken from it as it is (sections are frozen): see :func:`derive`."""
     kwargs: dict[str, Any] = {}
     for f in fields(cls):
         if _SECTION in f.metadata:
-            kwargs[f.name] = build(f.metadata[_SECTION][0], values, f"{prefix}{f.name}.")
+            sub = f"{prefix}{f.name}."
+            if reuse is not None and not any(name.startswith(sub) for name in changed):
+                kwargs[f.name] = getattr(reuse, f.name)
+            else:
+                kwargs[f.name] = build(f.metadata[_SECTION][0], values, sub,
+                                       None if reuse is None else getattr(reuse, f.name),
+                                       changed)
         elif _SPEC in f.metadata:
             kwargs[f.name] = values[prefix + f.name]
     kwargs.update(cls.extra_fields(values, prefix))
@@ -601,6 +610,22 @@ def load_config(path: str | Path | None = None,
     (The control core adds the checks that need its objects: see
     ``xy_contour_control.core.experiment.load_experiment``.)"""
     return build(ExperimentConfig, resolve_values(path, overrides))
+
+
+def derive(config: ExperimentConfig, changes: Mapping[str, object]) -> ExperimentConfig:
+    """``load_config(None, {**config.values, **changes})``, the same object, made faster for
+    many variants of one configuration (a sweep's points): only the changed values are
+    checked and only the sections that hold one are built again, the others shared. A change
+    of a user-defined event, or one that is refused, takes the whole load (so that a refusal
+    is the one ``load_config`` gives, word for word)."""
+    if all(name in PARAMETERS for name in changes):
+        try:
+            resolved = {name: PARAMETERS[name].check(value) for name, value in changes.items()}
+            return build(ExperimentConfig, {**config.values, **resolved}, "", config,
+                         tuple(resolved))
+        except ConfigError:
+            pass
+    return load_config(None, {**config.values, **changes})
 
 
 # --- node-level parameters of the graph ----------------------------------------------------------

@@ -41,7 +41,7 @@ from typing import Any
 
 import numpy as np
 
-from xy_interfaces_py.config import PARAMETERS, load_config
+from xy_interfaces_py.config import PARAMETERS, ExperimentConfig, derive, load_config
 from xy_interfaces_py.errors import ConfigError, InputError
 from xy_interfaces_py.reading import Each, Maybe, check_shape, load_json, load_yaml, read_text
 
@@ -316,13 +316,12 @@ def run_points(base: Mapping[str, object], points: Sequence[Point]) -> list[Poin
 
     results: list[Point] = []
     runnable: list[tuple[int, Any]] = []
+    starts: dict[tuple[str, str], ExperimentConfig | None] = {}
     for point in points:
         result: Point = {**point, "status": "", "reason": "", "stable": None, "metrics": None}
         results.append(result)
-        values = {**base, "experiment.controller": point["controller"],
-                  "experiment.case": point["case"], **point["parameters"]}
         try:
-            config = load_config(None, values)
+            config = _configured(base, point, starts)
             experiment.check_objects(config)
         except ConfigError as exc:
             result.update(status="refused", reason=str(exc))
@@ -340,6 +339,24 @@ def run_points(base: Mapping[str, object], points: Sequence[Point]) -> list[Poin
         else:
             results[index].update(status="ok", stable=True, metrics=outcome.metrics)
     return results
+
+
+def _configured(base: Mapping[str, object], point: Point,
+                starts: dict[tuple[str, str], ExperimentConfig | None]) -> ExperimentConfig:
+    """The point's configuration: ``load_config`` of the base values, the point's controller
+    and case and its parameters, derived (:func:`derive`) from the configuration of the base
+    with that controller and case (loaded once per pair, in ``starts``)."""
+    pair = (point["controller"], point["case"])
+    which = {"experiment.controller": pair[0], "experiment.case": pair[1]}
+    if pair not in starts:
+        try:
+            starts[pair] = load_config(None, {**base, **which})
+        except ConfigError:
+            starts[pair] = None
+    start = starts[pair]
+    if start is None:  # (the whole load: its refusal)
+        return load_config(None, {**base, **which, **point["parameters"]})
+    return derive(start, point["parameters"])
 
 
 def run_point(base: Mapping[str, object], point: Point) -> Point:
