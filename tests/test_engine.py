@@ -359,3 +359,51 @@ def test_progress_is_reported_as_the_run_goes(name: str) -> None:
     else:
         expected = list(range(engine.SEGMENT_STEPS, n, engine.SEGMENT_STEPS)) + [n]
         assert calls == [(k, n) for k in expected]
+
+
+def _forced(config: object, values: dict[str, object]) -> object:
+    """``config`` with ``values`` (dotted names) set past every check of the configuration
+    (a copy, its frozen sections written in place): what only the core objects refuse."""
+    import copy
+
+    config = copy.deepcopy(config)
+    for name, value in values.items():
+        *path, leaf = name.split(".")
+        section = config
+        for part in path:
+            section = getattr(section, part)
+        object.__setattr__(section, leaf, value)
+    return config
+
+
+@pytest.mark.parametrize(("overrides", "forced"), [
+    ({}, {}),
+    ({"experiment.controller": "M1", "plant.x.mass_kg": 3.5}, {}),
+    ({"limits.travel_m": 0.001}, {}),                                   # the travel check
+    ({}, {"control.ladrc.x.omega_c_rad_s": 0.0}),                       # the x controller
+    ({}, {"control.ladrc.y.xi": 0.0, "control.ladrc.x.form": "odd"}),   # x before y
+    ({"limits.travel_m": 0.001}, {"plant.encoder_resolution_m": 0.0}),  # plant before travel
+    ({"limits.travel_m": 0.001}, {"control.ladrc.x.xi": 0.0}),          # travel before axes
+    ({"experiment.controller": "M2"}, {"experiment.controller": "M9",
+                                       "control.cascade.y.kp": 0.0}),   # axes before law
+], ids=lambda o: ",".join(o) or "-")
+def test_a_checked_pack_is_check_objects_and_pack(overrides: dict[str, object],
+                                                  forced: dict[str, object]) -> None:
+    """A sweep's point builds its core objects once (``pack(config, checked=True)``): it
+    refuses what ``check_objects`` refuses, with the same first refusal, and otherwise packs
+    what ``pack`` packs."""
+    config = _forced(load_config(None, overrides), forced)
+    try:
+        experiment.check_objects(config)  # type: ignore[arg-type]
+    except ConfigError as exc:
+        assert forced or "travel" in str(exc)
+        with pytest.raises(ConfigError) as refused:
+            engine.pack(config, checked=True)  # type: ignore[arg-type]
+        assert str(refused.value) == str(exc)
+        return
+    assert not forced
+    got = engine.pack(config, checked=True)  # type: ignore[arg-type]
+    expected = engine.pack(config)  # type: ignore[arg-type]
+    for name in ("axes", "laws", "scalars", "events", "event_state"):
+        assert np.array_equal(getattr(got, name), getattr(expected, name)), name
+    assert (got.delay, got.sources) == (expected.delay, expected.sources)

@@ -48,7 +48,7 @@ from . import experiment, limits
 from .cascade import CascadeAxisController, cascade_law
 from .coupling import coupling_law
 from .ladrc import ladrc_law
-from .limits import CONTOUR, axis_limit, contour_beyond, saturation_steps
+from .limits import CONTOUR, axis_limit, check_travel, contour_beyond, saturation_steps
 from .trace import RAW_COLUMNS, Trace, derive_trace
 from .trajectory import Samples, reference_table
 
@@ -215,9 +215,14 @@ class Packed:
     sources: tuple[str, str]
 
 
-def pack(config: ExperimentConfig) -> Packed:
-    """The scenario's constants, read off the very objects the reference path steps."""
+def pack(config: ExperimentConfig, checked: bool = False) -> Packed:
+    """The scenario's constants, read off the very objects the reference path steps. With
+    ``checked``, also the trajectory's travel check, in the order of
+    :func:`..experiment.check_objects` (which it then is too: the same objects built, the
+    same first refusal; a sweep's point builds them once)."""
     plant = experiment.plant(config)
+    if checked:
+        check_travel(config, experiment.trajectory(config))
     dt = config.experiment.period_s
     laws = np.zeros((2, LAW_SIZE))
     sources = []
@@ -366,10 +371,12 @@ class Outcome:
     trip: SafetyTrip | None
 
 
-def run_batch(configs: Sequence[ExperimentConfig], group_size: int = 32) -> list[Outcome]:
+def run_batch(configs: Sequence[ExperimentConfig], group_size: int = 32,
+              packs: Sequence[Packed] | None = None) -> list[Outcome]:
     """Every scenario's metrics, scenarios with one reference table run together
     (``group_size`` at a time, in parallel over the cores), keeping per scenario only the
-    columns the metrics need (:data:`METRIC_COLUMNS`)."""
+    columns the metrics need (:data:`METRIC_COLUMNS`). ``packs``: each configuration's
+    :func:`pack`, where the caller has them already."""
     from .contour import true_contour_error
 
     outcomes: list[Outcome | None] = [None] * len(configs)
@@ -383,19 +390,19 @@ def run_batch(configs: Sequence[ExperimentConfig], group_size: int = 32) -> list
         samples, ref = _reference(configs[members[0]])
         for first in range(0, len(members), group_size):
             chunk = members[first:first + group_size]
-            packs = [pack(configs[i]) for i in chunk]
-            state = _State(packs)
+            packed = [pack(configs[i]) if packs is None else packs[i] for i in chunk]
+            state = _State(packed)
             out = np.empty((len(chunk), ref.shape[0], len(METRIC_COLUMNS)))
             status = np.zeros(len(chunk), dtype=np.int64)
-            run(np.stack([p.axes for p in packs]), np.stack([p.laws for p in packs]),
-                np.stack([p.scalars for p in packs]), state.events, state.plant, state.ctrl,
+            run(np.stack([p.axes for p in packed]), np.stack([p.laws for p in packed]),
+                np.stack([p.scalars for p in packed]), state.events, state.plant, state.ctrl,
                 state.guard, state.event_state, state.coupling, state.rings, ref, out, status)
             t = np.arange(ref.shape[0], dtype=np.float64) * configs[chunk[0]].experiment.period_s
             eps_true = true_contour_error(experiment.trajectory(configs[chunk[0]]), t,
                                           out[:, :, 0], out[:, :, 1])
             for s, index in enumerate(chunk):
                 if status[s]:
-                    outcomes[index] = Outcome(None, _trip(packs[s], state, s, int(status[s])))
+                    outcomes[index] = Outcome(None, _trip(packed[s], state, s, int(status[s])))
                     continue
                 data = {"t": t, "ref_x": samples.x, "ref_y": samples.y}
                 for c, name in enumerate(METRIC_COLUMNS):

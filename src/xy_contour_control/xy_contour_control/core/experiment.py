@@ -13,9 +13,16 @@ checks run, and applies the CEAM stability gate. Core objects name their own fie
 from __future__ import annotations
 
 from collections.abc import Mapping
+from functools import lru_cache
 from pathlib import Path
 
-from xy_interfaces_py.config import AXES, RUNTIME_WRITABLE, ExperimentConfig, load_config
+from xy_interfaces_py.config import (
+    AXES,
+    RUNTIME_WRITABLE,
+    ExperimentConfig,
+    TrajectoryParams,
+    load_config,
+)
 from xy_interfaces_py.errors import reported_as
 from xy_plant_sim.core.plant import XyPlant
 
@@ -32,8 +39,15 @@ AxisController = CascadeAxisController | LadrcAxisController
 
 
 def trajectory(config: ExperimentConfig) -> Trajectory:
+    """The configured trajectory (one object for every configuration with the same
+    trajectory and section: trajectories are frozen, and a sweep's points share theirs)."""
     with reported_as("experiment."):
-        return make_trajectory(config.experiment.trajectory, config.trajectory)
+        return _trajectory(config.experiment.trajectory, config.trajectory)
+
+
+@lru_cache(maxsize=32)
+def _trajectory(name: str, params: TrajectoryParams) -> Trajectory:
+    return make_trajectory(name, params)
 
 
 def axis_controller(config: ExperimentConfig, axis: str) -> AxisController:

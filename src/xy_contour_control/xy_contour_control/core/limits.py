@@ -20,6 +20,8 @@ Trajectories that leave the travel limits are refused when loaded (:func:`check_
 
 from __future__ import annotations
 
+from functools import lru_cache
+
 import numpy as np
 
 from xy_interfaces_py.config import ExperimentConfig
@@ -92,15 +94,21 @@ def saturation_steps(config: ExperimentConfig) -> float:
     return float(round(config.limits.saturation_s / config.experiment.period_s))
 
 
+@lru_cache(maxsize=32)
+def trajectory_reach(trajectory: Trajectory, span_s: float, samples: int) -> float:
+    """The largest ``|x|`` or ``|y|`` of ``trajectory`` over ``samples`` times evenly over
+    ``[0, span_s]`` [m] (kept for the next configuration with the same path: a sweep's)."""
+    s = trajectory.sample(np.linspace(0.0, span_s, samples))
+    return float(max(np.max(np.abs(s.x)), np.max(np.abs(s.y))))
+
+
 def check_travel(config: ExperimentConfig, trajectory: Trajectory) -> None:
     """Refuse a trajectory that leaves the soft travel limits (sampled over the run, or one
     period of a periodic one, at most 200,000 points)."""
     span = config.experiment.duration_s
     if trajectory.repeats_after_s:
         span = min(span, trajectory.repeats_after_s)
-    t = np.linspace(0.0, span, min(200_000, max(2, config.experiment.steps)))
-    s = trajectory.sample(t)
-    reach = float(max(np.max(np.abs(s.x)), np.max(np.abs(s.y))))
+    reach = trajectory_reach(trajectory, span, min(200_000, max(2, config.experiment.steps)))
     travel = config.limits.travel_m
     if reach > travel:
         raise ConfigError("limits.travel_m", f">= the trajectory's reach {reach * 1e3:.3f} mm "

@@ -45,7 +45,6 @@ from xy_interfaces_py.config import PARAMETERS, ExperimentConfig, derive, load_c
 from xy_interfaces_py.errors import ConfigError, InputError
 from xy_interfaces_py.reading import Each, Maybe, check_shape, load_json, load_yaml, read_text
 
-from ..core import experiment
 from ..core.stability import check_stable
 from .executors import Executor
 
@@ -311,18 +310,20 @@ def replay_command(base_overrides: Mapping[str, object], point: Point) -> str:
 
 def run_points(base: Mapping[str, object], points: Sequence[Point]) -> list[Point]:
     """Points: each loaded with every rule of ``xyc sim`` and gated, then those that pass
-    run together in the fast engine (:func:`..core.engine.run_batch`) and scored."""
-    from ..core.engine import run_batch
+    run together in the fast engine (:func:`..core.engine.run_batch`) and scored. (Each
+    point's core objects are built once: their checks, ``check_objects``'s, are those of
+    the engine's :func:`..core.engine.pack`.)"""
+    from ..core.engine import pack, run_batch
 
     results: list[Point] = []
-    runnable: list[tuple[int, Any]] = []
+    runnable: list[tuple[int, Any, Any]] = []
     starts: dict[tuple[str, str], ExperimentConfig | None] = {}
     for point in points:
         result: Point = {**point, "status": "", "reason": "", "stable": None, "metrics": None}
         results.append(result)
         try:
             config = _configured(base, point, starts)
-            experiment.check_objects(config)
+            packed = pack(config, checked=True)
         except ConfigError as exc:
             result.update(status="refused", reason=str(exc))
             continue
@@ -331,9 +332,10 @@ def run_points(base: Mapping[str, object], points: Sequence[Point]) -> list[Poin
         except ConfigError as exc:
             result.update(status="unstable", reason=str(exc), stable=False)
             continue
-        runnable.append((len(results) - 1, config))
-    outcomes = run_batch([config for _, config in runnable])
-    for (index, _), outcome in zip(runnable, outcomes):
+        runnable.append((len(results) - 1, config, packed))
+    outcomes = run_batch([config for _, config, _ in runnable],
+                         packs=[packed for _, _, packed in runnable])
+    for (index, _, _), outcome in zip(runnable, outcomes):
         if outcome.trip is not None:
             results[index].update(status="tripped", reason=str(outcome.trip), stable=True)
         else:
