@@ -349,28 +349,70 @@ def test_the_stability_gate_judges_the_least_stable_path_angle_up_to_a_right_ang
 
 
 @pytest.mark.parametrize("controller", ["M1", "M2", "M3"])
-def test_the_line_matrices_are_the_coupled_systems(controller: str) -> None:
-    """line_matrices builds every angle's A at once; each is coupled_system's."""
-    from xy_contour_control.core.ceam import line_matrices
+def test_the_line_polynomials_are_the_coupled_systems(controller: str) -> None:
+    """line_polynomials forms every angle's characteristic polynomial from the axis loops
+    (the determinant lemma); each is coupled_system's ``det(s I - A)``; many configurations
+    at once give each one's polynomials exactly."""
+    from xy_contour_control.core.ceam import line_polynomials, many_line_polynomials
 
-    config = load_config(None, {"experiment.controller": controller, "plant.y.mass_kg": 6.5,
-                                "control.m2.cx": 900.0, "control.m3.mx": 0.8})
+    configs = [load_config(None, {"experiment.controller": controller, "plant.y.mass_kg": y,
+                                  "control.m2.cx": 900.0, "control.m3.mx": mx})
+               for y, mx in ((6.5, 0.8), (2.0, 0.0), (14.0, 2.5))]
     thetas = np.linspace(0.0, math.pi / 2, 7)
-    stacked = line_matrices(config, thetas)
-    for theta, a in zip(thetas, stacked):
-        expected = coupled_system(config, float(theta)).A
-        assert np.allclose(a, expected, rtol=1e-12, atol=1e-9 * np.abs(expected).max())
+    together = many_line_polynomials(configs, thetas)
+    for config, rows in zip(configs, together):
+        assert np.array_equal(rows, line_polynomials(config, thetas))
+        for theta, got in zip(thetas, rows):
+            expected = coupled_system(config, float(theta)).characteristic()
+            assert np.allclose(got, expected, rtol=1e-11, atol=0.0), theta
+
+
+def test_the_routh_screen_of_polynomials_against_their_roots() -> None:
+    """clearly_stable_rows on polynomials made from known roots (degrees 1-10, moduli over
+    six decades, one root in ten in the right half plane): it passes exactly those whose
+    every root lies left of ``-margin`` times the roots' geometric-mean modulus, rows of every
+    degree at once; a polynomial with a coefficient of either sign missing, or not finite,
+    is never passed."""
+    from xy_contour_control.core.routh import clearly_stable_rows
+
+    rng = np.random.default_rng(3)
+    counts = {"passed": 0, "not": 0}
+    for n in range(1, 11):
+        rows, truths = [], []
+        for _ in range(120):
+            roots: list[complex] = []
+            while len(roots) < n:
+                side = 1.0 if rng.random() < 0.9 else -1.0
+                re = -side * 10 ** rng.uniform(-2, 4)
+                if n - len(roots) >= 2 and rng.random() < 0.5:
+                    im = 10 ** rng.uniform(-2, 4)
+                    roots += [complex(re, im), complex(re, -im)]
+                else:
+                    roots.append(complex(re, 0.0))
+            r = np.array(roots)
+            rows.append(np.real(np.poly(r)))
+            truths.append(bool((r.real < -1e-3 * np.abs(np.prod(r)) ** (1 / n)).all()))
+        got = clearly_stable_rows(np.array(rows), 1e-3)
+        assert got.tolist() == truths, n
+        counts["passed"] += int(got.sum())
+        counts["not"] += int((~got).sum())
+    assert min(counts.values()) >= 200, counts
+    odd = np.array([[1.0, 3.0, 0.0, 1.0], [1.0, -3.0, 3.0, 1.0], [1.0, 3.0, np.nan, 1.0],
+                    [0.0, 1.0, 2.0, 1.0]])
+    assert not clearly_stable_rows(odd, 1e-3).any()
 
 
 def test_the_gate_screen_never_passes_what_routh_refuses() -> None:
     """On random parameter sets of the three controllers (masses, gains, coupling), stable
-    and unstable: every set the eigenvalue screen passes, Routh finds stable, and the gate's
-    verdict is Routh's (the screen passes most of the stable sets)."""
-    from xy_contour_control.core.stability import check_stable, clearly_stable
+    and unstable: every set the screen passes, Routh finds stable, and the gate's verdict is
+    Routh's (the screen passes most of the stable sets); the sets screened together (a
+    sweep's chunk, the controllers mixed) get the verdicts they get one by one."""
+    from xy_contour_control.core.stability import check_stable, clearly_stable, screen
     from xy_interfaces_py.config import load_config as load_unchecked
 
     rng = np.random.default_rng(7)
     verdicts = {"screened": 0, "stable": 0, "unstable": 0}
+    configs, singles = [], []
     for k in range(120):
         controller = ("M1", "M2", "M3")[k % 3]
         values: dict[str, object] = {
@@ -395,7 +437,9 @@ def test_the_gate_screen_never_passes_what_routh_refuses() -> None:
             continue
         routh_stable = stability(config)[0].stable
         verdicts["stable" if routh_stable else "unstable"] += 1
-        if clearly_stable(config):
+        configs.append(config)
+        singles.append(clearly_stable(config))
+        if singles[-1]:
             verdicts["screened"] += 1
             assert routh_stable, values
         try:
@@ -406,3 +450,4 @@ def test_the_gate_screen_never_passes_what_routh_refuses() -> None:
         assert gate == routh_stable, values
     assert verdicts["unstable"] >= 10 and verdicts["stable"] >= 10, verdicts
     assert verdicts["screened"] >= 0.8 * verdicts["stable"], verdicts
+    assert screen(configs) == singles

@@ -44,6 +44,7 @@ M3 with an ideal observer (42): ``z = x`` and ``z3`` cancels the disturbance, ea
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -178,32 +179,56 @@ def coupled_system(config: ExperimentConfig, theta: float) -> StateSpace:
     return StateSpace(a, bm, c, d)
 
 
-def line_matrices(config: ExperimentConfig, thetas: Any) -> NDArray[np.float64]:
-    """The ``A`` of :func:`coupled_system` at every angle of ``thetas`` [rad] at once, shape
-    ``(len(thetas), n, n)``: the axis loops are built once, and the coupling adds
-    ``-n_a(theta) n_b(theta) u_a c_b^T`` for each pair of axes ``a, b`` (``u_a``: axis
-    ``a``'s state derivative per unit of ``eps``, ``c_b``: axis ``b``'s position output),
-    which is the outer product ``comp e_x^T`` of :func:`coupled_system` written out."""
+def line_polynomials(config: ExperimentConfig, thetas: Any) -> NDArray[np.float64]:
+    """The characteristic polynomial ``det(s I - A(theta))`` of :func:`coupled_system` at
+    every angle of ``thetas`` [rad], highest power first, shape ``(len(thetas), n + 1)``, from
+    the two axis loops alone. ``A(theta)`` is the axes' loops ``A_0`` (block-diagonal) less the
+    coupling ``n_a n_b u_a c_b^T`` for each pair of axes ``a, b`` (``u_a``: axis ``a``'s state
+    derivative per unit of ``eps``, ``c_b``: axis ``b``'s position output), which is the
+    rank-one ``w v^T`` with ``w = n_x u_x + n_y u_y`` and ``v = n_x c_x + n_y c_y``; so by the
+    matrix determinant lemma, the loops being apart (``c_b^T (s I - A_a)^-1 u_a`` is 0 for
+    ``a != b``),
+
+    ``det(s I - A) = p_x p_y + n_x^2 q_x p_y + n_y^2 q_y p_x``,
+
+    with ``p_a = det(s I - A_a)`` and ``q_a = det(s I - A_a + u_a c_a^T) - p_a``: four
+    characteristic polynomials of one axis' size in place of one of both axes' per angle."""
+    return many_line_polynomials([config], thetas)[0]
+
+
+def many_line_polynomials(configs: Sequence[ExperimentConfig],
+                          thetas: Any) -> NDArray[np.float64]:
+    """:func:`line_polynomials` of configurations whose axis loops have one size (one
+    controller kind), shape ``(len(configs), len(thetas), n + 1)``: every loop's eigenvalues
+    in one call, the polynomials formed from them row by row in numpy (each row as
+    :func:`numpy.poly` forms it: the product of ``s - root`` in the roots' order)."""
     thetas = np.atleast_1d(np.asarray(thetas, dtype=np.float64))
-    parts = {ax: _axis(config, ax) for ax in ("x", "y")}
-    gains = coupling_vectors(config)
-    sizes = [parts[ax][0].shape[0] for ax in ("x", "y")]
-    n = sum(sizes)
-    offset = {"x": 0, "y": sizes[0]}
-    a0 = np.zeros((n, n))
-    u = {ax: np.zeros(n) for ax in ("x", "y")}
-    c = {ax: np.zeros(n) for ax in ("x", "y")}
-    for ax in ("x", "y"):
-        ai, bi, ci = parts[ax]
-        o, k = offset[ax], ai.shape[0]
-        a0[o:o + k, o:o + k] = ai
-        u[ax][o:o + k] = bi[:, 3:6] @ gains[ax]
-        c[ax][o:o + k] = ci
-    nvec = {"x": -np.sin(thetas), "y": np.cos(thetas)}
-    out = np.repeat(a0[None], len(thetas), axis=0)
-    for a in ("x", "y"):
-        for b in ("x", "y"):
-            out -= (nvec[a] * nvec[b])[:, None, None] * np.outer(u[a], c[b])[None]
+    loops = []
+    for config in configs:
+        gains = coupling_vectors(config)
+        for ax in ("x", "y"):
+            ai, bi, ci = _axis(config, ax)
+            loops += [ai, ai - np.outer(bi[:, 3:6] @ gains[ax], ci)]
+    roots = np.linalg.eigvals(np.stack(loops))
+    size = roots.shape[1]
+    poly = np.zeros((roots.shape[0], size + 1), dtype=np.complex128)
+    poly[:, 0] = 1.0
+    for j in range(size):
+        poly[:, 1:j + 2] = poly[:, 1:j + 2] - roots[:, j:j + 1] * poly[:, :j + 1]
+    real = poly.real
+    px, cx, py, cy = real[0::4], real[1::4], real[2::4], real[3::4]
+    both, from_x, from_y = _rows_product(px, py), _rows_product(cx - px, py), \
+        _rows_product(cy - py, px)
+    sin2, cos2 = np.sin(thetas) ** 2, np.cos(thetas) ** 2
+    return (both[:, None] + sin2[None, :, None] * from_x[:, None]
+            + cos2[None, :, None] * from_y[:, None])
+
+
+def _rows_product(a: Array, b: Array) -> Array:
+    """Row by row, the product of the polynomials ``a[k]`` and ``b[k]`` (highest first)."""
+    out = np.zeros((a.shape[0], a.shape[1] + b.shape[1] - 1))
+    for i in range(a.shape[1]):
+        out[:, i:i + b.shape[1]] += a[:, i:i + 1] * b
     return out
 
 

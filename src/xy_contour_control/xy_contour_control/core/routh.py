@@ -9,7 +9,9 @@ and zero rows (auxiliary polynomial) are handled. The verdicts are tested agains
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Any
 
 import numpy as np
@@ -110,3 +112,59 @@ def routh(coefficients: Any, eps: float = 1e-9) -> Routh:
     return Routh(rows, verdict, changes, first_change, notes)
 
 
+
+
+#: A first-column entry of a normalised row at or below this counts as not positive in
+#: :func:`clearly_stable_rows` (what is left of a zero after rounding).
+TINY = 1e-12
+
+
+@lru_cache(maxsize=16)
+def _shift(n: int, delta: float) -> np.ndarray:
+    """``M`` with ``c @ M.T`` the coefficients of ``p(z - delta)`` for the degree-``n``
+    polynomial ``p`` of ``c`` (highest power first): ``M[i, k] = C(n-k, n-i) (-delta)^(i-k)``."""
+    m = np.zeros((n + 1, n + 1))
+    for i in range(n + 1):
+        for k in range(i + 1):
+            m[i, k] = math.comb(n - k, n - i) * (-delta) ** (i - k)
+    return m
+
+
+def clearly_stable_rows(coefficients: Any, margin: float) -> np.ndarray:
+    """For every row of ``coefficients`` (a polynomial per row, highest power first, all of
+    one degree ``n``): whether every root has a real part below ``-margin`` times the roots'
+    geometric-mean modulus ``(c_n / c_0)^(1/n)``. The test: the polynomial frequency-scaled
+    so that the geometric mean is 1 (``s = sigma z``, the scaling :func:`routh` uses), then
+    shifted by ``margin`` (``z -> z - margin``), and Routh's first column of that all
+    positive, rows normalised to a largest entry of 1, every row at once in numpy.
+
+    A screen, sure only of one side: False wherever anything is in doubt (a coefficient that
+    is not positive, which no stable polynomial has; a first-column entry at or below
+    :data:`TINY`; anything not finite), and then :func:`routh` decides."""
+    c = np.array(coefficients, dtype=np.float64, ndmin=2)
+    rows, size = c.shape
+    n = size - 1
+    with np.errstate(all="ignore"):
+        ok = np.isfinite(c).all(axis=1) & (c[:, 0] != 0.0)
+        c = c / np.where(c[:, :1] != 0.0, c[:, :1], 1.0)
+        ok &= (c > 0.0).all(axis=1)
+        if n < 1:
+            return ok
+        sigma = np.where(ok, c[:, -1], 1.0) ** (1.0 / n)
+        c = (c / sigma[:, None] ** np.arange(size)) @ _shift(n, margin).T
+        width = n // 2 + 2
+        prev, cur = np.zeros((rows, width)), np.zeros((rows, width))
+        prev[:, :(n + 2) // 2] = c[:, 0::2]
+        cur[:, :(n + 1) // 2] = c[:, 1::2]
+        for _ in range(n - 1):
+            lead = cur[:, :1]
+            ok &= lead[:, 0] > TINY
+            nxt = np.zeros_like(prev)
+            nxt[:, :-1] = (lead * prev[:, 1:] - prev[:, :1] * cur[:, 1:]) / np.where(
+                lead > TINY, lead, 1.0)
+            scale = np.abs(nxt).max(axis=1, keepdims=True)
+            ok &= scale[:, 0] > 0.0
+            prev, cur = cur, nxt / np.where(scale > 0.0, scale, 1.0)
+        ok &= cur[:, 0] > TINY
+        ok &= np.isfinite(cur).all(axis=1)
+    return ok

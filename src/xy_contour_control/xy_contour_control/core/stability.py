@@ -6,26 +6,28 @@ in [0, 90] deg, naming the failing entry. It sees what the continuous model sees
 caused by sampling is outside it (the observer bandwidth limit ``omega_o T <= 1`` of the
 configuration guards that side).
 
-The gate screens first: a parameter set whose every straight-line system has all its
-eigenvalues clearly in the left half plane (:func:`clearly_stable`: real parts below
-:data:`SCREEN` times the largest modulus, the 19 systems' eigenvalues in one batched call) is
-stable, and Routh is not run for it; Routh decides every other set and writes the reason of
-a refusal. The two agree wherever the screen decides (``tests/test_ceam.py`` checks it on
-random parameter sets, stable and unstable); the screen costs about a twentieth of the 19
-Routh tables, which made the gate most of a short sweep point's time.
+The gate screens first: a parameter set whose every straight-line system has all its roots
+clearly in the left half plane (:func:`clearly_stable`: real parts below :data:`SCREEN`
+times the roots' geometric-mean modulus; the 19 characteristic polynomials built from the
+two axis loops and tested together, shifted by the margin) is stable, and the full Routh
+tables are not made for it; Routh decides every other set and writes the reason of a
+refusal. The two agree wherever the screen decides (``tests/test_ceam.py`` checks it on
+random parameter sets, stable and unstable). The gate was most of a short sweep point's
+time: 19 Routh tables in Python, then 19 eigenvalue problems of both axes' size.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 
 from xy_interfaces_py.config import ExperimentConfig
 from xy_interfaces_py.errors import ConfigError
 
-from .ceam import coupled_system, line_matrices
-from .routh import Routh, routh
+from .ceam import coupled_system, many_line_polynomials
+from .routh import Routh, clearly_stable_rows, routh
 
 
 def stability(config: ExperimentConfig, angles: int = 19) -> tuple[Routh, float]:
@@ -42,29 +44,44 @@ def stability(config: ExperimentConfig, angles: int = 19) -> tuple[Routh, float]
     return worst[1], worst[2]
 
 
-#: How far left of the imaginary axis, relative to the largest eigenvalue's modulus, every
-#: eigenvalue must be for :func:`clearly_stable` (far beyond the eigenvalues' rounding)
+#: How far left of the imaginary axis, relative to the geometric mean of the roots' moduli,
+#: every root must be for :func:`clearly_stable` (far beyond the coefficients' rounding)
 SCREEN = 1e-3
 
 
 def clearly_stable(config: ExperimentConfig, angles: int = 19) -> bool:
-    """Whether every straight-line system of :func:`stability`'s angles has all its
-    eigenvalues at real parts below ``-SCREEN`` times their largest modulus."""
+    """Whether every straight-line system of :func:`stability`'s angles has all its roots at
+    real parts below ``-SCREEN`` times their geometric-mean modulus: the characteristic
+    polynomials from the axis loops (:func:`..ceam.line_polynomials`), shifted and tested by
+    Routh all at once (:func:`..routh.clearly_stable_rows`)."""
+    return screen([config], angles)[0]
+
+
+def screen(configs: Sequence[ExperimentConfig], angles: int = 19) -> list[bool]:
+    """:func:`clearly_stable` of each configuration, the polynomials of all of them (of one
+    degree) tested in one go: what a sweep's chunk of points does."""
     thetas = np.linspace(0.0, math.pi / 2, angles)
-    try:
-        values = np.linalg.eigvals(line_matrices(config, thetas))
-    except np.linalg.LinAlgError:
-        return False
-    if not np.isfinite(values).all():
-        return False
-    return bool((values.real.max(axis=1) < -SCREEN * np.abs(values).max(axis=1)).all())
+    kinds: dict[bool, list[int]] = {}  # (one loop size per controller kind)
+    for index, config in enumerate(configs):
+        kinds.setdefault(config.experiment.controller == "M3", []).append(index)
+    clear = [False] * len(configs)
+    for members in kinds.values():
+        try:
+            rows = many_line_polynomials([configs[i] for i in members], thetas)
+        except np.linalg.LinAlgError:
+            continue  # (not clear: Routh decides)
+        verdicts = clearly_stable_rows(rows.reshape(-1, rows.shape[2]), SCREEN)
+        for index, verdict in zip(members, verdicts.reshape(len(members), angles).all(axis=1)):
+            clear[index] = bool(verdict)
+    return clear
 
 
-def check_stable(config: ExperimentConfig) -> None:
+def check_stable(config: ExperimentConfig, clear: bool | None = None) -> None:
     """The stability gate: ConfigError naming the failing Routh entry if CEAM finds the
     configured controller unstable on some straight line (a set :func:`clearly_stable`
-    finds stable passes at once)."""
-    if clearly_stable(config):
+    finds stable passes at once; ``clear``: that screen's verdict, where the caller has it
+    already, :func:`screen`)."""
+    if clearly_stable(config) if clear is None else clear:
         return
     table, theta = stability(config)
     if table.stable:

@@ -45,7 +45,7 @@ from xy_interfaces_py.config import PARAMETERS, ExperimentConfig, derive, load_c
 from xy_interfaces_py.errors import ConfigError, InputError
 from xy_interfaces_py.reading import Each, Maybe, check_shape, load_json, load_yaml, read_text
 
-from ..core.stability import check_stable
+from ..core.stability import check_stable, screen
 from .executors import Executor
 
 SCHEMA = "xyc.sweep/1"
@@ -316,23 +316,25 @@ def run_points(base: Mapping[str, object], points: Sequence[Point]) -> list[Poin
     from ..core.engine import pack, run_batch
 
     results: list[Point] = []
-    runnable: list[tuple[int, Any, Any]] = []
+    loaded: list[tuple[int, Any, Any]] = []
     starts: dict[tuple[str, str], ExperimentConfig | None] = {}
     for point in points:
         result: Point = {**point, "status": "", "reason": "", "stable": None, "metrics": None}
         results.append(result)
         try:
             config = _configured(base, point, starts)
-            packed = pack(config, checked=True)
+            loaded.append((len(results) - 1, config, pack(config, checked=True)))
         except ConfigError as exc:
             result.update(status="refused", reason=str(exc))
-            continue
+    runnable: list[tuple[int, Any, Any]] = []
+    clear = screen([config for _, config, _ in loaded])  # (the gate's screen, all at once)
+    for (index, config, packed), passed in zip(loaded, clear):
         try:
-            check_stable(config)
+            check_stable(config, passed)
         except ConfigError as exc:
-            result.update(status="unstable", reason=str(exc), stable=False)
+            results[index].update(status="unstable", reason=str(exc), stable=False)
             continue
-        runnable.append((len(results) - 1, config, packed))
+        runnable.append((index, config, packed))
     outcomes = run_batch([config for _, config, _ in runnable],
                          packs=[packed for _, _, packed in runnable])
     for (index, _, _), outcome in zip(runnable, outcomes):
