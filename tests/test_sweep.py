@@ -426,3 +426,37 @@ def test_a_large_sweep_map_is_drawn(tmp_path: Path, monkeypatch: pytest.MonkeyPa
     crosses = [line for line in ax.lines if line.get_marker() == "x"]
     assert len(crosses) == 1 and len(crosses[0].get_xdata()) == sum(
         p["status"] != "ok" for p in points)
+
+
+def _worker_threads(chunk: Any) -> list[Any]:
+    """(A worker's task: what its libraries run their parallel loops on.)"""
+    import os
+
+    import numba
+
+    return [os.environ.get("OPENBLAS_NUM_THREADS"), numba.config.NUMBA_NUM_THREADS]
+
+
+@pytest.mark.slow
+def test_local_workers_share_the_cores(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Each of N local workers runs numba's and OpenBLAS's parallel loops on cores / N
+    threads (at least one), not on every core; a thread count the user set is kept."""
+    import os
+
+    from xy_contour_control.tools.executors import THREAD_VARIABLES
+
+    for name in THREAD_VARIABLES:
+        monkeypatch.delenv(name, raising=False)
+    share = max(1, (os.cpu_count() or 1) // 2)
+    pool = LocalExecutor(2)
+    try:
+        results = [r for _, r in pool.run(_worker_threads, [0, 1, 2])]
+    finally:
+        pool.close()
+    assert results == [[str(share), share]] * 3
+    monkeypatch.setenv("OPENBLAS_NUM_THREADS", str(share + 1))
+    pool = LocalExecutor(2)
+    try:
+        assert [r[0] for _, r in pool.run(_worker_threads, [0])] == [str(share + 1)]
+    finally:
+        pool.close()

@@ -47,6 +47,19 @@ def bounded(submit: Callable[[Chunk], Any], wait_one: Callable[[set[Any]], Any],
         yield pending.pop(done), done
 
 
+#: The variables that set a worker's threads (numba's parallel loops, OpenBLAS), read once
+#: when their library is imported.
+THREAD_VARIABLES = ("NUMBA_NUM_THREADS", "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS")
+
+
+def share_cores(threads: int) -> None:
+    """A worker process's start: ``threads`` threads for each library that runs in parallel
+    (the cores shared among the workers, not every worker's parallel loops on every core),
+    unless the user set them. Runs before the worker imports numpy or numba."""
+    for name in THREAD_VARIABLES:
+        os.environ.setdefault(name, str(threads))
+
+
 class Executor(Protocol):
     def run(self, fn: Callable[[Chunk], list[Any]], chunks: Iterable[Chunk]
             ) -> Iterator[tuple[int, list[Any]]]:
@@ -74,7 +87,9 @@ class LocalExecutor:
             return
         if self._pool is None:  # one pool for every run until close()
             self._pool = concurrent.futures.ProcessPoolExecutor(
-                self.workers, mp_context=multiprocessing.get_context("spawn"))
+                self.workers, mp_context=multiprocessing.get_context("spawn"),
+                initializer=share_cores,
+                initargs=(max(1, (os.cpu_count() or 1) // self.workers),))
         pool = self._pool
 
         def wait_one(pending: set[Any]) -> Any:
