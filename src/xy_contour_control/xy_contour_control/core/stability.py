@@ -71,7 +71,9 @@ def screen(configs: Sequence[ExperimentConfig], angles: int = 19) -> list[bool]:
         except np.linalg.LinAlgError:
             continue  # (not clear: Routh decides)
         verdicts = clearly_stable_rows(rows.reshape(-1, rows.shape[2]), SCREEN)
-        for index, verdict in zip(members, verdicts.reshape(len(members), angles).all(axis=1)):
+        every = np.asarray(np.asarray(verdicts).reshape(len(members), angles).all(axis=1),
+                           dtype=bool)
+        for index, verdict in zip(members, every.tolist()):
             clear[index] = bool(verdict)
     return clear
 
