@@ -465,9 +465,12 @@ class RecorderNode(LockstepNode):
                         failure=True):
             self.run_end_pub.publish(marker)
 
-    def destroy_node(self) -> None:
+    def close_outputs(self) -> None:
         if self.run is not None:
             self.close()
+
+    def destroy_node(self) -> None:
+        self.close_outputs()
         if self.rescue is not None:
             self.rescue.close(delete=self.may_delete_participant)
         super().destroy_node()

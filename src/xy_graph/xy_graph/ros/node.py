@@ -97,8 +97,9 @@ STACKS_SIGNAL = signal.SIGQUIT
 TICK_S = 0.02
 #: A gap between two ticks longer than this means the process itself did not run.
 STALL_S = 1.0
-#: How long the DDS participants' deletion may take as a process ends [s] (milliseconds
-#: when it goes well; see :meth:`LockstepNode.destroy_node` and :func:`teardown_bound_s`)
+#: How long the DDS participants' deletion and rclpy's shutdown may take as a process ends
+#: [s] (milliseconds when it goes well; see :meth:`LockstepNode.destroy_node` and
+#: :func:`main_for`)
 DELETE_S = 2.0
 #: The topics with exactly one writer in a run (the topology's).
 SINGLE_WRITER = (*contract.PER_STEP_TOPICS, contract.REFERENCE)
@@ -648,6 +649,11 @@ class LockstepNode(LifecycleNode):
         (:attr:`peer_lost`) or is gone itself."""
         return not self.peer_lost and not _orphaned()
 
+    def close_outputs(self) -> None:
+        """Before the process's bounded end (:func:`main_for`): close what the node writes
+        outside DDS (the recorder: its bag), so that the run is written before anything can
+        end the process. A hook: nothing here."""
+
     def flush_run_end(self) -> bool:
         """Before the process exits: wait (:data:`GRACE_S` at most) until every reader
         acknowledged this node's run-end markers, so that a marker lost on its way (a full
@@ -980,21 +986,17 @@ def main_for(make_nodes: Callable[[], Sequence[LockstepNode]],
                              mapped_shm([os.getpid()]))
             except (InputError, OSError):
                 pass  # (no domain of ours, or no process to be had: nothing more to do)
-        # (an error on its way out ends the process with 1, as Python would end it)
-        with ExitBound(teardown_bound_s(len(nodes)), 1 if sys.exc_info()[0] else code):
+        for node in nodes:
+            node.flush_run_end()  # (bounded: GRACE_S)
+            node.close_outputs()
+        # the run is written: the DDS participants' deletion and rclpy's shutdown may take
+        # DELETE_S at most, then the process ends with its code all the same (an error on its
+        # way out with 1, as Python would end it)
+        with ExitBound(DELETE_S, 1 if sys.exc_info()[0] else code):
             for node in nodes:
-                node.flush_run_end()
                 node.destroy_node()
             rclpy.try_shutdown()
     return code
-
-
-def teardown_bound_s(nodes: int) -> float:
-    """How long the end of a process of ``nodes`` nodes may take at most [s]: each waits
-    :data:`GRACE_S` for its markers' acknowledgements, and the deletions :data:`DELETE_S`
-    (milliseconds when it goes well). Past it the process ends with its exit code all the
-    same (:class:`~xy_graph.core.exit_bound.ExitBound`): the run is written by then."""
-    return DELETE_S + GRACE_S * max(nodes, 1)
 
 
 def run_exit_code(nodes: Sequence[LockstepNode], stopped_by: int | None) -> int:
