@@ -229,3 +229,36 @@ def test_a_straight_path_has_the_widest_exclusion_arc() -> None:
 
     table = PathTable.of(Line(), 2.0, False)
     assert table.exclusion_m == 1e-3
+
+
+@pytest.mark.parametrize("shape", ["clover", "line", "one point"])
+def test_the_nearest_samples_are_the_k_d_trees(shape: str) -> None:
+    """The grid search finds what scipy's k-d tree finds: the same distances to the last
+    bit and the same points (where no two are at one distance), for queries on the curve,
+    near it, far off and outside its box, k from 1 to 64; a k past the points is refused."""
+    from scipy.spatial import cKDTree
+
+    from xy_contour_control.core.nearest import Nearest
+
+    rng = np.random.default_rng(11)
+    t = np.linspace(0.0, 2 * math.pi, 20_000, endpoint=False)
+    if shape == "clover":
+        r = 0.01 * np.sin(2 * t)
+        points = np.column_stack([r * np.cos(t), r * np.sin(t)])
+    elif shape == "line":
+        points = np.column_stack([t * 1e-3, np.zeros_like(t)])  # (a box of no height)
+    else:
+        points = np.array([[0.002, -0.001]])
+    grid, tree = Nearest(points), cKDTree(points)
+    for scale in (1e-6, 1e-3, 0.05, 10.0):
+        queries = points[rng.integers(0, len(points), 300)] + rng.normal(0.0, scale, (300, 2))
+        for k in sorted({1, 16, 64, len(points)} & set(range(1, min(64, len(points)) + 1))):
+            dist, index = grid.query(queries, k)
+            expected, where = tree.query(queries, k=k)
+            expected, where = expected.reshape(dist.shape), where.reshape(dist.shape)
+            assert np.array_equal(dist, expected), (scale, k)
+            apart = np.all(np.diff(expected, axis=1) > 0, axis=1)  # (no tie in a row)
+            assert np.array_equal(index[apart], where[apart]), (scale, k)
+            assert (np.diff(dist, axis=1) >= 0).all()
+    with pytest.raises(ValueError):
+        grid.query(points[:1], len(points) + 1)

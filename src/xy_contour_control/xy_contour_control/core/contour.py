@@ -27,10 +27,10 @@ from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from xy_interfaces_py.kernels import compiled, kernel
 
+from .nearest import Nearest
 from .trajectory import Line, Trajectory
 
 Array = NDArray[np.float64]
@@ -149,14 +149,15 @@ def local_feet(dense: Array, spacing_s: float, periodic: bool, clearance: Array,
 @dataclass(frozen=True)
 class PathTable:
     """A curve sampled densely for :func:`true_contour_error`: the samples, their spacing, a
-    k-d tree, and per sample a lower bound of its distance to the rest of the curve (all but
-    an arc of ``exclusion_m`` either side): where a point lies closer to its local foot than
-    half that *clearance*, no other branch can be nearer."""
+    search of the nearest samples (:class:`.nearest.Nearest`), and per sample a lower bound
+    of its distance to the rest of the curve (all but an arc of ``exclusion_m`` either side):
+    where a point lies closer to its local foot than half that *clearance*, no other branch
+    can be nearer."""
 
     dense: Array
     spacing_s: float
     periodic: bool
-    tree: cKDTree
+    tree: Nearest
     clearance_m: Array
     exclusion_m: float
 
@@ -182,7 +183,7 @@ class PathTable:
         coarse = np.arange(0, n_dense, stride)
         coarse_arc = arc[coarse]
         step = float(np.max(np.diff(coarse_arc))) if len(coarse) > 1 else 0.0
-        coarse_tree = cKDTree(dense[coarse, :2])
+        coarse_tree = Nearest(dense[coarse, :2])
         neighbours = min(64, len(coarse))
 
         def bound(at: NDArray[np.int64]) -> Array:
@@ -202,7 +203,7 @@ class PathTable:
         tight = np.flatnonzero(clearance < 0.1 * exclusion)
         if tight.size:
             clearance[tight] = bound(tight)
-        return cls(dense, spacing, periodic, cKDTree(dense[:, :2]), clearance, exclusion)
+        return cls(dense, spacing, periodic, Nearest(dense[:, :2]), clearance, exclusion)
 
 
 def dense_times(span_s: float, endpoint: bool) -> Array:
@@ -285,6 +286,8 @@ def true_contour_error_newton(trajectory: Trajectory, t: Array, px: Array, py: A
         return _line_distance(trajectory, t, px, py)
     tau = dense_times(_span(trajectory, t, horizon_s), trajectory.repeats_after_s is None)
     dense = trajectory.sample(tau)
+    from scipy.spatial import cKDTree  # (an independent search: this is the check)
+
     tree = cKDTree(np.column_stack([dense.x, dense.y]))
     _, index = tree.query(np.column_stack([px, py]), k=GLOBAL_SEEDS)
     best = None
