@@ -292,3 +292,34 @@ def test_an_exit_bound_left_in_time_ends_nothing(tmp_path: Any) -> None:
     assert "Timeout" not in done.stderr, done.stderr
     with pytest.raises(ValueError):
         ExitBound(0.0, 1)
+
+
+@pytest.mark.parametrize(("error", "code"), [
+    ("launcher.RunFailed('aborted', 'plant', 'peer lost', 4)", 4),
+    ("KeyboardInterrupt()", 130),
+    (None, 0),
+])
+def test_a_launcher_whose_participant_deletion_hangs_ends_with_the_runs_code(
+        tmp_path: Any, error: str | None, code: int) -> None:
+    """The launcher's own participant is deleted by the same call that hung in a node: as
+    the program of its process (``xyc graph``) its close is bounded too and the process ends
+    with the code of how the run ended: the error on its way out, 130 for an interruption,
+    0 for none."""
+    import subprocess
+    import sys
+
+    body = "    raise " + error + "\n" if error else "    pass\n"
+    script = tmp_path / "launcher_hangs.py"
+    script.write_text(
+        "import ctypes\n"
+        "from xy_graph.ros import launcher, node\n"
+        "node.DELETE_S = 0.3\n"
+        "def hang():\n"
+        "    ctypes.PyDLL(None).sleep(60)\n"
+        "try:\n" + body +
+        "finally:\n"
+        "    launcher.close_bounded(hang, True)\n")
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          timeout=30)  # (the hard deadline: the sleep is 60 s)
+    assert done.returncode == code, done.stderr
+    assert "Timeout" in done.stderr and "in hang" in done.stderr, done.stderr

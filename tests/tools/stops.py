@@ -76,8 +76,14 @@ class Graph:
         try:
             code = self.proc.wait(timeout=DEADLINE_S)
         except subprocess.TimeoutExpired:
+            # where the launcher hung, from its fault handler, then the end of its log
+            os.kill(self.proc.pid, signal.SIGQUIT)
+            time.sleep(2.0)
             self.proc.kill()
-            raise
+            self.proc.wait(timeout=10)
+            self._reader.join(timeout=10)
+            raise AssertionError(f"the launcher did not exit within {DEADLINE_S:g} s; its "
+                                 f"log ends:\n{self.stderr[-12000:]}") from None
         self._reader.join(timeout=10)
         return code
 

@@ -243,11 +243,18 @@ def cmd_graph(args: argparse.Namespace) -> int:
           f"bag {bag}", file=sys.stderr)
     started = time.perf_counter()
     graph = graph_values(_graph_set(args))
+    ends = bool(getattr(args, "ends_process", False))
+    if ends:  # (the program of this process: its stacks on demand, its end bounded)
+        import faulthandler
+
+        from xy_graph.ros.node import STACKS_SIGNAL
+
+        faulthandler.register(STACKS_SIGNAL, all_threads=True)
     try:
         if args.single_process:
-            run_single_process(config, bag, args.domain_id, graph=graph)
+            run_single_process(config, bag, args.domain_id, graph=graph, bounded=ends)
         else:
-            run_multi_process(config, bag, args.domain_id, graph=graph)
+            run_multi_process(config, bag, args.domain_id, graph=graph, bounded=ends)
     except RunFailed:  # (tripped, aborted, truncated: the bag holds the run up to its end)
         if bag.exists():
             written = ""
@@ -825,6 +832,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     ensure_ros_environment()
     try:
         args = parser.parse_args(argv)  # (a refused number is an InputError: one line)
+        args.ends_process = argv is None  # (the program itself, not a call from Python)
         if args.command in ("topic", "graph"):  # (the verbs that start rcl here)
             check_ros_environment(domain=args.command == "topic")
         return int(args.func(args))

@@ -205,10 +205,12 @@ def failure_of(ending: Ending | None, exits: Mapping[str, int], bag: Path,
 
 def run_single_process(config: ExperimentConfig, bag: str | Path,
                        domain_id: int | None = None, recorder_progress: bool = True,
-                       graph: Mapping[str, object] | None = None) -> Path:
+                       graph: Mapping[str, object] | None = None,
+                       bounded: bool = False) -> Path:
     """Every node in this process, on one EventsExecutor, in a context of its own; ``graph``:
     ``graph.*`` values for every node (:func:`graph_values`). The lifecycle: every node
-    configured, then every node activated; a refusal shuts the others down."""
+    configured, then every node activated; a refusal shuts the others down. ``bounded``:
+    the process ends after the run (see :func:`close_bounded`)."""
     import rclpy
     from rclpy.lifecycle import TransitionCallbackReturn
     from rclpy.parameter import Parameter
@@ -252,8 +254,14 @@ def run_single_process(config: ExperimentConfig, bag: str | Path,
                             errors[0].exit_code if errors else 4)
     finally:
         for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown(context=context)
+            node.close_outputs()  # (the run written before anything may end the process)
+
+        def close() -> None:
+            for node in nodes:
+                node.destroy_node()
+            rclpy.try_shutdown(context=context)
+
+        close_bounded(close, bounded)
         if isinstance(stop, StopFlag):
             stop.restore()
         domain.release()
@@ -273,6 +281,28 @@ def own_ending(nodes: Sequence[Any]) -> Ending | None:
 
 def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
+
+
+def close_bounded(close: Callable[[], None], bounded: bool) -> None:
+    """``close()``: this process's DDS participants deleted and rclpy shut down. With
+    ``bounded`` (the launcher is the process's program: ``xyc graph``) it may take
+    :data:`~xy_graph.ros.node.DELETE_S` at most, as a node's end may
+    (:class:`~xy_graph.core.exit_bound.ExitBound`): the launcher's participant is deleted
+    by the same call that once hung in a node keeping the GIL, and the launcher once did
+    not exit in 120 s after its SIGTERM (a stop row under load). Past the bound the process
+    ends with the code of how the run ended (the error on its way out, else 0), its
+    threads' stacks in its log, and what it had still to remove in ``/dev/shm`` stays."""
+    if not bounded:
+        close()
+        return
+    from ..core.exit_bound import ExitBound
+    from .node import DELETE_S
+
+    error = sys.exc_info()[1]
+    code = (0 if error is None else 130 if isinstance(error, KeyboardInterrupt)
+            else int(getattr(error, "exit_code", 1)))
+    with ExitBound(DELETE_S, code):
+        close()
 
 
 def _interrupted(sig: int, bag: str | Path, exits: Mapping[str, int] | None = None
@@ -449,10 +479,11 @@ def _params_fd(text: str) -> int:
 
 
 def run_multi_process(config: ExperimentConfig, bag: str | Path, domain_id: int | None = None,
-                      timeout_s: float = 3600.0, graph: Mapping[str, object] | None = None
-                      ) -> Path:
+                      timeout_s: float = 3600.0, graph: Mapping[str, object] | None = None,
+                      bounded: bool = False) -> Path:
     """One process per node, each started the way ``ros2 run`` would start it, with the
-    run's params file; their lifecycle managed from here (see the module docstring)."""
+    run's params file; their lifecycle managed from here (see the module docstring).
+    ``bounded``: the process ends after the run (see :func:`close_bounded`)."""
     from .node import LAUNCHER_ENV, PEER_LOST_SIGNAL, RECORDER_LOST_SIGNAL
 
     bag = Path(bag)
@@ -513,7 +544,7 @@ def run_multi_process(config: ExperimentConfig, bag: str | Path, domain_id: int 
         segments |= mapped_shm(p.pid for n, p in procs.procs.items() if n in procs.alive())
         procs.kill_left()
         if manager is not None:  # (its own participant maps the domain's files too)
-            manager.close()
+            close_bounded(manager.close, bounded)
         # the run's files, this run's only: a killed process's, and every node's participant
         # (a node under a launcher exits without deleting it: LockstepNode.destroy_node)
         clean_shm(domain.domain, segments)
