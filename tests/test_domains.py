@@ -114,3 +114,42 @@ def test_a_reaper_waits_for_the_last_mapping_then_removes_the_runs_files() -> No
     finally:
         for name in (*ours, other):
             (domains.SHM_DIR / name).unlink(missing_ok=True)
+
+
+def test_a_reaper_does_not_wait_for_a_host_port_another_run_took_over() -> None:
+    """A host port (``fastrtps_port7000`` on: one per participant on the machine, whatever
+    its domain) of a killed run may be taken over at once by a participant of another run,
+    which maps it for as long as it lives: the reaper does not wait for it (here a wait of
+    20 s it does not take), removes the run's segment, and leaves the port in use."""
+    import secrets
+    import subprocess
+    import sys
+    import time
+
+    assert domains.host_port("fastrtps_port7003") == "7003"
+    assert domains.host_port("sem.fastrtps_port7003_mutex") == "7003"
+    assert domains.host_port("fastrtps_port7003_el") == "7003"
+    assert domains.host_port("fastrtps_port7650") is None  # (domain 1's)
+    assert domains.host_port(f"fastrtps_{secrets.token_hex(8)}") is None
+    segment = f"fastrtps_{secrets.token_hex(8)}"
+    port = "fastrtps_port7399"  # (the last host port: a run of 399 participants to reach it)
+    assert not (domains.SHM_DIR / port).exists()
+    for name in (segment, port):
+        (domains.SHM_DIR / name).write_bytes(b"\0" * 4096)
+    try:
+        holder = subprocess.Popen(
+            [sys.executable, "-c", "import mmap, sys\n"
+             f"f = open({str(domains.SHM_DIR / port)!r}, 'r+b')\n"
+             "m = mmap.mmap(f.fileno(), 4096)\nprint('mapped', flush=True)\n"
+             "sys.stdin.read()"], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+        try:
+            assert holder.stdout is not None and holder.stdout.readline() == "mapped\n"
+            started = time.monotonic()
+            assert domains.reap(102, [segment, port], wait_s=20.0) == [segment]
+            assert time.monotonic() - started < 10.0  # (it did not wait the 20 s out)
+            assert (domains.SHM_DIR / port).exists()
+        finally:
+            holder.communicate(timeout=10)
+    finally:
+        for name in (segment, port):
+            (domains.SHM_DIR / name).unlink(missing_ok=True)

@@ -200,33 +200,17 @@ def run_shm(pids: list[int]) -> set[str]:
     return {name for name in mapped_shm(pids) if "fastrtps_" in name}
 
 
-#: Fast DDS ports numbered below this are the host's, not a domain's (see :func:`still_there`).
-HOST_PORTS_BELOW = 7400
-
-
-def _host_port(name: str) -> str | None:
-    """The port a file of one of the host's ports is of (``fastrtps_port7000``, its ``_el``
-    and its semaphore: ``7000``), or None."""
-    rest = name.removeprefix("sem.")
-    if not rest.startswith("fastrtps_port"):
-        return None
-    digits = rest.removeprefix("fastrtps_port").split("_")[0]
-    return digits if digits.isdigit() and int(digits) < HOST_PORTS_BELOW else None
-
-
 def still_there(names: set[str]) -> list[str]:
     """Those of ``names`` still in /dev/shm, but for a port of the host's that a live process
-    maps. Besides the ports of its domain (7400 + 250 d on) every participant on the machine
-    has one of the host's, numbered from 7000, the lowest one free, whatever its domain (two
-    participants of domains 57 and 91 beside a run of seven: 7007 each, one after the other):
-    the file of a killed node's is taken at once by the next participant that starts on the
-    machine, in any domain, and is then that one's, not a leftover of the run."""
-    from xy_graph.core.domains import SHM_DIR, mapped_shm
+    maps (:func:`xy_graph.core.domains.host_port`): a killed node's is taken over by the next
+    participant that starts on the machine, in any domain, and is then that one's, not a
+    leftover of the run."""
+    from xy_graph.core.domains import SHM_DIR, host_port, mapped_shm
 
     there = [name for name in names if (SHM_DIR / name).exists()]
-    if any(_host_port(name) for name in there):
-        taken = {_host_port(name) for name in mapped_shm()} - {None}
-        there = [name for name in there if _host_port(name) not in taken]
+    if any(host_port(name) for name in there):
+        taken = {host_port(name) for name in mapped_shm()} - {None}
+        there = [name for name in there if host_port(name) not in taken]
     return sorted(there)
 
 

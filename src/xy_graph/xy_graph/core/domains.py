@@ -212,6 +212,25 @@ def clean_shm(domain: int, segments: Iterable[str], shm: Path = SHM_DIR,
     return sorted(removed)
 
 
+#: Fast DDS ports numbered below this are the host's, not a domain's (see :func:`host_port`).
+HOST_PORTS_BELOW = 7400
+
+
+def host_port(name: str) -> str | None:
+    """The port a ``/dev/shm`` file of one of the host's Fast DDS ports is of
+    (``fastrtps_port7000``, its ``_el`` and its semaphore: ``"7000"``), else None. Besides the
+    ports of its domain (:func:`ports_of`) every participant on the machine has one of the
+    host's, numbered from 7000, the lowest one free, whatever its domain (probed: two
+    participants of domains 57 and 91 beside a run of seven each had 7007, one after the
+    other): a killed participant's is taken over by the next one to start on the machine,
+    which may live on long after the run."""
+    rest = name.removeprefix("sem.")
+    if not rest.startswith(_PREFIX + "port"):
+        return None
+    digits = rest.removeprefix(_PREFIX + "port").split("_")[0]
+    return digits if digits.isdigit() and int(digits) < HOST_PORTS_BELOW else None
+
+
 #: How long a reaper waits for the run's processes to let go of their shared memory.
 REAP_WAIT_S = 30.0
 
@@ -225,12 +244,14 @@ def reap(domain: int, segments: Iterable[str], wait_s: float = REAP_WAIT_S,
     it mapped, and a node maps only the ports of the peers it writes to). Returns the names
     removed."""
     names = {n for n in segments if _segment(n) is not None}
+    # (not waited for: a host port a participant of another run took over stays mapped)
+    waited = {n for n in names if host_port(n) is None}
     LOCK_DIR.mkdir(parents=True, exist_ok=True)
     fd = os.open(LOCK_DIR / f"{domain}.reap", os.O_CREAT | os.O_RDWR, 0o666)
     try:
         fcntl.flock(fd, fcntl.LOCK_EX)  # (bounded: a reaper ends within its wait_s)
         deadline = time.monotonic() + wait_s
-        while names & mapped_shm(_others()) and time.monotonic() < deadline:
+        while waited & mapped_shm(_others()) and time.monotonic() < deadline:
             time.sleep(poll_s)
         return clean_shm(domain, names)
     finally:
