@@ -543,11 +543,15 @@ def run_multi_process(config: ExperimentConfig, bag: str | Path, domain_id: int 
     finally:
         segments |= mapped_shm(p.pid for n, p in procs.procs.items() if n in procs.alive())
         procs.kill_left()
-        if manager is not None:  # (its own participant maps the domain's files too)
-            close_bounded(manager.close, bounded)
         # the run's files, this run's only: a killed process's, and every node's participant
-        # (a node under a launcher exits without deleting it: LockstepNode.destroy_node)
+        # (a node under a launcher exits without deleting it: LockstepNode.destroy_node);
+        # first while the launcher's own participant lives (should the bound of its close
+        # end the process: after a SIGKILLed peer a deletion may take seconds), then again
+        # for what its close opened anew
         clean_shm(domain.domain, segments)
+        if manager is not None:
+            close_bounded(manager.close, bounded)
+            clean_shm(domain.domain, segments)
         os.close(params)
         domain.release()
         for sig, handler in previous.items():
