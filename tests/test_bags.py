@@ -514,6 +514,38 @@ def test_bit_flips_anywhere_give_one_line_or_a_score(fixtures: dict[str, Path], 
             assert len(err.strip().splitlines()) == 1, (argv, err)
 
 
+@pytest.mark.parametrize("top", [0x7F, 0x01, 0x00])
+def test_a_chunk_whose_data_length_is_damaged_gives_one_line_or_a_score(
+        fixtures: dict[str, Path], tmp_path: Path, capsys, top: int) -> None:  # type: ignore
+    """The first chunk's data length with its top byte set (2^63 - 1 and up: an impossible
+    read, OverflowError or MemoryError inside mcap; found by the bit-flip test once, on one
+    session's fixture bag): every reader verb scores, prints, recovers or refuses in one
+    line, never an exception. (A top byte of 0: the length unchanged, the bag whole.)"""
+    import struct as packing
+
+    data = bytearray(mcap_file(fixtures["good"]).read_bytes())
+    at = 8  # (past the magic: records of opcode, length, content)
+    while data[at] != 0x06:  # the first chunk
+        at += 9 + packing.unpack_from("<Q", data, at + 1)[0]
+    field = at + 9 + 8 + 8 + 8 + 4  # start, end, uncompressed size, CRC
+    field += 4 + packing.unpack_from("<I", data, field)[0]  # the compression's name
+    data[field + 7] = top  # (the most significant byte of the records' length)
+    bag = tmp_path / "long_chunk.mcap"
+    bag.write_bytes(bytes(data))
+    out = tmp_path / "rec"
+    for argv, codes in ((["score", str(bag)], {0, 5, 6}), (["bag", "info", str(bag)], {0, 5}),
+                        (["bag", "echo", str(bag), contract.STATE, "--limit", "2"], {0, 3, 5}),
+                        (["bag", "recover", str(bag), "--out", str(out)], {0, 5})):
+        code = main(argv)
+        err = capsys.readouterr().err
+        assert code in codes, (argv, code, err)
+        assert "Traceback" not in err
+        if code not in (0, INCOMPLETE_EXIT):
+            assert len(err.strip().splitlines()) == 1, (argv, err)
+    if top == 0x00:
+        assert main(["score", str(bag)]) == 0
+
+
 def test_the_lean_message_path_writes_the_libraries_bytes() -> None:
     """The recorder's ``add_message`` (one struct call a record) leaves the file the mcap
     library's own writer makes, byte for byte: chunks of several channels, times out of

@@ -297,6 +297,10 @@ def scan(file: Path, reading: Reading, fast: bool = False) -> Iterator[Any]:
         except (McapError, KeyError, ValueError, IndexError, UnicodeDecodeError,
                 RuntimeError) as exc:  # (RuntimeError: a chunk LZ4 cannot decompress)
             reading.ending, reading.problem = "corrupt", f"unreadable record: {exc!r}"
+        except (OverflowError, MemoryError):  # (a damaged length asks for an impossible read:
+            # a bit flipped in a chunk's data length, seen in the bit-flip test)
+            reading.ending, reading.problem = "corrupt", \
+                "unreadable record: a length beyond anything the file holds"
         if reading.ending == "complete" and not footer:
             reading.ending, reading.problem = "truncated", "the file has no footer"
 
