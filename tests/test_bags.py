@@ -487,6 +487,20 @@ def test_recover_makes_a_complete_bag_of_a_cut_one(fixtures: dict[str, Path], tm
         assert "exists already" in capsys.readouterr().err
 
 
+def _every_reader_in_one_line(bag: Path, out: Path, capsys: Any) -> None:
+    """Every reader verb on ``bag`` scores, prints, recovers or refuses in one line with its
+    documented code; never an exception."""
+    for argv, codes in ((["score", str(bag)], {0, 5, 6}), (["bag", "info", str(bag)], {0, 5}),
+                        (["bag", "echo", str(bag), contract.STATE, "--limit", "2"], {0, 3, 5}),
+                        (["bag", "recover", str(bag), "--out", str(out)], {0, 5})):
+        code = main(argv)
+        err = capsys.readouterr().err
+        assert code in codes, (argv, code, err)
+        assert "Traceback" not in err
+        if code not in (0, INCOMPLETE_EXIT):  # a refusal: one line (6 is a score)
+            assert len(err.strip().splitlines()) == 1, (argv, err)
+
+
 @pytest.mark.slow
 @settings(max_examples=40, deadline=None,
           suppress_health_check=[HealthCheck.function_scoped_fixture])
@@ -503,15 +517,7 @@ def test_bit_flips_anywhere_give_one_line_or_a_score(fixtures: dict[str, Path], 
     bag.write_bytes(bytes(data))
     out = tmp_path / "rec"
     shutil.rmtree(out, ignore_errors=True)
-    for argv, codes in ((["score", str(bag)], {0, 5, 6}), (["bag", "info", str(bag)], {0, 5}),
-                        (["bag", "echo", str(bag), contract.STATE, "--limit", "2"], {0, 3, 5}),
-                        (["bag", "recover", str(bag), "--out", str(out)], {0, 5})):
-        code = main(argv)
-        err = capsys.readouterr().err
-        assert code in codes, (argv, code, err)
-        assert "Traceback" not in err
-        if code not in (0, INCOMPLETE_EXIT):  # a refusal: one line (6 is a score)
-            assert len(err.strip().splitlines()) == 1, (argv, err)
+    _every_reader_in_one_line(bag, out, capsys)
 
 
 @pytest.mark.parametrize("top", [0x7F, 0x01, 0x00])
@@ -533,15 +539,7 @@ def test_a_chunk_whose_data_length_is_damaged_gives_one_line_or_a_score(
     bag = tmp_path / "long_chunk.mcap"
     bag.write_bytes(bytes(data))
     out = tmp_path / "rec"
-    for argv, codes in ((["score", str(bag)], {0, 5, 6}), (["bag", "info", str(bag)], {0, 5}),
-                        (["bag", "echo", str(bag), contract.STATE, "--limit", "2"], {0, 3, 5}),
-                        (["bag", "recover", str(bag), "--out", str(out)], {0, 5})):
-        code = main(argv)
-        err = capsys.readouterr().err
-        assert code in codes, (argv, code, err)
-        assert "Traceback" not in err
-        if code not in (0, INCOMPLETE_EXIT):
-            assert len(err.strip().splitlines()) == 1, (argv, err)
+    _every_reader_in_one_line(bag, out, capsys)
     if top == 0x00:
         assert main(["score", str(bag)]) == 0
 
