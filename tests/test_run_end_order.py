@@ -9,12 +9,15 @@ from __future__ import annotations
 
 import time
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import pytest
 
 from xy_graph.core.phases import Phase
 from xy_interfaces_py import contract
+
+from .tools.stops import domain_free
 
 RUN = "rorder"
 PERIOD = 100_000
@@ -124,7 +127,8 @@ def test_the_exit_waits_for_acknowledged_markers_unless_a_peer_is_lost(node: Any
     acks = _Acks()
     node.run_end_pub = acks
     assert node.flush_run_end() and acks.waits == [GRACE_S]
-    node.on_stop(peer_lost=True)  # (the launcher's lost-peer signal)
+    node.peer_lost = True  # the launcher's lost-peer signal (as spin_nodes takes it)
+    node.on_stop(peer_lost=True)
     assert node.run.over and len(acks.sent) == 1  # the marker went out
     assert node.flush_run_end() and acks.waits == [GRACE_S]  # and no wait for it
 
@@ -215,10 +219,10 @@ def test_an_aborted_runs_bag_waits_for_every_stepping_nodes_marker(ros_context: 
 
 def test_a_node_leaves_its_participant_to_the_process_end_after_a_lost_peer(
         ros_context: Any) -> None:
-    """``destroy_node`` frees the node's state machine (it holds the node's handle, and with
-    it the DDS participant) unless the launcher said a process of the run is gone: Fast
-    DDS's deletion after a SIGKILLed peer crashed or hung, and the process's end frees it
-    then (``leave``)."""
+    """``destroy_node`` frees the node's entities and its state machine (it holds the node's
+    handle, and with it the DDS participant) unless the launcher said a process of the run
+    is gone: Fast DDS's deletions after a SIGKILLed peer crashed or hung, and the process's
+    end frees them then (``leave``)."""
     from rclpy.parameter import Parameter
 
     from xy_contour_control.ros.axis_node import AxisNode
@@ -235,8 +239,14 @@ def test_a_node_leaves_its_participant_to_the_process_end_after_a_lost_peer(
         real, made._state_machine = made._state_machine, Machine()
         made.peer_lost = lost
         assert made.may_delete_participant is not lost
+        services = len(list(made.services))  # (its lifecycle services)
+        assert services
         made.destroy_node()
         assert made._state_machine.calls == freed, lost
+        assert len(list(made.services)) == (services if lost else 0), lost
+        if lost:
+            made.peer_lost = False
+            made.destroy_node()  # (this test's process goes on)
         real.destroy_when_not_in_use()
 
 
@@ -294,32 +304,101 @@ def test_an_exit_bound_left_in_time_ends_nothing(tmp_path: Any) -> None:
         ExitBound(0.0, 1)
 
 
+def _launcher_end(tmp_path: Any, domain: int, raised: str | None, closes: str) -> tuple[
+        Any, Any]:
+    """A launcher's end in a process of its own: ``raised`` on the way out (None: none),
+    its close ``closes`` (a statement); the run left a file in ``/dev/shm``. Returns the
+    finished process and the file."""
+    import os
+    import subprocess
+    import sys
+
+    left = Path("/dev/shm") / f"fastrtps_xyctest{os.getpid()}_{domain}"
+    left.write_bytes(b"")
+    body = "    raise " + raised + "\n" if raised else "    pass\n"
+    script = tmp_path / "launcher_end.py"
+    script.write_text(
+        "import ctypes\n"
+        "from xy_graph.core import domains\n"
+        "from xy_graph.ros import launcher, node\n"
+        "node.DELETE_S = 0.3\n"
+        f"lease = domains.lease({domain})\n"
+        "def close():\n"
+        f"    {closes}\n"
+        "try:\n" + body +
+        "finally:\n"
+        f"    launcher.close_bounded(close, True, lease, [{left.name!r}])\n")
+    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          timeout=30)  # (the hard deadline: a hanging close sleeps 60 s)
+    return done, left
+
+
 @pytest.mark.parametrize(("error", "code"), [
     ("launcher.RunFailed('aborted', 'plant', 'peer lost', 4)", 4),
     ("KeyboardInterrupt()", 130),
     (None, 0),
 ])
 def test_a_launcher_whose_participant_deletion_hangs_ends_with_the_runs_code(
-        tmp_path: Any, error: str | None, code: int) -> None:
+        tmp_path: Any, domain_id: int, error: str | None, code: int) -> None:
     """The launcher's own participant is deleted by the same call that hung in a node: as
     the program of its process (``xyc graph``) its close is bounded too and the process ends
     with the code of how the run ended: the error on its way out, 130 for an interruption,
-    0 for none."""
-    import subprocess
-    import sys
+    0 for none. What the run left in ``/dev/shm`` is removed all the same, by the reaper
+    that stood by, before the domain is free again."""
+    done, left = _launcher_end(tmp_path, domain_id, error, "ctypes.PyDLL(None).sleep(60)")
+    try:
+        assert done.returncode == code, done.stderr
+        assert "Timeout" in done.stderr and "in close" in done.stderr, done.stderr
+        assert domain_free(domain_id, within_s=10.0), "the reaper kept the domain"
+        assert not left.exists(), "the run's files outlived the launcher's bounded end"
+    finally:
+        left.unlink(missing_ok=True)
 
-    body = "    raise " + error + "\n" if error else "    pass\n"
-    script = tmp_path / "launcher_hangs.py"
-    script.write_text(
-        "import ctypes\n"
-        "from xy_graph.ros import launcher, node\n"
-        "node.DELETE_S = 0.3\n"
-        "def hang():\n"
-        "    ctypes.PyDLL(None).sleep(60)\n"
-        "try:\n" + body +
-        "finally:\n"
-        "    launcher.close_bounded(hang, True)\n")
-    done = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
-                          timeout=30)  # (the hard deadline: the sleep is 60 s)
-    assert done.returncode == code, done.stderr
-    assert "Timeout" in done.stderr and "in hang" in done.stderr, done.stderr
+
+def test_a_launcher_that_closes_in_time_dismisses_its_reaper(tmp_path: Any,
+                                                             domain_id: int) -> None:
+    """A close in time: the reaper that stood by ends unused before the process does (the
+    domain is free as the process exits; the launcher removes the run's files itself)."""
+    done, left = _launcher_end(tmp_path, domain_id, None, "pass")
+    try:
+        assert done.returncode == 0 and "Timeout" not in done.stderr, done.stderr
+        assert domain_free(domain_id, within_s=0.0), "the reaper outlived the launcher"
+        assert left.exists(), "the reaper ran though the launcher closed in time"
+    finally:
+        left.unlink(missing_ok=True)
+
+
+def test_the_launchers_lost_peer_signal_marks_every_node_of_the_process(
+        ros_context: Any, tmp_path: Any) -> None:
+    """The launcher's lost-peer signal, as ``spin_nodes`` takes it, marks every node (the
+    recorder, whose ``on_stop`` is its own, too): none then deletes its entities or its
+    participant at its end, where Fast DDS waits on the killed peer (see ``destroy_node``)."""
+    from rclpy.parameter import Parameter
+
+    from xy_contour_control.ros.axis_node import AxisNode
+    from xy_contour_control.ros.recorder_node import RecorderNode
+    from xy_graph.ros.node import PEER_LOST_SIGNAL, spin_nodes
+
+    overrides = [Parameter("graph.run_id", value=RUN),
+                 Parameter("graph.close_timeout_s", value=0.2)]
+    nodes = [AxisNode(axis="x", context=ros_context, parameter_overrides=overrides),
+             RecorderNode(bag_path=str(tmp_path / "bag"), progress=False, context=ros_context,
+                          parameter_overrides=overrides)]
+    try:
+        for made in nodes:
+            made.trigger_configure()
+            made.trigger_activate()
+
+        class Lost:
+            signal = PEER_LOST_SIGNAL
+
+            def __call__(self) -> bool:
+                return True
+
+        spin_nodes(nodes, Lost())
+        assert [made.peer_lost for made in nodes] == [True, True]
+        assert not any(made.may_delete_participant for made in nodes)
+    finally:
+        for made in nodes:
+            made.peer_lost = False  # (this test's process goes on)
+            made.destroy_node()

@@ -214,6 +214,28 @@ def still_there(names: set[str]) -> list[str]:
     return sorted(there)
 
 
+def domain_free(domain: int, within_s: float) -> bool:
+    """Whether the lock of ``domain`` is free (no process of a run holds it) within
+    ``within_s``."""
+    from xy_graph.core.domains import LOCK_DIR
+
+    fd = os.open(LOCK_DIR / f"{domain}.lock", os.O_RDWR)
+    try:
+        until = time.monotonic() + within_s
+        while True:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                if time.monotonic() > until:
+                    return False
+                time.sleep(0.02)
+                continue
+            fcntl.flock(fd, fcntl.LOCK_UN)
+            return True
+    finally:
+        os.close(fd)
+
+
 def kill_mid_run(bag: Path, domain_id: int, pattern: str) -> tuple[Graph, int, float]:
     """A 3 s run of one process per node; SIGKILL of the node matching ``pattern`` once a
     tenth is done: the graph, its exit code and the seconds from the kill to its end. Once
@@ -229,8 +251,10 @@ def kill_mid_run(bag: Path, domain_id: int, pattern: str) -> tuple[Graph, int, f
     killed = time.monotonic()
     code = graph.wait()
     took = time.monotonic() - killed
+    # (once the domain is free: a reaper stands by a launcher's bounded end, holding it)
+    assert domain_free(domain_id, within_s=REAPED_S), graph.stderr
     left = still_there(shm)
-    assert not left, f"the run left shared memory behind: {left}"
+    assert not left, f"the run left shared memory behind: {left}; its log:\n{graph.stderr}"
     return graph, code, took
 
 

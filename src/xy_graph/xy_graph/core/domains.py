@@ -270,7 +270,52 @@ def start_reaper(domain: int, segments: Iterable[str]) -> None:
                      stderr=subprocess.DEVNULL, start_new_session=True, close_fds=True)
 
 
-if __name__ == "__main__":  # python -m xy_graph.core.domains DOMAIN SEGMENT...: reap
+class StandBy:
+    """A reaper that stands by while this process ends: should the process die (a bounded end
+    that ran out, :class:`~xy_graph.core.exit_bound.ExitBound`) before it removed the run's
+    files itself, the reaper removes them (:func:`reap` of ``segments``) once it is gone.
+    It holds the domain's lock (``lease_fd``) meanwhile: the domain is free again only when
+    the files are. :meth:`dismiss` once the process has removed them itself: the reaper
+    ends unused (killed: nothing of it runs any more once this returns)."""
+
+    def __init__(self, domain: int, segments: Iterable[str], lease_fd: int) -> None:
+        import subprocess
+        import sys
+
+        # the end of a pipe only this process writes to: the reaper reads its end of file
+        # when this process is gone, however it went (the descriptor is not inherited)
+        done, self._alive = os.pipe()
+        try:
+            self._reaper = subprocess.Popen(
+                [sys.executable, "-m", __name__, "--after", str(done), str(domain),
+                 *sorted(segments)],
+                stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL, start_new_session=True,
+                pass_fds=(done, lease_fd))
+        except BaseException:
+            os.close(self._alive)
+            raise
+        finally:
+            os.close(done)
+
+    def dismiss(self) -> None:
+        self._reaper.kill()
+        self._reaper.wait()
+        os.close(self._alive)
+
+
+def _main(argv: list[str]) -> None:
+    """``python -m xy_graph.core.domains [--after FD] DOMAIN SEGMENT...``: :func:`reap`,
+    with ``--after`` once the descriptor ``FD`` reads its end of file (:class:`StandBy`)."""
+    if argv[:1] == ["--after"]:
+        fd = int(argv[1])
+        while os.read(fd, 1):
+            pass
+        argv = argv[2:]
+    reap(check_domain(argv[0]), argv[1:])
+
+
+if __name__ == "__main__":
     import sys
 
-    reap(check_domain(sys.argv[1]), sys.argv[2:])
+    _main(sys.argv[1:])

@@ -39,7 +39,7 @@ import tempfile
 import threading
 import time
 import uuid
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -50,7 +50,7 @@ from xy_interfaces_py.errors import InputError, Interrupted, XycError
 from xy_interfaces_py.parameters import dump_params_file
 from xy_interfaces_py.topology import GRAPH, RECORDER, GraphNode
 
-from ..core.domains import DomainLease, clean_shm, lease, mapped_shm
+from ..core.domains import DomainLease, StandBy, clean_shm, lease, mapped_shm
 from ..core.environment import ros_environment
 
 #: How long a process is given to print its stacks [s]
@@ -261,7 +261,7 @@ def run_single_process(config: ExperimentConfig, bag: str | Path,
                 node.destroy_node()
             rclpy.try_shutdown(context=context)
 
-        close_bounded(close, bounded)
+        close_bounded(close, bounded, domain)
         if isinstance(stop, StopFlag):
             stop.restore()
         domain.release()
@@ -283,7 +283,8 @@ def _main_thread() -> bool:
     return threading.current_thread() is threading.main_thread()
 
 
-def close_bounded(close: Callable[[], None], bounded: bool) -> None:
+def close_bounded(close: Callable[[], None], bounded: bool, domain: DomainLease,
+                  segments: Iterable[str] = ()) -> None:
     """``close()``: this process's DDS participants deleted and rclpy shut down. With
     ``bounded`` (the launcher is the process's program: ``xyc graph``) it may take
     :data:`~xy_graph.ros.node.DELETE_S` at most, as a node's end may
@@ -291,7 +292,10 @@ def close_bounded(close: Callable[[], None], bounded: bool) -> None:
     by the same call that once hung in a node keeping the GIL, and the launcher once did
     not exit in 120 s after its SIGTERM (a stop row under load). Past the bound the process
     ends with the code of how the run ended (the error on its way out, else 0), its
-    threads' stacks in its log, and what it had still to remove in ``/dev/shm`` stays."""
+    threads' stacks in its log; a reaper stands by meanwhile (:class:`StandBy`, holding the
+    ``domain``): what the run left in ``/dev/shm`` (``segments``, and whatever this process
+    maps, which the close may open anew) is then removed once the process is gone, before
+    the domain is free again."""
     if not bounded:
         close()
         return
@@ -301,8 +305,16 @@ def close_bounded(close: Callable[[], None], bounded: bool) -> None:
     error = sys.exc_info()[1]
     code = (0 if error is None else 130 if isinstance(error, KeyboardInterrupt)
             else int(getattr(error, "exit_code", 1)))
+    names = {*segments, *(n for n in mapped_shm([os.getpid()]) if "fastrtps_" in n)}
+    try:
+        standby: StandBy | None = StandBy(domain.domain, names, domain.fileno())
+    except OSError as exc:  # (no process to spare: the end is bounded all the same)
+        print(f"graph: warning: no reaper to stand by the end: {exc}", file=sys.stderr)
+        standby = None
     with ExitBound(DELETE_S, code):
         close()
+    if standby is not None:
+        standby.dismiss()
 
 
 def _interrupted(sig: int, bag: str | Path, exits: Mapping[str, int] | None = None
@@ -550,7 +562,7 @@ def run_multi_process(config: ExperimentConfig, bag: str | Path, domain_id: int 
         # for what its close opened anew
         clean_shm(domain.domain, segments)
         if manager is not None:
-            close_bounded(manager.close, bounded)
+            close_bounded(manager.close, bounded, domain, segments)
             clean_shm(domain.domain, segments)
         os.close(params)
         domain.release()

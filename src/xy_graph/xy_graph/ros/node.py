@@ -582,7 +582,6 @@ class LockstepNode(LifecycleNode):
         ended already keeps its status and reason. A lost peer ends the run as any fault
         does (the node waits for the bag to close, ``graph.close_timeout_s`` at most); a
         stop by the user ends it now, and tells the others (the run-end marker)."""
-        self.peer_lost = self.peer_lost or peer_lost
         if self.run is None:
             self._done = True
             return
@@ -622,9 +621,9 @@ class LockstepNode(LifecycleNode):
         self.end_run(contract.RUN_TRIPPED, reason, step, failure=True)
 
     def destroy_node(self) -> None:
-        """Destroy the node's publishers, subscriptions and services; then, unless its
-        launcher said a process of the run is gone (:attr:`peer_lost`) or is gone itself, the
-        node itself and with the process's last node its DDS participant.
+        """Destroy the node's publishers, subscriptions and services, the node itself and
+        with the process's last node its DDS participant; unless its launcher said a process
+        of the run is gone (:attr:`peer_lost`) or is gone itself: then nothing (see below).
 
         rclpy's ``LifecycleNode`` keeps its state machine, which holds the node's handle, after
         ``destroy_node``: the node and the participant were freed only by the garbage collector
@@ -634,12 +633,17 @@ class LockstepNode(LifecycleNode):
         stopped the node (exit 130, once) and taken some 20 s (once), first in the garbage
         collector and then here. So then the participant is left to the process's end
         (:func:`leave`): the launcher removes the run's shared memory once its processes are
-        gone, and an orphaned node's reaper what it mapped. The deletion in order hung once too
+        gone, and an orphaned node's reaper what it mapped. So are the node's subscriptions
+        and services: their deletion after a SIGKILLed peer took longer than the bound of the
+        process's end in four nodes of a run at once (a stop row under load; their stacks in
+        ``destroy_subscription`` and ``destroy_service``). The deletion in order hung once too
         with no peer killed, keeping the GIL: a process's end is bounded in the C library for
         that (:func:`main_for`, :class:`~xy_graph.core.exit_bound.ExitBound`)."""
+        if not self.may_delete_participant:
+            return
         super().destroy_node()
         machine = getattr(self, "_state_machine", None)
-        if machine is not None and self.may_delete_participant:
+        if machine is not None:
             machine.destroy_when_not_in_use()
 
     @property
@@ -858,6 +862,7 @@ def spin_nodes(nodes: Sequence[LockstepNode], stop: Callable[[], bool] = lambda:
             peer_lost = sig in LOST_SIGNALS
             for node in nodes:
                 node.recorder_lost = sig == RECORDER_LOST_SIGNAL
+                node.peer_lost = node.peer_lost or peer_lost
                 node.on_stop(peer_lost)
             # a lost peer: the nodes finish as after any run end; a user's stop: a grace time
             deadline.append(time.monotonic() + (
@@ -991,11 +996,15 @@ def main_for(make_nodes: Callable[[], Sequence[LockstepNode]],
             node.close_outputs()
         # the run is written: the DDS participants' deletion and rclpy's shutdown may take
         # DELETE_S at most, then the process ends with its code all the same (an error on its
-        # way out with 1, as Python would end it)
+        # way out with 1, as Python would end it); after a lost peer neither is done (see
+        # LockstepNode.destroy_node): rclpy's shutdown then deletes the rosout writers the
+        # nodes kept, and that waited past the bound on the killed peer as their other
+        # entities' deletion did (a stop row under load)
         with ExitBound(DELETE_S, 1 if sys.exc_info()[0] else code):
             for node in nodes:
                 node.destroy_node()
-            rclpy.try_shutdown()
+            if all(node.may_delete_participant for node in nodes):
+                rclpy.try_shutdown()
     return code
 
 
