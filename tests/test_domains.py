@@ -3,7 +3,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import socket
+import subprocess
+import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -22,6 +26,21 @@ def table(tmp_path: Path, ports: list[int], name: str = "udp") -> str:
     path = tmp_path / name
     path.write_text(HEADER + rows)
     return str(path)
+
+
+@contextlib.contextmanager
+def mapped_elsewhere(path: Path) -> Iterator[None]:
+    """While inside, another process maps ``path`` (as a live peer maps a segment)."""
+    holder = subprocess.Popen(
+        [sys.executable, "-c", "import mmap, sys\n"
+         f"f = open({str(path)!r}, 'r+b')\n"
+         "m = mmap.mmap(f.fileno(), 4096)\nprint('mapped', flush=True)\n"
+         "sys.stdin.read()"], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout is not None and holder.stdout.readline() == "mapped\n"
+        yield
+    finally:
+        holder.communicate(timeout=10)
 
 
 def test_a_domain_holds_its_250_ports() -> None:
@@ -73,8 +92,6 @@ def test_a_reaper_waits_for_the_last_mapping_then_removes_the_runs_files() -> No
     import mmap
     import os
     import secrets
-    import subprocess
-    import sys
     import threading
     import time
 
@@ -85,19 +102,11 @@ def test_a_reaper_waits_for_the_last_mapping_then_removes_the_runs_files() -> No
         (domains.SHM_DIR / name).write_bytes(b"\0" * 4096)
     domain = 101  # (the reaper's lock is its own file, beside the domain's lease)
     try:
-        holder = subprocess.Popen(  # another process maps it (this one's own do not count)
-            [sys.executable, "-c", "import mmap, sys\n"
-             f"f = open({str(domains.SHM_DIR / ours[0])!r}, 'r+b')\n"
-             "m = mmap.mmap(f.fileno(), 4096)\nprint('mapped', flush=True)\n"
-             "sys.stdin.read()"], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
-        try:
-            assert holder.stdout is not None and holder.stdout.readline() == "mapped\n"
+        with mapped_elsewhere(domains.SHM_DIR / ours[0]):  # (this one's own do not count)
             started = time.monotonic()
             assert domains.reap(domain, [ours[0]], wait_s=0.3) == []
             assert time.monotonic() - started >= 0.3
             assert all((domains.SHM_DIR / n).exists() for n in ours)
-        finally:
-            holder.communicate(timeout=10)
         with open(domains.SHM_DIR / ours[0], "r+b") as f, mmap.mmap(f.fileno(), 4096):
             # (this process's own mapping does not hold it: a process keeps its peers'
             # segments mapped after its participant closed)
@@ -122,8 +131,6 @@ def test_a_reaper_does_not_wait_for_a_host_port_another_run_took_over() -> None:
     which maps it for as long as it lives: the reaper does not wait for it (here a wait of
     20 s it does not take), removes the run's segment, and leaves the port in use."""
     import secrets
-    import subprocess
-    import sys
     import time
 
     assert domains.host_port("fastrtps_port7003") == "7003"
@@ -137,19 +144,11 @@ def test_a_reaper_does_not_wait_for_a_host_port_another_run_took_over() -> None:
     for name in (segment, port):
         (domains.SHM_DIR / name).write_bytes(b"\0" * 4096)
     try:
-        holder = subprocess.Popen(
-            [sys.executable, "-c", "import mmap, sys\n"
-             f"f = open({str(domains.SHM_DIR / port)!r}, 'r+b')\n"
-             "m = mmap.mmap(f.fileno(), 4096)\nprint('mapped', flush=True)\n"
-             "sys.stdin.read()"], stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True)
-        try:
-            assert holder.stdout is not None and holder.stdout.readline() == "mapped\n"
+        with mapped_elsewhere(domains.SHM_DIR / port):
             started = time.monotonic()
             assert domains.reap(102, [segment, port], wait_s=20.0) == [segment]
             assert time.monotonic() - started < 10.0  # (it did not wait the 20 s out)
             assert (domains.SHM_DIR / port).exists()
-        finally:
-            holder.communicate(timeout=10)
     finally:
         for name in (segment, port):
             (domains.SHM_DIR / name).unlink(missing_ok=True)
