@@ -562,6 +562,9 @@ def run_multi_process(config: ExperimentConfig, bag: str | Path, domain_id: int 
         # for what its close opened anew
         clean_shm(domain.domain, segments)
         if manager is not None:
+            # (and every participant's that spoke to the launcher: one a node made after
+            # the fault, the recorder's second, is in no list of the nodes')
+            segments |= {n for n in mapped_shm([os.getpid()]) if "fastrtps_" in n}
             close_bounded(manager.close, bounded, domain, segments)
             clean_shm(domain.domain, segments)
         os.close(params)
