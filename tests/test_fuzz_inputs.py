@@ -27,7 +27,8 @@ EXAMPLES = 150
 FUZZ = settings(max_examples=EXAMPLES, deadline=timedelta(seconds=10),
                 suppress_health_check=[HealthCheck.function_scoped_fixture,
                                        HealthCheck.too_slow, HealthCheck.data_too_large])
-MEMORY_MB = 500
+#: What one example may add to the process's RSS at its peak [MB] (a few MB measured)
+MEMORY_MB = 100
 
 scalars = st.one_of(st.none(), st.booleans(), st.integers(-10**30, 10**30),
                     st.floats(allow_nan=True, allow_infinity=True),
@@ -136,28 +137,39 @@ def refused_or_loaded(call: Any) -> None:
 CLEAR_REFS = Path("/proc/self/clear_refs")
 
 
-def peak_reset() -> bool:
-    """Reset this process's peak RSS (Linux: ``5`` to ``clear_refs``), so that the next
-    :func:`memory_ok` measures one example, not the worker's whole life (False where it
-    cannot be reset: then nothing is measured)."""
+def peak_reset() -> float | None:
+    """Reset this process's peak RSS to its RSS now (Linux: ``5`` to ``clear_refs``) and
+    return that, so that the next :func:`memory_ok` measures what one example took, not the
+    worker's whole life (None where it cannot be reset: then nothing is measured)."""
     try:
         CLEAR_REFS.write_text("5")
     except OSError:
-        return False
-    return True
+        return None
+    return _status_mb("VmRSS:")
+
+
+def _status_mb(field: str) -> float | None:
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith(field):
+            return int(line.split()[1]) / 1024
+    return None
 
 
 def peak_rss_mb() -> float:
-    for line in Path("/proc/self/status").read_text().splitlines():
-        if line.startswith("VmHWM:"):
-            return int(line.split()[1]) / 1024
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    peak = _status_mb("VmHWM:")
+    return peak if peak is not None else (
+        resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
 
 
-def memory_ok(measured: bool) -> None:
-    """The example's peak (since :func:`peak_reset`) under :data:`MEMORY_MB`."""
-    if measured:
-        assert peak_rss_mb() < MEMORY_MB, peak_rss_mb()
+def memory_ok(start_mb: float | None) -> None:
+    """The example's peak (since :func:`peak_reset`, which returned ``start_mb``) at most
+    :data:`MEMORY_MB` above the process's RSS then: the worker's own size depends on the
+    tests it ran before (a fresh-clone CI failed an absolute bound of 500 MB at 520 and
+    533 MB in a worker that had run other modules first; alone an example adds 4 MB at
+    most)."""
+    if start_mb is not None:
+        took = peak_rss_mb() - start_mb
+        assert took < MEMORY_MB, f"{took:.0f} MB (from {start_mb:.0f} MB)"
 
 
 VALID_PARAMS: Any = None
@@ -185,11 +197,11 @@ def test_params_files(tmp_path: Path, data: Any) -> None:
         return
     path = tmp_path / "p.yaml"
     path.write_bytes(content)
-    measured = peak_reset()
+    start = peak_reset()
     refused_or_loaded(lambda: load_experiment(path))
     refused_or_loaded(lambda: check_ros_arguments(["plant", "--ros-args", "--params-file",
                                                    str(path)]))
-    memory_ok(measured)
+    memory_ok(start)
 
 
 def valid_sweep() -> tuple[dict[str, Any], dict[str, Any], list[str]]:
@@ -237,11 +249,11 @@ def test_sweep_files(tmp_path: Path, data: Any) -> None:
         text = text[:at] + data.draw(st.binary(min_size=1, max_size=8)) + text[at:]
     path = tmp_path / "s.json"
     path.write_bytes(text)
-    measured = peak_reset()
+    start = peak_reset()
     refused_or_loaded(lambda: sweep.read_previous(path, base, varied))
     if kind == "as is":
         assert len(sweep.read_previous(path, base, varied)) == 2
-    memory_ok(measured)
+    memory_ok(start)
 
 
 OPTIONS = ["--duration", "--wait", "--sample", "--seed", "--chunk", "--workers",

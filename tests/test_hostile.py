@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import json
 import os
-import resource
 import subprocess
 import sys
 from pathlib import Path
@@ -199,20 +198,34 @@ def test_resume_refuses_a_sweep_file_of_the_wrong_shape_or_another_sweep(
 def test_hostile_files_through_the_real_entry_points(tmp_path: Path) -> None:
     """``xyc sim --config``, ``xyc graph --config`` and a node's script with
     ``--params-file``: one line, exit 3, under a hard deadline of 10 s each (a hang or a
-    parse that expands the bomb would go on for minutes), and under 500 MB."""
+    parse that expands the bomb would go on for minutes), and under 500 MB each (measured
+    apart: this process's children of earlier tests do not count)."""
     env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": "0"}
+    peak = tmp_path / "peak"
     for label, (path, words) in hostile_files(tmp_path).items():
         for argv in ([str(VENV_BIN / "xyc"), "sim", "--config", str(path)],
                      [str(VENV_BIN / "xyc"), "graph", "--config", str(path), "--bag",
                       str(tmp_path / "never")],
                      ["bash", str(ROOT / "scripts" / "plant_node.sh"), "--ros-args",
                       "--params-file", str(path)]):
-            done = subprocess.run(argv, capture_output=True, text=True, timeout=10, env=env)
+            done = subprocess.run([sys.executable, "-c", MEASURED, str(peak), *argv],
+                                  capture_output=True, text=True, timeout=20, env=env)
             assert done.returncode == 3, (label, argv, done.stderr)
             lines = done.stderr.strip().splitlines()
             assert len(lines) == 1 and words in lines[0], (label, argv, done.stderr)
-    peak_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-    assert peak_mb < 500, peak_mb
+            peak_mb = int(peak.read_text()) / 1024
+            assert peak_mb < 500, (label, argv, peak_mb)
+
+
+#: ``python -c MEASURED FILE ARGV...``: ARGV under a hard deadline of 10 s, its exit code
+#: passed on, and the peak RSS of it and its children [kB] written to FILE.
+MEASURED = """
+import resource, subprocess, sys
+code = subprocess.run(sys.argv[2:], timeout=10).returncode
+with open(sys.argv[1], "w") as out:
+    out.write(str(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss))
+sys.exit(code)
+"""
 
 
 def test_errors_are_the_projects(tmp_path: Path) -> None:
