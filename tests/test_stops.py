@@ -86,9 +86,13 @@ def test_gains_change_while_the_run_goes(tmp_path: Path, domain_id: int) -> None
     assert "offline comparison: the bag's trace equals" in graph.proc.stdout.read()  \
         if graph.proc.stdout else False
     rebuilt = rebuild(read_bag(bag))
-    changes = [(c.node, c.values) for c in rebuilt.changes]
-    assert changes == [("coupling_node", {"control.m2.cx": "300.0"}),
-                       ("axis_x", {"control.cascade.x.position_kt": "0.3"})]
+    # (in step order, and by node within a step: with the plant held, the two may come at
+    # one step, in either order on the wire, as they did once in a fresh clone)
+    assert [(c.step, c.node) for c in rebuilt.changes] == sorted(
+        (c.step, c.node) for c in rebuilt.changes)
+    changes = sorted(((c.node, c.values) for c in rebuilt.changes), key=lambda c: c[0])
+    assert changes == [("axis_x", {"control.cascade.x.position_kt": "0.3"}),
+                       ("coupling_node", {"control.m2.cx": "300.0"})]
     first = rebuilt.changes[0].step
     assert first >= 900
     config = rebuilt.trace.config

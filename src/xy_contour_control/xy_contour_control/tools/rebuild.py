@@ -485,8 +485,9 @@ def contradictions(recorded: Recorded, config: ExperimentConfig, run: str | None
 def parameter_changes(recorded: Recorded, period_ns: int, run: str | None = None,
                       rejected: dict[str, int] | None = None
                       ) -> list[contract.ParameterChange]:
-    """The run's parameter changes, in step order (unreadable ones counted in
-    ``rejected``)."""
+    """The run's parameter changes, in step order and by node within a step (unreadable
+    ones counted in ``rejected``): changes of two nodes that apply at one step come in either
+    order on the wire, and commute (each node changes only the gains it owns)."""
     out = []
     for msg in recorded.messages.get(contract.PARAMETER_CHANGES, []):
         if not of_run(msg, run):
@@ -497,7 +498,7 @@ def parameter_changes(recorded: Recorded, period_ns: int, run: str | None = None
             if rejected is not None:
                 rejected[contract.PARAMETER_CHANGES] = rejected.get(
                     contract.PARAMETER_CHANGES, 0) + 1
-    return sorted(out, key=lambda c: c.step)
+    return sorted(out, key=lambda c: (c.step, c.node))
 
 
 def trace_from_bag(path: str | Path) -> Trace:
