@@ -305,7 +305,7 @@ def close_bounded(close: Callable[[], None], bounded: bool, domain: DomainLease,
     error = sys.exc_info()[1]
     code = (0 if error is None else 130 if isinstance(error, KeyboardInterrupt)
             else int(getattr(error, "exit_code", 1)))
-    names = {*segments, *(n for n in mapped_shm([os.getpid()]) if "fastrtps_" in n)}
+    names = {*segments, *mapped_shm([os.getpid()])}  # (the reaper keeps Fast DDS's only)
     try:
         standby: StandBy | None = StandBy(domain.domain, names, domain.fileno())
     except OSError as exc:  # (no process to spare: the end is bounded all the same)
@@ -564,7 +564,7 @@ def run_multi_process(config: ExperimentConfig, bag: str | Path, domain_id: int 
         if manager is not None:
             # (and every participant's that spoke to the launcher: one a node made after
             # the fault, the recorder's second, is in no list of the nodes')
-            segments |= {n for n in mapped_shm([os.getpid()]) if "fastrtps_" in n}
+            segments |= mapped_shm([os.getpid()])  # (clean_shm keeps Fast DDS's only)
             close_bounded(manager.close, bounded, domain, segments)
             clean_shm(domain.domain, segments)
         os.close(params)
