@@ -526,7 +526,8 @@ _equivalent(_CONTOUR, "break", [("break", "continue")],
             "with h <= 0 nothing before the test has changed the state and nothing after it "
             "runs: continuing repeats the same test with the same d and j until the loop ends, "
             "which leaves what breaking leaves")
-_equivalent(_CONTOUR, "search = compiled(feet, parallel=True)", [("True", "False")],
+_equivalent(_CONTOUR, "compiled(nearest_feet, parallel=True)(table.dense, table.spacing_s, "
+            "periodic, seeds,", [("True", "False")],
             "the points are independent: run on one core or shared among them, every point's "
             "foot is the same function of the same inputs")
 _equivalent(CC + "core/routh.py", "if abs(above[0]) < eps:", [("<", "<=")],

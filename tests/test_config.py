@@ -439,11 +439,18 @@ def test_every_bound_refuses_the_value_just_past_it() -> None:
 
 
 _numbers = st.floats(0.25, 4.0)
+#: A user-defined event whose values its own check converts (integers for floats): a
+#: derived configuration builds the event again from the flat values when its section is
+#: made again, and must check them as a load does.
+_WITH_EVENT = {"disturbance.events": ["kick"], "disturbance.event.kick.kind": "force_step",
+               "disturbance.event.kick.axis": "x", "disturbance.event.kick.value": 5,
+               "disturbance.event.kick.start_time_s": 1, "disturbance.event.kick.duration_s": 1}
 
 
 @settings(max_examples=400, deadline=None)
 @given(base=st.sampled_from([{}, {"experiment.controller": "M1"},
-                             {"experiment.controller": "M2", "experiment.case": "2"}]),
+                             {"experiment.controller": "M2", "experiment.case": "2"},
+                             _WITH_EVENT]),
        picks=st.lists(st.tuples(st.integers(0, 10_000), st.one_of(_numbers, _values)),
                       min_size=1, max_size=4))
 def test_a_derived_configuration_is_the_loaded_one(base: dict[str, object],
@@ -471,4 +478,5 @@ def test_a_derived_configuration_is_the_loaded_one(base: dict[str, object],
         return
     got = derive(start, changes)
     assert got == expected
+    assert repr(got) == repr(expected)  # (the same types too: 1.0, not 1; tuples, not lists)
     assert got.values == expected.values and list(got.values) == list(expected.values)

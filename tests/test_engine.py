@@ -198,8 +198,8 @@ def test_an_unknown_engine_is_refused() -> None:
 
 
 def test_a_batch_scores_every_scenario_as_its_own_run() -> None:
-    """Scenarios of several trajectories, lengths, controllers, delays and plants in one
-    batch, one of them tripping: each outcome equals that scenario run alone by the
+    """Scenarios of several trajectories, lengths, windows, controllers, delays and plants
+    in one batch, one of them tripping: each outcome equals that scenario run alone by the
     reference engine (the metrics object compared whole, every float exact)."""
     base = {"experiment.duration_s": 0.4}
     variants = [
@@ -208,6 +208,7 @@ def test_a_batch_scores_every_scenario_as_its_own_run() -> None:
          "experiment.coupling_delay_steps": 2},
         {"experiment.controller": "M3", "experiment.case": "2", "plant.x.coulomb_n": 2.0},
         {"experiment.controller": "M3", "experiment.trajectory": "circle"},
+        {"experiment.controller": "M3", "experiment.window_start_s": 0.05},
         {"experiment.controller": "M2", "experiment.duration_s": 0.25,
          "plant.current_model": "electrical"},
         {"experiment.controller": "M3", "disturbance.events": ["boom"],

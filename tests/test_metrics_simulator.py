@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from xy_contour_control.core.metrics import force_figures_n, max_rms_um, score
+from xy_contour_control.core.metrics import force_figures_n, max_rms_um, score, score_rows
 from xy_contour_control.core.simulator import simulate
 from xy_contour_control.core.trace import TRACE_COLUMNS
 from xy_interfaces_py.errors import InputError
@@ -153,3 +153,21 @@ def test_the_axis_errors_are_the_reference_minus_the_reading() -> None:
 def test_force_figures_of_nothing_are_none() -> None:
     assert force_figures_n(np.array([])) == {"rms": None, "change_rms": None, "max": None}
     assert force_figures_n(np.array([3.0]))["change_rms"] is None
+
+
+@pytest.mark.parametrize("steps", [1, 2, 7, 129, 1000, 40_001])
+def test_many_runs_score_at_once_as_each_alone(steps: int) -> None:
+    """``score_rows`` (a sweep's chunk scored at once) gives every run the very numbers
+    ``score`` gives it alone, to the last bit: random signals of many scales, a window that
+    cuts both ends, a force command that is not finite in one run."""
+    rng = np.random.default_rng(steps)
+    runs = 5
+    t = np.arange(steps) * 1e-4
+    signals = {name: rng.standard_normal((runs, steps)) * 10.0 ** rng.integers(-9, 3, (runs, 1))
+               for name in ("eps_est", "eps_true", "ex", "ey", "cmd_x", "cmd_y")}
+    signals["cmd_y"][3, steps // 2] = math.nan
+    t0, t1 = t[steps // 5], t[-1 - steps // 7]
+    together = score_rows(t, signals, t0, t1)
+    alone = [score(t, {name: v[k] for name, v in signals.items()}, t0, t1) for k in range(runs)]
+    assert together == alone
+    assert together[3]["force_n"]["y"]["rms"] is None  # type: ignore[index]

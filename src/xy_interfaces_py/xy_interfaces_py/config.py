@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from contextvars import ContextVar
 from dataclasses import dataclass, field, fields, replace
 from functools import cached_property
 from pathlib import Path
@@ -111,8 +112,9 @@ class Section:
     (converting ints to floats and lists to tuples), then the section's own rules."""
 
     def __post_init__(self) -> None:
+        checked = _CHECKED.get()  # (made again by derive: the values are checked ones)
         for name, spec in _field_specs(type(self)):
-            value = spec.check(getattr(self, name))
+            value = getattr(self, name) if checked else spec.check(getattr(self, name))
             object.__setattr__(self, name, tuple(value) if isinstance(value, list) else value)
         self.check()
 
@@ -141,6 +143,22 @@ def parameter_specs(cls: type[Section], prefix: str = "", label: str = "",
     return out
 
 
+#: Set while :func:`build` makes a section again from one built before (:func:`derive`):
+#: every parameter value it is given was checked already (an unchanged one is the value the
+#: earlier section holds, a changed one was checked by ``derive``), so the section runs its own
+#: rules only. (A context variable: safe for threads. The rules of no section build another.)
+_CHECKED: ContextVar[bool] = ContextVar("xyc_config_checked", default=False)
+#: Per section class: ``(field name, its subsection class or None)`` (cached).
+_PLANS: dict[type, tuple[tuple[str, type | None], ...]] = {}
+
+
+def _plan(cls: type) -> tuple[tuple[str, type | None], ...]:
+    if cls not in _PLANS:
+        _PLANS[cls] = tuple((f.name, f.metadata[_SECTION][0] if _SECTION in f.metadata else None)
+                            for f in fields(cls) if _SECTION in f.metadata or _SPEC in f.metadata)
+    return _PLANS[cls]
+
+
 def build(cls: type[S], values: Mapping[str, object], prefix: str = "",
           reuse: S | None = None, changed: tuple[str, ...] = ()) -> S:
     """The section ``cls`` from flat ``values`` (dotted names under ``prefix``); an error of the
@@ -148,20 +166,25 @@ def build(cls: type[S], values: Mapping[str, object], prefix: str = "",
     built before from values that differ only in the names ``changed``), a subsection that
     holds none of them is taken from it as it is (sections are frozen): see :func:`derive`."""
     kwargs: dict[str, Any] = {}
-    for f in fields(cls):
-        if _SECTION in f.metadata:
-            sub = f"{prefix}{f.name}."
-            if reuse is not None and not any(name.startswith(sub) for name in changed):
-                kwargs[f.name] = getattr(reuse, f.name)
+    for name, section in _plan(cls):
+        if section is not None:
+            sub = f"{prefix}{name}."
+            if reuse is not None and not any(n.startswith(sub) for n in changed):
+                kwargs[name] = getattr(reuse, name)
             else:
-                kwargs[f.name] = build(f.metadata[_SECTION][0], values, sub,
-                                       None if reuse is None else getattr(reuse, f.name),
-                                       changed)
-        elif _SPEC in f.metadata:
-            kwargs[f.name] = values[prefix + f.name]
+                kwargs[name] = build(section, values, sub,
+                                     None if reuse is None else getattr(reuse, name), changed)
+        elif reuse is not None and prefix + name not in changed:
+            kwargs[name] = getattr(reuse, name)
+        else:
+            kwargs[name] = values[prefix + name]
     kwargs.update(cls.extra_fields(values, prefix))
-    with reported_as(prefix):
-        return cls(**kwargs)
+    token = _CHECKED.set(reuse is not None)
+    try:
+        with reported_as(prefix):
+            return cls(**kwargs)
+    finally:
+        _CHECKED.reset(token)
 
 
 # --- experiment and trajectories ---------------------------------------------------------------

@@ -6,8 +6,8 @@ stderr and a non-zero exit code (see ``EXIT_CODES``), never a traceback.
 
 from __future__ import annotations
 
-from collections.abc import Iterator, Mapping
-from contextlib import contextmanager
+from collections.abc import Mapping
+from types import TracebackType
 
 
 class XycError(Exception):
@@ -41,14 +41,24 @@ class ConfigError(XycError):
         return ConfigError(prefix + self.parameter, self.expected, self.received)
 
 
-@contextmanager
-def reported_as(prefix: str = "", names: Mapping[str, str] | None = None) -> Iterator[None]:
+class reported_as:  # noqa: N801 (used as a function: ``with reported_as(prefix):``)
     """Re-raise a :class:`ConfigError` raised inside the block under its dotted name (see
-    :meth:`ConfigError.renamed`)."""
-    try:
-        yield
-    except ConfigError as exc:
-        raise exc.renamed(prefix, names) from None
+    :meth:`ConfigError.renamed`). (A class, not a generator: a sweep enters it about a dozen
+    times a point.)"""
+
+    __slots__ = ("prefix", "names")
+
+    def __init__(self, prefix: str = "", names: Mapping[str, str] | None = None) -> None:
+        self.prefix = prefix
+        self.names = names
+
+    def __enter__(self) -> None:
+        return None
+
+    def __exit__(self, kind: type[BaseException] | None, exc: BaseException | None,
+                 trace: TracebackType | None) -> None:
+        if isinstance(exc, ConfigError):
+            raise exc.renamed(self.prefix, self.names) from None
 
 
 class InputError(XycError):

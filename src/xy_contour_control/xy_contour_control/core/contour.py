@@ -100,12 +100,16 @@ prange = range
 
 
 @kernel
-def feet(dense: Array, spacing_s: float, periodic: bool, seeds: NDArray[np.int64], px: Array,
-         py: Array, out: Array, index: NDArray[np.int64]) -> None:
-    """:func:`foot_point` of every point from its seed sample (a kernel; compiled, the points
-    are shared among the cores)."""
+def nearest_feet(dense: Array, spacing_s: float, periodic: bool, seeds: NDArray[np.int64],
+                 px: Array, py: Array, best: Array) -> None:
+    """For every point, :func:`foot_point` from each of its seed samples ``seeds[k, :]`` in
+    turn, ``best[k]`` replaced by a foot nearer than it (strictly): the signed distance to
+    the nearest foot (a kernel; compiled, the points are shared among the cores)."""
     for k in prange(len(px)):
-        out[k], index[k] = foot_point(dense, spacing_s, periodic, seeds[k], px[k], py[k])
+        for c in range(seeds.shape[1]):
+            other, _ = foot_point(dense, spacing_s, periodic, seeds[k, c], px[k], py[k])
+            if abs(other) < abs(best[k]):
+                best[k] = other
 
 
 #: Points per task of :func:`local_feet`; inside a task each point starts from its
@@ -257,12 +261,10 @@ def true_contour_error(trajectory: Trajectory, t: Array, px: Array, py: Array,
         # the nearest samples, not only the nearest: where two branches pass the point at
         # nearly the same distance, the nearest sample may lie on the farther one
         _, seeds = table.tree.query(np.column_stack([fx[check], fy[check]]), k=GLOBAL_SEEDS)
-        search = compiled(feet, parallel=True)
-        for column in np.asarray(seeds, dtype=np.int64).T:
-            other = np.empty(check.size)
-            search(table.dense, table.spacing_s, periodic, np.ascontiguousarray(column),
-                   fx[check], fy[check], other, np.empty(check.size, dtype=np.int64))
-            flat[check] = np.where(np.abs(other) < np.abs(flat[check]), other, flat[check])
+        best = flat[check]
+        compiled(nearest_feet, parallel=True)(table.dense, table.spacing_s, periodic, seeds,
+                                              fx[check], fy[check], best)
+        flat[check] = best
     return out.reshape(px.shape)
 
 

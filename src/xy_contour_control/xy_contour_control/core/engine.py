@@ -44,12 +44,12 @@ from xy_plant_sim.core.disturbance import sample_loads
 from xy_plant_sim.core.plant import quantise
 from xy_plant_sim.core.pmlsm import axis_step
 
-from . import experiment, limits
+from . import experiment, limits, metrics
 from .cascade import CascadeAxisController, cascade_law
 from .coupling import coupling_law
 from .ladrc import ladrc_law
 from .limits import CONTOUR, axis_limit, check_travel, contour_beyond, saturation_steps
-from .trace import RAW_COLUMNS, Trace, derive_trace
+from .trace import RAW_COLUMNS, Trace, derive_trace, metrics_document
 from .trajectory import Samples, reference_table
 
 Array = NDArray[np.float64]
@@ -400,14 +400,22 @@ def run_batch(configs: Sequence[ExperimentConfig], group_size: int = 32,
             t = np.arange(ref.shape[0], dtype=np.float64) * configs[chunk[0]].experiment.period_s
             eps_true = true_contour_error(experiment.trajectory(configs[chunk[0]]), t,
                                           out[:, :, 0], out[:, :, 1])
+            windows: dict[tuple[float, float], list[int]] = {}
             for s, index in enumerate(chunk):
                 if status[s]:
                     outcomes[index] = Outcome(None, _trip(packed[s], state, s, int(status[s])))
-                    continue
-                data = {"t": t, "ref_x": samples.x, "ref_y": samples.y}
-                for c, name in enumerate(METRIC_COLUMNS):
-                    data[name] = out[s, :, c]
-                trace = Trace(config=configs[index], data=data, eps_true=eps_true[s])
-                outcomes[index] = Outcome(trace.metrics(), None)
+                else:
+                    windows.setdefault(configs[index].experiment.window(), []).append(s)
+            for window, rows in windows.items():
+                # (the metrics of every scenario of one window at once, as Trace.metrics
+                # computes them one by one)
+                column = {name: out[rows, :, c] for c, name in enumerate(METRIC_COLUMNS)}
+                scored = metrics.score_rows(t, {
+                    "eps_est": column["eps_est"], "eps_true": eps_true[rows],
+                    "ex": samples.x - column["meas_x"], "ey": samples.y - column["meas_y"],
+                    "cmd_x": column["cmd_x"], "cmd_y": column["cmd_y"]}, *window)
+                for s, figures in zip(rows, scored):
+                    outcomes[chunk[s]] = Outcome(metrics_document(configs[chunk[s]],
+                                                                  ref.shape[0], figures), None)
     return [o for o in outcomes if o is not None]
 

@@ -74,3 +74,53 @@ def score(t: NDArray[np.float64], signals: Mapping[str, NDArray[np.float64]], t0
         out["force_n"] = {axis: force_figures_n(signals[f"cmd_{axis}"][mask])
                           for axis in ("x", "y")}
     return out
+
+
+def _max_rms_rows(rows_m: NDArray[np.float64]) -> list[dict[str, float]]:
+    """:func:`max_rms_um` of every row (the same bits: numpy reduces each row of a
+    C-contiguous array as it reduces that row alone)."""
+    peak = np.max(np.abs(rows_m), axis=1) * UM_PER_M
+    rms = np.sqrt(np.mean(rows_m * rows_m, axis=1)) * UM_PER_M
+    return [{"max": float(p), "rms": float(r)} for p, r in zip(peak, rms)]
+
+
+def _force_rows(rows_n: NDArray[np.float64]) -> list[dict[str, float | None]]:
+    """:func:`force_figures_n` of every row."""
+    if rows_n.shape[1] == 0 or not np.isfinite(rows_n).all():
+        return [force_figures_n(row) for row in rows_n]
+    change = np.diff(rows_n, axis=1)
+    rms = np.sqrt(np.mean(rows_n * rows_n, axis=1))
+    peak = np.max(np.abs(rows_n), axis=1)
+    change_rms = (np.sqrt(np.mean(change * change, axis=1)) if change.shape[1]
+                  else [None] * len(rows_n))
+    return [{"rms": float(r), "change_rms": None if c is None else float(c),
+             "max": float(p)} for r, c, p in zip(rms, change_rms, peak)]
+
+
+def score_rows(t: NDArray[np.float64], signals: Mapping[str, NDArray[np.float64]],
+               t0: float, t1: float) -> list[dict[str, object]]:
+    """:func:`score` of many runs sampled at the same times ``t`` at once: every signal a
+    2-D array with one row per run (a 1-D signal is shared by every run). The same numbers,
+    bit for bit, as :func:`score` of each row (``tests/test_metrics.py``)."""
+    mask = window_mask(t, t0, t1)
+    rows = max(len(v) for v in signals.values() if np.ndim(v) == 2)
+    picked = {name: np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=float)[..., mask],
+                                                         (rows, int(mask.sum()))))
+              for name, v in signals.items()}
+    figures = {name: _max_rms_rows(picked[name]) for name in ("eps_est", "eps_true", "ex", "ey")}
+    forces = ({axis: _force_rows(picked[f"cmd_{axis}"]) for axis in ("x", "y")}
+              if "cmd_x" in signals and "cmd_y" in signals else None)
+    window = [float(t0), float(t1)]
+    out: list[dict[str, object]] = []
+    for k in range(rows):
+        one: dict[str, object] = {
+            "window_s": list(window),
+            "contour_error_um": {"estimated": figures["eps_est"][k],
+                                 "true": figures["eps_true"][k]},
+            "axis_error_um": {"x": figures["ex"][k], "y": figures["ey"][k]},
+        }
+        if forces is not None:
+            one["force_n"] = {axis: forces[axis][k] for axis in ("x", "y")}
+        out.append(one)
+    return out
+

@@ -70,10 +70,7 @@ class Trace:
                                         "ex": d["ref_x"] - d["meas_x"],
                                         "ey": d["ref_y"] - d["meas_y"],
                                         "cmd_x": d["cmd_x"], "cmd_y": d["cmd_y"]}, t0, t1)
-        exp = self.config.experiment
-        return {"schema": "xyc.metrics/1", "controller": exp.controller, "case": exp.case,
-                "trajectory": exp.trajectory, "steps": self.steps,
-                "period_s": exp.period_s, **scored, "status": "complete"}
+        return metrics_document(self.config, self.steps, scored)
 
     def write(self, path: str) -> None:
         """Write the trace as CSV (header of :data:`TRACE_COLUMNS` plus ``eps_true``, every
@@ -86,6 +83,16 @@ class Trace:
                        fmt="%.17g")
         except OSError as exc:
             raise InputError(f"cannot write {path}: {exc.strerror or exc}") from None
+
+
+def metrics_document(config: ExperimentConfig, steps: int, scored: dict[str, object]
+                     ) -> dict[str, object]:
+    """The ``xyc.metrics/1`` object of a run of ``steps`` steps of ``config`` whose figures
+    are ``scored`` (:func:`.metrics.score`)."""
+    exp = config.experiment
+    return {"schema": "xyc.metrics/1", "controller": exp.controller, "case": exp.case,
+            "trajectory": exp.trajectory, "steps": steps, "period_s": exp.period_s,
+            **scored, "status": "complete"}
 
 
 #: What a run records per step, beside the reference; the other columns are derived from these.
