@@ -14,6 +14,7 @@ from typing import Any
 
 import pytest
 
+from xy_contour_control.core.simulator import simulate
 from xy_contour_control.tools import sweep
 from xy_contour_control.tools.cli import main
 from xy_contour_control.tools.executors import LocalExecutor
@@ -460,3 +461,17 @@ def test_local_workers_share_the_cores(monkeypatch: pytest.MonkeyPatch) -> None:
         assert [r[0] for _, r in pool.run(_worker_threads, [0])] == [str(share + 1)]
     finally:
         pool.close()
+
+
+def test_a_process_that_runs_points_of_two_bases_in_turn_runs_each_on_its_own() -> None:
+    """A worker keeps the configurations of the last base it ran (its chunks share them):
+    points of another base, then of the first again, are each what they are alone."""
+    point = {"index": 0, "controller": "M3", "case": "0", "parameters": {"plant.x.mass_kg": 20.0}}
+    short = {"experiment.duration_s": 0.02, "experiment.window_start_s": 0.0}
+    other = {**short, "control.ladrc.x.omega_c_rad_s": 300.0}
+    first = sweep.run_points(short, [point])[0]["metrics"]
+    second = sweep.run_points(other, [point])[0]["metrics"]
+    again = sweep.run_points(short, [point])[0]["metrics"]
+    assert first == again and first != second
+    alone = load_config(None, {**other, "plant.x.mass_kg": 20.0})
+    assert second == simulate(alone).metrics()

@@ -317,7 +317,7 @@ def run_points(base: Mapping[str, object], points: Sequence[Point]) -> list[Poin
 
     results: list[Point] = []
     loaded: list[tuple[int, Any, Any]] = []
-    starts: dict[tuple[str, str], ExperimentConfig | None] = {}
+    starts = _starts_of(base)
     for point in points:
         result: Point = {**point, "status": "", "reason": "", "stable": None, "metrics": None}
         results.append(result)
@@ -343,6 +343,18 @@ def run_points(base: Mapping[str, object], points: Sequence[Point]) -> list[Poin
         else:
             results[index].update(status="ok", stable=True, metrics=outcome.metrics)
     return results
+
+
+#: The configurations of the last base a process ran points of, per controller and case
+#: (a worker's chunks share them: ``(key of the base, {(controller, case): config})``).
+_STARTS: list[tuple[str, dict[tuple[str, str], ExperimentConfig | None]]] = []
+
+
+def _starts_of(base: Mapping[str, object]) -> dict[tuple[str, str], ExperimentConfig | None]:
+    key = repr(sorted(base.items()))
+    if not _STARTS or _STARTS[0][0] != key:
+        _STARTS[:] = [(key, {})]
+    return _STARTS[0][1]
 
 
 def _configured(base: Mapping[str, object], point: Point,
