@@ -188,3 +188,31 @@ def test_a_chunk_the_walker_refuses_is_read_as_mcap_reads_it(tmp_path: Path) -> 
     recorded, whole = read_bag(bad), read_bag(mcap_file(FIXTURE))
     assert recorded.ending == "complete"
     assert recorded.log_times == whole.log_times
+
+
+def test_the_scoring_made_ready_ahead_finds_everything_made(tmp_path: Path) -> None:
+    """``prepare`` (what ``xyc graph`` runs while its nodes run) leaves the scoring of the
+    run's bag nothing to load or build: no kernel made or typed anew, no path table. In a
+    fresh interpreter, where nothing is loaded yet; the config read as the other readers
+    read a bag (no numba)."""
+    import subprocess
+    import sys
+
+    script = f"""
+from xy_contour_control.core import contour
+from xy_contour_control.tools.bag_reader import read_bag
+from xy_contour_control.tools.rebuild import config_from_bag
+from xy_contour_control.tools.scoring import prepare, score_bag
+from xy_interfaces_py import kernels
+prepare(config_from_bag(read_bag({str(FIXTURE)!r})))
+made = {{k: len(d.overloads) for k, d in kernels._COMPILED.items()}}
+tables = contour.path_table.cache_info().misses
+assert score_bag({str(FIXTURE)!r}).result["status"] == "complete"
+assert {{k: len(d.overloads) for k, d in kernels._COMPILED.items()}} == made, "kernels"
+assert contour.path_table.cache_info().misses == tables == 1, "tables"
+print(len(made))
+"""
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=120, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert int(done.stdout) >= 4  # (the walker, the friction, the searches)

@@ -32,12 +32,16 @@ import inspect
 import os
 import shutil
 import tempfile
+import threading
 import types
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
 _COMPILED: dict[tuple[Any, ...], Any] = {}
+#: Held while a dispatcher is made: :func:`compiled` sets numba's cache folder for the time
+#: it makes one, and a thread may load kernels ahead of their use (``xyc graph``).
+_MAKING = threading.RLock()
 F = TypeVar("F", bound=Callable[..., Any])
 
 
@@ -110,6 +114,13 @@ def compiled(fn: Callable[..., Any], **options: Any) -> Any:
     key = (fn, tuple(sorted(options.items())))
     if key in _COMPILED:
         return _COMPILED[key]
+    with _MAKING:  # (reentrant: a kernel's callees are made inside)
+        if key not in _COMPILED:
+            _COMPILED[key] = _dispatcher(fn, options)
+    return _COMPILED[key]
+
+
+def _dispatcher(fn: Callable[..., Any], options: dict[str, Any]) -> Any:
     import numba
 
     namespace = dict(fn.__globals__)
@@ -129,5 +140,4 @@ def compiled(fn: Callable[..., Any], **options: Any) -> Any:
         dispatcher = numba.njit(cache=folder is not None, **options)(clone)
     finally:
         config.CACHE_DIR = previous
-    _COMPILED[key] = dispatcher
     return dispatcher

@@ -11,6 +11,7 @@ import json
 import math
 import os
 import sys
+import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
 from functools import partial
@@ -220,6 +221,22 @@ def _check_disk(folder: Path, steps: int) -> None:
                          "choose another --bag")
 
 
+def _ahead(config: ExperimentConfig) -> threading.Thread:
+    """A thread that does the scoring's start-up (:func:`.scoring.prepare`); a failure there
+    is left for the scoring itself to meet."""
+    from .scoring import prepare
+
+    def run() -> None:
+        try:
+            prepare(config)
+        except Exception:  # noqa: BLE001 (the scoring reports it, in its own words)
+            pass
+
+    thread = threading.Thread(target=run, name="xyc-scoring-ahead", daemon=True)
+    thread.start()
+    return thread
+
+
 def cmd_graph(args: argparse.Namespace) -> int:
     from xy_graph.ros.launcher import (
         RunFailed,
@@ -250,6 +267,9 @@ def cmd_graph(args: argparse.Namespace) -> int:
         from xy_graph.ros.node import STACKS_SIGNAL
 
         faulthandler.register(STACKS_SIGNAL, all_threads=True)
+    # the scoring's start-up (numba, its kernels, the path table) done while the nodes run
+    # in their own processes (in one process it would take the nodes' interpreter)
+    ahead = None if args.single_process else _ahead(config)
     try:
         if args.single_process:
             run_single_process(config, bag, args.domain_id, graph=graph, bounded=ends)
@@ -261,6 +281,8 @@ def cmd_graph(args: argparse.Namespace) -> int:
             if args.json:  # the metrics of what was run, with its status and reason
                 from .scoring import score_bag
 
+                if ahead is not None:
+                    ahead.join()
                 try:
                     _write_json(args.json, score_bag(bag).result)
                     written = f" (written to {args.json})"
@@ -272,6 +294,8 @@ def cmd_graph(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - started
     print(f"graph: {steps} steps in {wall:.1f} s ({steps / wall:,.0f} steps/s with start-up)",
           file=sys.stderr)
+    if ahead is not None:
+        ahead.join()
     if graph.get("graph.realtime_rate_hz"):
         from .scoring import score_bag
 

@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from xy_interfaces_py import contract
-from xy_interfaces_py.config import CouplingGains
+from xy_interfaces_py.config import CouplingGains, ExperimentConfig
 from xy_interfaces_py.errors import BagError, MessageError
 
 from ..core.coupling import CouplingLaw
@@ -235,3 +235,27 @@ def realtime_metrics(applied: list[contract.Applied], marker: contract.RunEnd | 
                                   "max": int(v.max()) if len(v) else 0}
                               for a, v in ages.items()}}
     return out
+
+
+def prepare(config: ExperimentConfig) -> None:
+    """Do ahead what scoring the bag of a run of ``config`` starts with: numba's import, the
+    compiled kernels loaded from their cache (the chunk walker, the friction samples, the
+    true contour error's searches) and the path table of the run's trajectory (memoised, so
+    the scoring finds it made). ``xyc graph`` runs it in a thread while the nodes of a run of
+    one process per node start and step. Nothing of a result changes: the same functions,
+    the same table. Any failure is left for the scoring itself to meet and report."""
+    from xy_interfaces_py.kernels import compiled
+    from xy_plant_sim.core.pmlsm import friction_samples
+
+    from ..core.contour import true_contour_error
+    from ..core.experiment import trajectory
+    from .bag_reader import chunk_records
+
+    compiled(chunk_records)(np.frombuffer(b"", dtype=np.uint8), np.empty((1, 5), np.int64))
+    compiled(friction_samples)(np.zeros(1), np.empty(1), 0.0, 0.0, 0.0, 1.0, 1.0)
+    exp = config.experiment
+    # the first sample and the last, as the scorer's time column has them: the same span
+    t = np.array([0.0, np.float64(exp.steps - 1) * exp.period_s])
+    path = trajectory(config)
+    at = path.sample(t)
+    true_contour_error(path, t, np.ascontiguousarray(at.x), np.ascontiguousarray(at.y))
