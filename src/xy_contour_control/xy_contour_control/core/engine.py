@@ -392,14 +392,17 @@ def run_batch(configs: Sequence[ExperimentConfig], group_size: int = 32,
             chunk = members[first:first + group_size]
             packed = [pack(configs[i]) if packs is None else packs[i] for i in chunk]
             state = _State(packed)
-            out = np.empty((len(chunk), ref.shape[0], len(METRIC_COLUMNS)))
+            # a scenario's columns each in one run of memory (the metrics read them whole);
+            # the kernel writes a step's row through the transposed view
+            columns = np.empty((len(chunk), len(METRIC_COLUMNS), ref.shape[0]))
             status = np.zeros(len(chunk), dtype=np.int64)
             run(np.stack([p.axes for p in packed]), np.stack([p.laws for p in packed]),
                 np.stack([p.scalars for p in packed]), state.events, state.plant, state.ctrl,
-                state.guard, state.event_state, state.coupling, state.rings, ref, out, status)
+                state.guard, state.event_state, state.coupling, state.rings, ref,
+                columns.transpose(0, 2, 1), status)
             t = np.arange(ref.shape[0], dtype=np.float64) * configs[chunk[0]].experiment.period_s
             eps_true = true_contour_error(experiment.trajectory(configs[chunk[0]]), t,
-                                          out[:, :, 0], out[:, :, 1])
+                                          columns[:, 0], columns[:, 1])
             windows: dict[tuple[float, float], list[int]] = {}
             for s, index in enumerate(chunk):
                 if status[s]:
@@ -409,7 +412,7 @@ def run_batch(configs: Sequence[ExperimentConfig], group_size: int = 32,
             for window, rows in windows.items():
                 # (the metrics of every scenario of one window at once, as Trace.metrics
                 # computes them one by one)
-                column = {name: out[rows, :, c] for c, name in enumerate(METRIC_COLUMNS)}
+                column = {name: columns[rows, c] for c, name in enumerate(METRIC_COLUMNS)}
                 scored = metrics.score_rows(t, {
                     "eps_est": column["eps_est"], "eps_true": eps_true[rows],
                     "ex": samples.x - column["meas_x"], "ey": samples.y - column["meas_y"],

@@ -103,18 +103,23 @@ def score_rows(t: NDArray[np.float64], signals: Mapping[str, NDArray[np.float64]
     2-D array with one row per run (a 1-D signal is shared by every run). The same numbers,
     bit for bit, as :func:`score` of each row (``tests/test_metrics.py``)."""
     mask = window_mask(t, t0, t1)
+    inside = np.flatnonzero(mask)
+    first, last = int(inside[0]), int(inside[-1])
+    # (the samples of a window over rising times are one run of them: a slice, no copy)
+    window: slice | NDArray[np.bool_] = (slice(first, last + 1)
+                                         if last - first + 1 == len(inside) else mask)
     rows = max(len(v) for v in signals.values() if np.ndim(v) == 2)
-    picked = {name: np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=float)[..., mask],
-                                                         (rows, int(mask.sum()))))
+    picked = {name: np.broadcast_to(np.asarray(v, dtype=float)[..., window],
+                                    (rows, len(inside)))
               for name, v in signals.items()}
     figures = {name: _max_rms_rows(picked[name]) for name in ("eps_est", "eps_true", "ex", "ey")}
     forces = ({axis: _force_rows(picked[f"cmd_{axis}"]) for axis in ("x", "y")}
               if "cmd_x" in signals and "cmd_y" in signals else None)
-    window = [float(t0), float(t1)]
+    bounds = [float(t0), float(t1)]
     out: list[dict[str, object]] = []
     for k in range(rows):
         one: dict[str, object] = {
-            "window_s": list(window),
+            "window_s": list(bounds),
             "contour_error_um": {"estimated": figures["eps_est"][k],
                                  "true": figures["eps_true"][k]},
             "axis_error_um": {"x": figures["ex"][k], "y": figures["ey"][k]},
