@@ -7,6 +7,7 @@ import fcntl
 import itertools
 import os
 import tempfile
+import time
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -38,6 +39,9 @@ def make_config():  # type: ignore[no-untyped-def]
 # --- ROS: loopback only, a domain of our own per test ------------------------------------------
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 ensure_ros_environment()
+#: When this session began (``time.time()``): its end looks for the shared memory that
+#: processes killed since then left behind.
+_SESSION_START = time.time()
 _DOMAIN_BASE = 1 + (os.getpid() * 7) % 60
 _domains = itertools.count()
 _leases: dict[int, int] = {}  # domain: the descriptor holding its lock
@@ -112,3 +116,24 @@ def ros_context() -> Iterator[object]:
     rclpy.init(args=[], context=context, domain_id=free_domain())
     yield context
     rclpy.try_shutdown(context=context)
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    """Once every test is done (in the controller, not in a worker): remove the Fast DDS
+    files in /dev/shm that processes killed during the session left (a test that kills a
+    node on purpose, which no launcher then cleans after), and say how many. Only files
+    changed during the session, that no live process maps, and not in the last seconds
+    (another session's participant that is starting)."""
+    if hasattr(session.config, "workerinput"):
+        return
+    from xy_graph.core.domains import SHM_DIR, stale_shm
+
+    removed = []
+    for name in stale_shm(_SESSION_START):
+        with contextlib.suppress(OSError):
+            (SHM_DIR / name).unlink()
+            removed.append(name)
+    reporter = session.config.pluginmanager.get_plugin("terminalreporter")
+    if removed and reporter is not None:
+        reporter.write_line(f"tests: removed {len(removed)} Fast DDS file(s) that killed "
+                            f"processes left in {SHM_DIR}")

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import contextlib
+import os
 import socket
 import subprocess
 import sys
@@ -152,3 +153,21 @@ def test_a_reaper_does_not_wait_for_a_host_port_another_run_took_over() -> None:
     finally:
         for name in (segment, port):
             (domains.SHM_DIR / name).unlink(missing_ok=True)
+
+
+def test_the_files_killed_processes_left_are_the_unmapped_settled_ones_of_the_time(
+        tmp_path: Path) -> None:
+    """What the test session's end removes: Fast DDS files changed since the session began,
+    that no process maps (a segment whose other file is mapped counts as mapped), and that
+    settled (not made in the last seconds); never another program's file."""
+    now = 10_000.0
+    files = {"fastrtps_aa": 500.0, "fastrtps_aa_el": 500.0, "sem.fastrtps_aa_mutex": 500.0,
+             "fastrtps_bb": 500.0, "fastrtps_bb_el": 500.0,  # (bb mapped through its _el)
+             "fastrtps_old": 50.0,                             # (before the session)
+             "fastrtps_new": now - 1.0,                        # (still starting)
+             "fastrtps_port7411": 600.0, "other_program": 500.0}
+    for name, changed in files.items():
+        (tmp_path / name).write_bytes(b"")
+        os.utime(tmp_path / name, (changed, changed))
+    assert domains.stale_shm(100.0, 5.0, tmp_path, mapped={"fastrtps_bb_el"}, now=now) == [
+        "fastrtps_aa", "fastrtps_aa_el", "fastrtps_port7411", "sem.fastrtps_aa_mutex"]

@@ -212,6 +212,33 @@ def clean_shm(domain: int, segments: Iterable[str], shm: Path = SHM_DIR,
     return sorted(removed)
 
 
+def stale_shm(since: float, settle_s: float = 5.0, shm: Path = SHM_DIR,
+              mapped: set[str] | None = None, now: float | None = None) -> list[str]:
+    """The Fast DDS files of ``shm`` that no live process maps (``mapped``: default, read
+    now), changed since the time ``since`` (``time.time()``) but not in the last
+    ``settle_s`` seconds (a participant that is starting makes its files and then maps
+    them): what processes killed since then left behind. A segment counts as mapped when
+    any of its files is."""
+    busy = {_segment(n) for n in (mapped_shm(_others()) if mapped is None else mapped)}
+    until = (time.time() if now is None else now) - settle_s
+    stale: list[str] = []
+    try:
+        entries = list(shm.iterdir())
+    except OSError:
+        return stale
+    for entry in entries:
+        segment = _segment(entry.name)
+        if segment is None or segment in busy:
+            continue
+        try:
+            changed = entry.stat().st_mtime
+        except OSError:
+            continue
+        if since <= changed <= until:
+            stale.append(entry.name)
+    return sorted(stale)
+
+
 #: Fast DDS ports numbered below this are the host's, not a domain's (see :func:`host_port`).
 HOST_PORTS_BELOW = 7400
 
