@@ -11,7 +11,11 @@ Prints, as min / median / max of N runs:
    node's lifecycle service seen (a node's interpreter start, its imports, rclpy, its node and
    DDS discovery), configure and activate (the lifecycle calls), the 100 steps and the exits
    (activate done until every process ended), and what follows (scoring the bag, printing);
-3. the import of each node's module in a fresh interpreter (beyond the interpreter's own
+3. ``xyc sim`` of the default experiment launch to exit, interleaved with what it stands on:
+   the interpreter with numpy and yaml, and numba's own start (its import and one kernel
+   loaded from its cache: numba loads its registries, and with them ``scipy.linalg``, at
+   the first kernel it loads);
+4. the import of each node's module in a fresh interpreter (beyond the interpreter's own
    start, measured as ``python -c pass``).
 
 Targets (issue 21): under 3 s launch to exit with one process per node, under 1.5 s in one.
@@ -146,6 +150,41 @@ def import_time(module: str) -> float:
     return float(out.stdout.strip())
 
 
+#: numba's own start-up: its import and one kernel loaded from its disk cache (in a folder of
+#: this benchmark's; the first run compiles it)
+NUMBA_FLOOR = """
+import numba
+@numba.njit(cache=True)
+def one(x):
+    return x + 1.0
+one(1.0)
+"""
+
+
+def wall_of(cmd: list[str], cwd: str | None = None) -> float:
+    """Wall seconds of one process, launch to exit."""
+    started = time.perf_counter()
+    subprocess.run(cmd, check=True, capture_output=True, cwd=cwd)
+    return time.perf_counter() - started
+
+
+def sim_floors(repeat: int) -> dict[str, list[float]]:
+    """``xyc sim`` of the default experiment beside what it stands on, interleaved."""
+    folder = Path(tempfile.gettempdir()) / "xyc-bench-numba-floor"
+    folder.mkdir(exist_ok=True)
+    (folder / "floor.py").write_text(NUMBA_FLOOR)
+    xyc = str(Path(sys.executable).parent / "xyc")
+    cmds = {"python with numpy and yaml": [sys.executable, "-c", "import numpy, yaml"],
+            "numba: import, one cached kernel": [sys.executable, "floor.py"],
+            "xyc sim (the default 4 s clover)": [xyc, "sim"]}
+    wall_of(cmds["numba: import, one cached kernel"], str(folder))  # (its cache made)
+    out: dict[str, list[float]] = {name: [] for name in cmds}
+    for _ in range(repeat):
+        for name, cmd in cmds.items():
+            out[name].append(wall_of(cmd, str(folder)))
+    return out
+
+
 def interpreter() -> float:
     started = time.perf_counter()
     subprocess.run([sys.executable, "-c", "pass"], check=True)
@@ -170,6 +209,9 @@ def main() -> int:
     runs = [phases() for _ in range(args.repeat)]
     for name in runs[0]:
         print(f"  {name:38} {spread([r[name] for r in runs])}")
+    print("\nxyc sim launch to exit, and the floor it stands on (interleaved)")
+    for name, walls in sim_floors(args.repeat).items():
+        print(f"  {name:38} {spread(walls)}")
     print("\nimports in a fresh interpreter")
     print(f"  {'python -c pass (whole process)':38} "
           f"{spread([interpreter() for _ in range(args.repeat)])}")
