@@ -567,7 +567,11 @@ MESSAGE_FAULTS = [
      "foreign writer on /xy/x/command"),
     ("forged-duplicate-command", ["/xy/x/command", "--run", "own", "--offset", "0",
                                   "--values", "1e6,0,0,0"], "/xy/x/command"),
-    ("state-ahead", ["/xy/state", "--run", "own", "--offset", "1000",
+    # (20,000 steps past the newest state the injector saw, within the 50,000-step run: once
+    # in 20 quiet runs a state stamped 1,000 steps ahead reached the coupling node only after
+    # the run had passed that step, about 0.85 s after it was sent, and was rejected as a step
+    # already used; a new writer's first message can be that late)
+    ("state-ahead", ["/xy/state", "--run", "own", "--offset", "20000",
                      "--values", "0.001,0.0"], "further ahead than the protocol"),
     ("state-at-the-last-step", ["/xy/state", "--run", "own", "--at", "{last}",
                                 "--values", "0.5,0.5"], "further ahead than the protocol"),
