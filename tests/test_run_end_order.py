@@ -39,7 +39,8 @@ def node(ros_context: Any) -> Iterator[Any]:
     made.run.go(Phase.STEPPING)
     made.progress = 40
     yield made
-    made.destroy_node()
+    made.peer_lost = False  # (a test may mark it: its DDS entities go with it all the same,
+    made.destroy_node()     # this test's process goes on and would leave its shared memory)
 
 
 def deliver(node: Any, topic: str, msg: Any) -> None:
