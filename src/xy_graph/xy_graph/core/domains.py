@@ -185,6 +185,25 @@ def _segment(name: str) -> str | None:
     return None
 
 
+def _unmapped(shm: Path, mapped: set[str] | None) -> list[tuple[Path, str]]:
+    """``(file, its segment)`` of every Fast DDS file of ``shm`` whose segment no live
+    process other than this one maps (``mapped``: default, read now); a segment counts as
+    mapped when any of its files is. (Not this process's own mappings: a process keeps its
+    peers' segments mapped after its participant closed, until it exits, and the launcher
+    cleans after closing its own.)"""
+    busy = {_segment(n) for n in (mapped_shm(_others()) if mapped is None else mapped)}
+    try:
+        entries = list(shm.iterdir())
+    except OSError:
+        return []
+    found = []
+    for entry in entries:
+        segment = _segment(entry.name)
+        if segment is not None and segment not in busy:
+            found.append((entry, segment))
+    return found
+
+
 def clean_shm(domain: int, segments: Iterable[str], shm: Path = SHM_DIR,
               mapped: set[str] | None = None) -> list[str]:
     """Remove the shared-memory files a killed run on ``domain`` left: those of
@@ -193,17 +212,9 @@ def clean_shm(domain: int, segments: Iterable[str], shm: Path = SHM_DIR,
     now). Returns the names removed."""
     ours = {s for s in map(_segment, segments) if s is not None}
     ours |= {f"{_PREFIX}port{p}" for p in ports_of(domain)}
-    # (not this process's own mappings: a process keeps its peers' segments mapped after
-    # its participant closed, until it exits, and the launcher cleans after closing its own)
-    busy = {_segment(n) for n in (mapped_shm(_others()) if mapped is None else mapped)}
     removed: list[str] = []
-    try:
-        entries = list(shm.iterdir())
-    except OSError:
-        return removed
-    for entry in entries:
-        segment = _segment(entry.name)
-        if segment in ours and segment not in busy:
+    for entry, segment in _unmapped(shm, mapped):
+        if segment in ours:
             try:
                 entry.unlink()
             except OSError:
@@ -214,22 +225,13 @@ def clean_shm(domain: int, segments: Iterable[str], shm: Path = SHM_DIR,
 
 def stale_shm(since: float, settle_s: float = 5.0, shm: Path = SHM_DIR,
               mapped: set[str] | None = None, now: float | None = None) -> list[str]:
-    """The Fast DDS files of ``shm`` that no live process maps (``mapped``: default, read
-    now), changed since the time ``since`` (``time.time()``) but not in the last
-    ``settle_s`` seconds (a participant that is starting makes its files and then maps
-    them): what processes killed since then left behind. A segment counts as mapped when
-    any of its files is."""
-    busy = {_segment(n) for n in (mapped_shm(_others()) if mapped is None else mapped)}
+    """The Fast DDS files of ``shm`` that no live process maps (:func:`_unmapped`),
+    changed since the time ``since`` (``time.time()``) but not in the last ``settle_s``
+    seconds (a participant that is starting makes its files and then maps them): what
+    processes killed since then left behind."""
     until = (time.time() if now is None else now) - settle_s
     stale: list[str] = []
-    try:
-        entries = list(shm.iterdir())
-    except OSError:
-        return stale
-    for entry in entries:
-        segment = _segment(entry.name)
-        if segment is None or segment in busy:
-            continue
+    for entry, _ in _unmapped(shm, mapped):
         try:
             changed = entry.stat().st_mtime
         except OSError:
