@@ -69,19 +69,24 @@ def nearest_in_grid(px: Array, py: Array, order: NDArray[np.int64],
         cx = min(max(int(math.floor(min(max((x - x0) / h, -1.0), nx + 1.0))), 0), nx - 1)
         cy = min(max(int(math.floor(min(max((y - y0) / h, -1.0), ny + 1.0))), 0), ny - 1)
         found = 0
+        bound2 = math.inf
         r = 0
         while True:
             for gy in range(max(0, cy - r), min(ny - 1, cy + r) + 1):
                 edge = gy == cy - r or gy == cy + r
                 gx = max(0, cx - r) if edge else cx - r
                 while gx <= min(nx - 1, cx + r):
-                    if gx >= 0:
+                    if gx >= 0 and not (found == k and _to_cells(
+                            x, y, x0, y0, h, gx, gx, gy, gy) > dist[m, k - 1]):
                         cell = gy * nx + gx
                         for s in range(starts[cell], starts[cell + 1]):
                             j = order[s]
                             dx = x - px[j]
                             dy = y - py[j]
-                            d = math.sqrt(dx * dx + dy * dy)
+                            d2 = dx * dx + dy * dy
+                            if found == k and d2 > bound2:
+                                continue  # (its root is above the k-th's: no root needed)
+                            d = math.sqrt(d2)
                             if found == k and (d > dist[m, k - 1] or (
                                     d == dist[m, k - 1] and j > index[m, k - 1])):
                                 continue
@@ -95,6 +100,8 @@ def nearest_in_grid(px: Array, py: Array, order: NDArray[np.int64],
                             index[m, at] = j
                             if found < k:
                                 found += 1
+                            if found == k:
+                                bound2 = dist[m, k - 1] * dist[m, k - 1] * (1.0 + 1e-14)
                     gx += 1 if edge or r == 0 else 2 * r
             rx0, rx1 = max(0, cx - r), min(nx - 1, cx + r)
             ry0, ry1 = max(0, cy - r), min(ny - 1, cy + r)
@@ -123,8 +130,10 @@ class Nearest:
         self.x0, self.y0 = float(self.px.min()), float(self.py.min())
         wide = float(self.px.max()) - self.x0
         high = float(self.py.max()) - self.y0
-        # about as many cells as points over the box (a curve fills few of them)
-        h = math.sqrt(wide * high / self.n) if wide > 0 and high > 0 else \
+        # about four cells a point over the box: a curve fills few of them, and a cell it
+        # crosses holds a run of its samples (one cell a point held runs of about 57 of the
+        # clover's dense samples; four, half that run and a kNN query a third faster)
+        h = 0.5 * math.sqrt(wide * high / self.n) if wide > 0 and high > 0 else \
             max(wide, high) / self.n
         self.h = h if h > 0 else 1.0
         self.nx = int(wide / self.h) + 1
@@ -133,8 +142,8 @@ class Nearest:
         cy = np.minimum((self.py - self.y0) // self.h, self.ny - 1).astype(np.int64)
         cells = cy * self.nx + cx
         self.order = np.argsort(cells, kind="stable").astype(np.int64)
-        self.starts = np.searchsorted(cells[self.order],
-                                      np.arange(self.nx * self.ny + 1)).astype(np.int64)
+        self.starts = np.zeros(self.nx * self.ny + 1, dtype=np.int64)
+        np.cumsum(np.bincount(cells, minlength=self.nx * self.ny), out=self.starts[1:])
 
     def query(self, queries: Array, k: int) -> tuple[Array, NDArray[np.int64]]:
         """The ``k`` nearest points of every query point (rows of ``queries``, shape
