@@ -367,6 +367,31 @@ def test_the_line_polynomials_are_the_coupled_systems(controller: str) -> None:
             assert np.allclose(got, expected, rtol=1e-11, atol=0.0), theta
 
 
+@pytest.mark.parametrize("controller", ["M1", "M3"])
+def test_the_axis_loops_of_many_configurations_are_each_ones(controller: str) -> None:
+    """The loops of configurations built together (a sweep's screen) are each configuration's
+    own, to the last bit: masses, friction, gains and the LADRC form differ from one to the
+    next."""
+    from xy_contour_control.core.ceam import _axis, _axis_loops
+
+    rng = np.random.default_rng(5)
+    configs = [load_config(None, {
+        "experiment.controller": controller, "control.ladrc.form": form,
+        "plant.x.mass_kg": float(rng.uniform(5.0, 40.0)),
+        "plant.y.viscous_n_s_per_m": float(rng.uniform(0.0, 20.0)),
+        "control.ladrc.y.omega_o_rad_s": float(rng.uniform(500.0, 5000.0)),
+        "control.cascade.x.position_kt": float(rng.uniform(0.1, 0.5))})
+        for form in ("paper", "tracking", "paper")]
+    for axis in ("x", "y"):
+        a, b, c = _axis_loops(configs, axis)
+        assert a.shape[0] == b.shape[0] == len(configs)
+        for k, config in enumerate(configs):
+            one = _axis(config, axis)
+            assert np.array_equal(a[k], one[0]) and np.array_equal(b[k], one[1])
+            assert np.array_equal(c, one[2])
+        assert not np.array_equal(a[0], a[1])
+
+
 def test_the_routh_screen_of_polynomials_against_their_roots() -> None:
     """clearly_stable_rows on polynomials made from known roots (degrees 1-10, moduli over
     six decades, one root in ten in the right half plane): it passes exactly those whose

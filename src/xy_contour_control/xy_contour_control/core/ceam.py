@@ -90,43 +90,56 @@ class StateSpace:
 
 def _axis(config: ExperimentConfig, axis: str) -> tuple[Array, Array, Array]:
     """``(A, B, C)`` of one axis loop; inputs ``[r, rv, ra, dp, dv, da, D]``, output ``p``."""
-    prm = config.plant.axis(axis)
-    m, b = prm.mass_kg, prm.viscous_n_s_per_m
-    if config.experiment.controller == "M3":
-        g = gains.ladrc_gains(config, axis)
-        kp, kd = ladrc_gains(g.omega_c, g.xi)
-        b1, b2, b3 = leso_gains_continuous(g.omega_o)
-        b0 = 1.0 / g.mass_kg
-        track = 1.0 if g.form == "tracking" else 0.0
+    a, bm, c = _axis_loops([config], axis)
+    return a[0], bm[0], c
+
+
+def _axis_loops(configs: Sequence[ExperimentConfig], axis: str) -> tuple[Array, Array, Array]:
+    """:func:`_axis` of configurations of one controller kind at once: ``A`` and ``B``
+    stacked, shapes ``(N, k, k)`` and ``(N, k, 7)``, and the one ``C`` (the same numbers as
+    one at a time: each entry from the same operations in the same order)."""
+    n = len(configs)
+    prm = [config.plant.axis(axis) for config in configs]
+    m = np.array([p.mass_kg for p in prm])
+    b = np.array([p.viscous_n_s_per_m for p in prm])
+    zero = np.zeros(n)
+    if configs[0].experiment.controller == "M3":
+        rows = []
+        for config in configs:
+            g = gains.ladrc_gains(config, axis)
+            kp, kd = ladrc_gains(g.omega_c, g.xi)
+            rows.append((kp, kd, *leso_gains_continuous(g.omega_o), 1.0 / g.mass_kg,
+                         1.0 if g.form == "tracking" else 0.0))
+        kp, kd, b1, b2, b3, b0, track = np.array(rows).T
         # states p, v, z1, z2, z3;  F = (u0 - z3) / b0
         # u0 = kp (r - z1 + dp) - kd z2 + track (kd rv + ra) + da
-        f_x = np.array([0, 0, -kp, -kd, -1.0]) / b0          # F from states
-        f_w = np.array([kp, track * kd, track, kp, 0, 1.0, 0]) / b0   # F from inputs
-        a = np.zeros((5, 5))
-        bm = np.zeros((5, 7))
-        a[0, 1] = 1.0
-        a[1] = f_x / m
-        a[1, 1] -= b / m
-        bm[1] = f_w / m
-        bm[1, 6] += 1.0 / m
-        a[2] = [b1, 0, -b1, 1, 0]
-        a[3] = [b2, 0, -b2, 0, 1]
-        a[3] += b0 * f_x
-        bm[3] = b0 * f_w
-        a[4] = [b3, 0, -b3, 0, 0]
-        c = np.array([1.0, 0, 0, 0, 0])
-        return a, bm, c
-    cg = gains.cascade_gains(config, axis)
-    tau = cg.tau_v_s
+        f_x = np.stack([zero, zero, -kp, -kd, zero - 1.0], axis=1) / b0[:, None]  # F from states
+        f_w = np.stack([kp, track * kd, track, kp, zero, zero + 1.0, zero],
+                       axis=1) / b0[:, None]                                  # F from inputs
+        a = np.zeros((n, 5, 5))
+        bm = np.zeros((n, 5, 7))
+        a[:, 0, 1] = 1.0
+        a[:, 1] = f_x / m[:, None]
+        a[:, 1, 1] -= b / m
+        bm[:, 1] = f_w / m[:, None]
+        bm[:, 1, 6] += 1.0 / m
+        a[:, 2] = np.stack([b1, zero, -b1, zero + 1.0, zero], axis=1)
+        a[:, 3] = np.stack([b2, zero, -b2, zero, zero + 1.0], axis=1)
+        a[:, 3] += b0[:, None] * f_x
+        bm[:, 3] = b0[:, None] * f_w
+        a[:, 4] = np.stack([b3, zero, -b3, zero, zero], axis=1)
+        return a, bm, np.array([1.0, 0, 0, 0, 0])
+    cgs = [gains.cascade_gains(config, axis) for config in configs]
+    kvp, kp, kvk, tau = np.array([(cg.kvp, cg.kp, cg.kvk, cg.tau_v_s) for cg in cgs]).T
     # states p, v, vf, I;  v_ref = kp (r - p) + dv;  F = kvp (v_ref - vf) + I
-    a = np.zeros((4, 4))
-    bm = np.zeros((4, 7))
-    a[0, 1] = 1.0
-    a[1] = [-cg.kvp * cg.kp / m, -b / m, -cg.kvp / m, 1.0 / m]
-    bm[1] = [cg.kvp * cg.kp / m, 0, 0, 0, cg.kvp / m, 0, 1.0 / m]
-    a[2] = [0, 1.0 / tau, -1.0 / tau, 0]
-    a[3] = [-cg.kvk * cg.kp, 0, -cg.kvk, 0]
-    bm[3] = [cg.kvk * cg.kp, 0, 0, 0, cg.kvk, 0, 0]
+    a = np.zeros((n, 4, 4))
+    bm = np.zeros((n, 4, 7))
+    a[:, 0, 1] = 1.0
+    a[:, 1] = np.stack([-kvp * kp / m, -b / m, -kvp / m, 1.0 / m], axis=1)
+    bm[:, 1] = np.stack([kvp * kp / m, zero, zero, zero, kvp / m, zero, 1.0 / m], axis=1)
+    a[:, 2] = np.stack([zero, 1.0 / tau, -1.0 / tau, zero], axis=1)
+    a[:, 3] = np.stack([-kvk * kp, zero, -kvk, zero], axis=1)
+    bm[:, 3] = np.stack([kvk * kp, zero, zero, zero, kvk, zero, zero], axis=1)
     return a, bm, np.array([1.0, 0, 0, 0])
 
 
@@ -203,13 +216,16 @@ def many_line_polynomials(configs: Sequence[ExperimentConfig],
     in one call, the polynomials formed from them row by row in numpy (each row as
     :func:`numpy.poly` forms it: the product of ``s - root`` in the roots' order)."""
     thetas = np.atleast_1d(np.asarray(thetas, dtype=np.float64))
-    loops = []
-    for config in configs:
-        gains = coupling_vectors(config)
-        for ax in ("x", "y"):
-            ai, bi, ci = _axis(config, ax)
-            loops += [ai, ai - np.outer(bi[:, 3:6] @ gains[ax], ci)]
-    roots = np.linalg.eigvals(np.stack(loops))
+    couplings = [coupling_vectors(config) for config in configs]
+    loops = []  # (per configuration: x's loop, x's with its coupling, the same of y)
+    for ax in ("x", "y"):
+        ai, bi, ci = _axis_loops(configs, ax)
+        # (the state derivative per unit eps, one configuration at a time: the product's
+        # rounding is that of one configuration's matrices)
+        per_eps = np.stack([bi[i, :, 3:6] @ c[ax] for i, c in enumerate(couplings)])
+        loops += [ai, ai - per_eps[:, :, None] * ci]
+    roots = np.linalg.eigvals(np.stack([loops[0], loops[1], loops[2], loops[3]],
+                                       axis=1).reshape(-1, *loops[0].shape[1:]))
     size = roots.shape[1]
     poly = np.zeros((roots.shape[0], size + 1), dtype=np.complex128)
     poly[:, 0] = 1.0
