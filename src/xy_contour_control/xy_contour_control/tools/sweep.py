@@ -386,6 +386,20 @@ def run_chunk(job: tuple[Mapping[str, object], Sequence[Point]]) -> list[Point]:
     return run_points(base, chunk)
 
 
+def run_chunk_lines(job: tuple[Mapping[str, object], Mapping[str, object], Sequence[Point]]
+                    ) -> list[tuple[str, str]]:
+    """The worker's task of a sweep: every point of one chunk (the base values, the base's
+    overrides and the points), each finished point as its status and its line of the parts
+    file (:func:`_line`, with its replay command): what the sweep's process writes, made
+    where the points ran."""
+    base, base_overrides, chunk = job
+    done = []
+    for result in run_points(base, chunk):
+        result["command"] = replay_command(base_overrides, result)
+        done.append((result["status"], _line(result)))
+    return done
+
+
 def point_key(point: Mapping[str, Any]) -> str:
     """What identifies a point across runs of a sweep (for ``--resume``)."""
     return json.dumps([point["controller"], point["case"], point["parameters"]],
@@ -618,10 +632,12 @@ class Sweep:
         except OSError as exc:
             raise InputError(f"cannot write {self.parts}: {exc.strerror or exc}") from None
 
-    def _chunks(self, chunk_size: int) -> Iterator[tuple[dict[str, object], list[Point]]]:
+    def _chunks(self, chunk_size: int
+                ) -> Iterator[tuple[dict[str, object], dict[str, object], list[Point]]]:
         todo = np.flatnonzero(~self.done)
         for i in range(0, len(todo), chunk_size):
-            yield self.base, [self.plan[int(k)] for k in todo[i:i + chunk_size]]
+            yield self.base, self.base_overrides, [self.plan[int(k)]
+                                                   for k in todo[i:i + chunk_size]]
 
     def run(self, executor: Executor, chunk_size: int = 32,
             progress: Callable[[int], None] | None = None) -> Summary:
@@ -631,11 +647,10 @@ class Sweep:
         try:
             with open(self.parts, "a", encoding="utf-8") as stream, \
                     StopAfterChunk() as stop:
-                for _, finished in executor.run(run_chunk, self._chunks(chunk_size)):
-                    for result in finished:
-                        result["command"] = replay_command(self.base_overrides, result)
-                        self.counts[result["status"]] += 1
-                        stream.write(_line(result))
+                for _, finished in executor.run(run_chunk_lines, self._chunks(chunk_size)):
+                    for status, _ in finished:
+                        self.counts[status] += 1
+                    stream.write("".join(line for _, line in finished))
                     stream.flush()
                     if progress is not None:
                         progress(len(finished))
