@@ -891,6 +891,23 @@ def test_the_per_step_topics_of_a_run_are_read_in_bulk(fixtures: dict[str, Path]
     assert set(recorded.messages) >= {contract.CONFIG, contract.RUN_END}
 
 
+def test_a_rebuild_lets_go_of_the_rows_it_took(fixtures: dict[str, Path]) -> None:
+    """The trace rebuilt from rows read in bulk holds the bag's steps once: every topic's
+    parts are let go as they are taken, and taking them again is an error, not a trace of
+    empty topics."""
+    from xy_contour_control.tools.rebuild import read_for_trace, rebuild
+
+    recorded = read_for_trace(fixtures["good"])
+    counts = {t: recorded.count(t) for t in recorded.columns}
+    rebuilt = rebuild(recorded)
+    assert len(rebuilt.trace.data["t"]) == rebuilt.steps_expected
+    assert all(rows.parts is None for rows in recorded.columns.values()
+               if rows.count), recorded.columns
+    assert {t: recorded.count(t) for t in recorded.columns} == counts
+    with pytest.raises(RuntimeError, match="taken already"):
+        rebuild(recorded)
+
+
 @pytest.mark.parametrize("found, status", [
     ({}, "complete"),
     ({"FOREIGN": ""}, "corrupt"),

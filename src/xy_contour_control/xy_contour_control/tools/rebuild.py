@@ -167,7 +167,10 @@ def _gather(block: Any, rows: NDArray[np.int64], where: NDArray[np.int64]
 
 class Rows:
     """One per-step topic's messages in file order (a :class:`~.bag_reader.Columns`): most
-    as rows of doubles read in bulk, the rest as decoded messages."""
+    as rows of doubles read in bulk, the rest as decoded messages. Its rows are taken once
+    (:meth:`steps` or :meth:`windows`, which :func:`rebuild` calls): the bulk parts are let
+    go as they are gathered, so that a long bag is not held twice; a second take is an
+    error, not an empty topic."""
 
     def __init__(self, topic: str) -> None:
         self.topic = topic
@@ -177,7 +180,7 @@ class Rows:
         self.shapes: dict[int, tuple[Any, str | None, tuple[str, ...] | None,
                                      NDArray[np.int64]] | None] = {}
         self.parts: list[tuple[int, NDArray[np.int64], NDArray[np.int64],
-                               NDArray[np.float64]]] = []
+                               NDArray[np.float64]]] | None = []
         self.decoded: list[tuple[int, Any]] = []
 
     @classmethod
@@ -238,6 +241,7 @@ class Rows:
         stamps = (stamp[:, :4].copy().view("<i4")[:, 0].astype(np.int64) * 1_000_000_000
                   + stamp[:, 4:].copy().view("<u4")[:, 0])
         values = _gather(block, rows, where).view("<f8")
+        assert self.parts is not None  # (taken only once the whole bag is read)
         self.parts.append((channel, index, stamps, values))
 
     def add(self, index: int, message: Any) -> None:
@@ -250,17 +254,27 @@ class Rows:
         (NaN-padded to the widest), each row's width, and the names of the run's first
         message; the unusable ones counted in ``rejected``."""
         read, flat = READS[self.topic]
+        if self.parts is None:
+            raise RuntimeError(f"the rows of {self.topic} were taken already")
         index: list[NDArray[np.int64]] = []
         steps: list[NDArray[np.int64]] = []
         values: list[NDArray[np.float64]] = []
         firsts: list[tuple[int, tuple[str, ...] | None]] = []
         bad, seen = 0, False
-        for channel, where, stamps, rows in self.parts:
+        parts, self.parts = self.parts, None
+        parts.reverse()
+        while parts:  # (each part let go once gathered: the topic held once, not twice)
+            channel, where, stamps, rows = parts.pop()
             _, frame, names, _ = self.shapes[channel]  # type: ignore[misc]
             if run is not None and frame is not None and frame != run:
                 continue
             firsts.append((int(where[0]), names))
             usable = (stamps >= 0) & (stamps % period_ns == 0)
+            if usable.all():  # (the usual case: no copy)
+                index.append(where)
+                steps.append(stamps // period_ns)
+                values.append(rows)
+                continue
             bad += int(np.count_nonzero(~usable))
             index.append(where[usable])
             steps.append(stamps[usable] // period_ns)
@@ -297,9 +311,15 @@ class Rows:
         wide = max(v.shape[1] for v in values)
         values = [v if v.shape[1] == wide else np.pad(
             v, ((0, 0), (0, wide - v.shape[1])), constant_values=np.nan) for v in values]
-        order = np.argsort(np.concatenate(index), kind="stable")
-        return (np.concatenate(steps)[order], np.concatenate(values)[order],
-                np.concatenate(widths)[order], first)
+        place = np.concatenate(index)
+        all_steps, all_widths = np.concatenate(steps), np.concatenate(widths)
+        all_values = np.concatenate(values)
+        del values
+        if len(place) > 1 and not (place[1:] > place[:-1]).all():  # (else in file order)
+            order = np.argsort(place, kind="stable")
+            all_steps, all_values, all_widths = all_steps[order], all_values[order], \
+                all_widths[order]
+        return all_steps, all_values, all_widths, first
 
     def steps(self, run: str | None, steps: int, period_ns: int, rejected: dict[str, int],
               duplicates: dict[str, int]) -> Steps:
@@ -307,11 +327,14 @@ class Rows:
         nodes); a second message for a step counted in ``duplicates``."""
         k, rows, _, first = self._of_run(run, period_ns, rejected)
         inside = (k >= 0) & (k < steps)
-        k, rows = k[inside], rows[inside]
-        unique, at = np.unique(k, return_index=True)
-        if len(k) > len(unique):
-            duplicates[self.topic] = duplicates.get(self.topic, 0) + len(k) - len(unique)
-        return Steps.of(steps, unique, rows[at], WIDTHS[self.topic], first)
+        if not inside.all():
+            k, rows = k[inside], rows[inside]
+        if len(k) > 1 and not (k[1:] > k[:-1]).all():  # (else one message a step, in order)
+            unique, at = np.unique(k, return_index=True)
+            if len(k) > len(unique):
+                duplicates[self.topic] = duplicates.get(self.topic, 0) + len(k) - len(unique)
+            k, rows = unique, rows[at]
+        return Steps.of(steps, k, rows, WIDTHS[self.topic], first)
 
     def windows(self, run: str | None, steps: int, period_ns: int, rejected: dict[str, int]
                 ) -> Steps:
@@ -324,8 +347,12 @@ class Rows:
         values = rows.reshape(-1, 6)
         inside = ((k >= 0) & (k < steps)
                   & (offsets[None, :] < (widths // 6)[:, None]).ravel())
-        unique, at = np.unique(k[inside], return_index=True)
-        return Steps.of(steps, unique, values[inside][at], 6, None)
+        if not inside.all():
+            k, values = k[inside], values[inside]
+        if len(k) > 1 and not (k[1:] > k[:-1]).all():  # (else windows end to end, in order)
+            k, at = np.unique(k, return_index=True)
+            values = values[at]
+        return Steps.of(steps, k, values, 6, None)
 
 
 @dataclass
@@ -342,6 +369,8 @@ class Steps:
            first_names: tuple[str, ...] | None) -> Steps:
         present = np.zeros(steps, dtype=bool)
         present[at] = True
+        if len(at) == steps and rows.shape[1] == width:  # (every step: the rows themselves)
+            return cls(present, rows, first_names)
         values = np.full((steps, width), np.nan)
         if len(at):
             values[at] = rows[:, :width]
@@ -391,7 +420,8 @@ REQUIRED = (contract.REFERENCE, contract.STATE)
 
 def rebuild(recorded: Recorded) -> BagTrace:
     """The offline simulator's trace from a bag, over the steps every recorded topic holds
-    from step 0 on; columns of topics that are missing altogether are NaN (and named)."""
+    from step 0 on; columns of topics that are missing altogether are NaN (and named). The
+    rows ``recorded`` read in bulk are taken (:class:`Rows`): rebuild a bag once."""
     config = config_from_bag(recorded)
     n_all, period_ns = config.experiment.steps, config.experiment.period_ns
     # memory bounded by the bag, not by the run its configuration asked for: no per-step
@@ -423,39 +453,51 @@ def rebuild(recorded: Recorded) -> BagTrace:
                        + (f"no {', '.join(absent)} messages" if absent else
                           "step 0 of the reference or the state is missing"))
 
-    def col(steps: Steps, j: int) -> NDArray[np.float64]:
-        return steps.values[:n, j].copy()
+    # each topic's columns taken, then its rows let go (a long bag's steps held once more
+    # at most, not once per copy)
+    made: dict[str, NDArray[np.float64]] = {}
 
-    state, truth, comp = (topics[t] for t in (contract.STATE, contract.TRUTH,
-                                              contract.COMPENSATION))
-    raw: dict[str, NDArray[np.float64]] = {}
+    def take(steps: Steps, columns: dict[str, int]) -> None:
+        for name, j in columns.items():
+            made[name] = steps.values[:n, j].copy()
+
+    axes = tuple(enumerate(contract.AXES))
+    # (Reference: x, y, vx, vy, ax, ay)
+    take(ref, {f"ref_{p}{a}": 2 * j + i for i, a in axes for j, p in enumerate(("", "v", "a"))})
+    del ref
+    take(topics.pop(contract.STATE), {f"meas_{a}": i for i, a in axes})
+    take(topics.pop(contract.TRUTH), {  # (AxisTruth of x, then of y)
+        name: 5 * i + j for i, a in axes for j, name in enumerate(
+            (f"true_{a}", f"vel_{a}", f"{a}_force_n", f"{a}_load_n", f"{a}_added_mass_kg"))})
+    firsts = {a: topics[contract.COMMAND[a]].first_names for a in contract.AXES}
+    for i, a in axes:
+        # real time: the force that drove the plant (Applied.force_n), not the k-th command
+        if applied is not None:
+            take(applied, {f"cmd_{a}": 2 + i})
+        take(topics.pop(contract.COMMAND[a]), {
+            **({} if applied is not None else {f"cmd_{a}": 0}),
+            **{f"{a}_state{j}": 1 + j for j in range(3)}})
+    comp = topics.pop(contract.COMPENSATION)
     d = config.experiment.coupling_delay_steps
-    for i, axis in enumerate(contract.AXES):
-        cmd = topics[contract.COMMAND[axis]]
-        for j, name in enumerate((f"ref_{axis}", f"ref_v{axis}", f"ref_a{axis}")):
-            raw[name] = col(ref, 2 * j + i)  # (Reference: x, y, vx, vy, ax, ay)
-        raw[f"meas_{axis}"] = col(state, i)
-        if applied is not None:  # real time: the force that drove the plant, not the k-th
-            raw[f"cmd_{axis}"] = col(applied, 2 + i)  # (Applied.force_n)
-        for j, name in enumerate((f"true_{axis}", f"vel_{axis}", f"{axis}_force_n",
-                                  f"{axis}_load_n", f"{axis}_added_mass_kg")):
-            raw[name] = col(truth, 5 * i + j)  # (AxisTruth of x, then of y)
-        if applied is None:
-            raw[f"cmd_{axis}"] = col(cmd, 0)
-        for j in range(3):
-            raw[f"{axis}_state{j}"] = col(cmd, 1 + j)
+    for i, a in axes:
         for j, part in enumerate("pva"):  # the compensation used at step k is k - d's
             values = np.full(n, np.nan)
             values[d:] = comp.values[:max(0, n - d), 1 + 3 * i + j]
             values[:min(d, n)] = 0.0
-            raw[f"comp_{axis}_{part}"] = values
-    raw["eps_est"] = col(comp, 0)
+            made[f"comp_{a}_{part}"] = values
+    take(comp, {"eps_est": 0})
+    del comp, topics
+    realtime = applied is not None  # (the trace's columns in the order they always had)
+    raw = {name: made.pop(name) for a in contract.AXES for name in (
+        f"ref_{a}", f"ref_v{a}", f"ref_a{a}", f"meas_{a}", *([f"cmd_{a}"] if realtime else []),
+        f"true_{a}", f"vel_{a}", f"{a}_force_n", f"{a}_load_n", f"{a}_added_mass_kg",
+        *([] if realtime else [f"cmd_{a}"]), *(f"{a}_state{j}" for j in range(3)),
+        *(f"comp_{a}_{p}" for p in "pva"))}
+    raw["eps_est"] = made.pop("eps_est")
     return BagTrace(Trace(config=config, data=derive_trace(config, raw)), n_all, missing,
                     rejected, duplicates, parameter_changes(recorded, period_ns, run, rejected),
                     None if applied is None else _applied(applied.values[:n]),
-                    contradictions(recorded, config, run,
-                                   {a: topics[contract.COMMAND[a]].first_names
-                                    for a in contract.AXES}))
+                    contradictions(recorded, config, run, firsts))
 
 
 def _applied(rows: NDArray[np.float64]) -> list[contract.Applied]:
