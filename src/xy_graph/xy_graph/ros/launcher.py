@@ -59,6 +59,15 @@ STACKS_S = 0.3
 POLL_S = 0.05
 #: The signals that stop a run cleanly (the launcher's exit code is 128 + the signal).
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+#: How long the launcher waits for a node's answer to a lifecycle request before it asks
+#: the node for its state [s]: DDS can lose a service's answer (or the request) when the two
+#: ends have not yet matched each other both ways; the state says which happened.
+ANSWER_S = 2.0
+#: A transition's label -> the states a node may take it from, and the state it ends in
+#: (lifecycle_msgs' labels).
+TRANSITIONS = {"configure": (("unconfigured",), "inactive"),
+               "activate": (("inactive",), "active"),
+               "shutdown": (("unconfigured", "inactive", "active"), "finalized")}
 
 
 class RunFailed(XycError):
@@ -401,7 +410,7 @@ class _Manager:
 
     def __init__(self, domain: int, run_id: str) -> None:
         import rclpy
-        from lifecycle_msgs.srv import ChangeState
+        from lifecycle_msgs.srv import ChangeState, GetState
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.signals import SignalHandlerOptions
 
@@ -416,7 +425,11 @@ class _Manager:
         self.clients = {spec.name: self.node.create_client(ChangeState,
                                                            f"/{spec.name}/change_state")
                         for spec in GRAPH}
+        self.states = {spec.name: self.node.create_client(GetState, f"/{spec.name}/get_state")
+                       for spec in GRAPH}
         self.markers: list[contract.RunEnd] = []
+        #: per node :meth:`change_all` left unfinished: where it was at
+        self.waiting: dict[str, str] = {}
         self.node.create_subscription(messages.message_type(contract.RUN_END),
                                       contract.RUN_END, self._on_run_end,
                                       messages.qos_for(contract.RUN_END))
@@ -440,32 +453,92 @@ class _Manager:
         (``configure``, ``activate``, ``shutdown``: the one of that name from the state it
         is in), after waiting for its service; each one's success: a node that died or did
         not answer by ``deadline`` is False, and so is every node still waiting when a
-        process of the run died (``stop_on_death``: the run will not start)."""
-        from lifecycle_msgs.srv import ChangeState
+        process of the run died (``stop_on_death``: the run will not start). A node that has
+        not answered within :data:`ANSWER_S` is asked for its state: in the transition's end
+        state it took the transition (its answer was lost), in a state it starts from it
+        never had the request (asked again), else it is still at it (waited for)."""
+        from lifecycle_msgs.srv import ChangeState, GetState
 
+        sources, goal = TRANSITIONS[label]
         pending = {n: c for n, c in self.clients.items() if n in procs.alive()
                    and (names is None or n in names)}
-        futures: dict[str, Any] = {}
+        asked: dict[str, list[tuple[Any, float]]] = {}  # (requests not answered, when sent)
+        sent: dict[str, int] = {}  # (how many requests each node was sent)
+        asking: dict[str, tuple[Any, float]] = {}  # (a question for its state, when asked)
+        judging: set[str] = set()  # (a request failed: the state says whether it refused)
+        states: dict[str, str] = {}  # (the last state each node said it was in)
         results = {n: False for n in self.clients if names is None or n in names}
-        while pending or any(not f.done() for f in futures.values()):
-            if time.monotonic() > deadline or (stop_on_death and procs.failed()):
-                break
+
+        def request(name: str) -> None:
+            message = ChangeState.Request()
+            message.transition.label = label
+            asked.setdefault(name, []).append((self.clients[name].call_async(message),
+                                               time.monotonic()))
+            sent[name] = sent.get(name, 0) + 1
+
+        def finish(name: str, success: bool) -> None:
+            results[name] = success
+            asked.pop(name, None)
+            asking.pop(name, None)
+
+        def ask(name: str) -> None:
+            asking[name] = (self.states[name].call_async(GetState.Request()), time.monotonic())
+
+        while True:
+            now = time.monotonic()
             for name, client in list(pending.items()):
                 if name not in procs.alive():
                     del pending[name]
                 elif client.service_is_ready():
-                    request = ChangeState.Request()
-                    request.transition.label = label
-                    futures[name] = client.call_async(request)
+                    request(name)
                     del pending[name]
-            dead = [n for n, f in futures.items() if not f.done() and n not in procs.alive()]
-            for name in dead:
-                futures.pop(name)
+            for name, requests in list(asked.items()):
+                if name not in procs.alive():
+                    finish(name, False)
+                    continue
+                for entry in [r for r in requests if r[0].done()]:
+                    requests.remove(entry)
+                    answer = entry[0].result()
+                    if answer is not None and answer.success:
+                        finish(name, True)
+                        break
+                    if sent[name] == 1:  # (the node's refusal)
+                        finish(name, False)
+                        break
+                    judging.add(name)  # (a refusal, or the answer to a request sent twice)
+                    ask(name)
+                else:
+                    question = asking.get(name)
+                    last = max([at for _, at in requests]
+                               + ([question[1]] if question is not None else []), default=0.0)
+                    if now - last > ANSWER_S:  # (no answer, or no answer to the question)
+                        ask(name)
+            for name, (question, _) in list(asking.items()):
+                if not question.done():
+                    continue
+                del asking[name]
+                state = question.result()
+                at = state.current_state.label if state is not None else ""
+                states[name] = at
+                if at == goal:  # (it took the transition: an answer was lost)
+                    finish(name, True)
+                elif at in sources and name in judging:  # (it failed a request: refused)
+                    finish(name, False)
+                elif at in sources:  # (it never had the request)
+                    request(name)
+                elif at in ("finalized", "unknown"):  # (it will not take it)
+                    finish(name, False)
+                elif not asked.get(name):  # (still at it, no request left to answer)
+                    ask(name)
+            if not (pending or asked) or time.monotonic() > deadline or (
+                    stop_on_death and procs.failed()):
+                # (what each node not done was at: for the line that names it)
+                self.waiting = {**{n: "its lifecycle service never seen" for n in pending},
+                                **{n: f"{sent[n]} request(s) unanswered"
+                                   + (f", its state {states[n]!r}" if n in states else "")
+                                   for n in asked}}
+                return results
             self.spin(POLL_S)
-        for name, future in futures.items():
-            if future.done() and future.result() is not None:
-                results[name] = bool(future.result().success)
-        return results
 
     def ready(self, name: str) -> bool:
         """Whether the node's lifecycle service is there."""
@@ -588,8 +661,9 @@ def _start(manager: _Manager, procs: _Processes, graph: Mapping[str, Any]
             continue
         died = procs.failed()  # (a process that died at start is the one to name)
         if time.monotonic() > deadline:
-            print(f"graph: {', '.join(refused)} did not {label} within {timeout:g} s",
-                  file=sys.stderr)
+            print(f"graph: {', '.join(refused)} did not {label} within {timeout:g} s"
+                  + "".join(f"; {n}: {manager.waiting[n]}" for n in refused
+                            if n in manager.waiting), file=sys.stderr)
         # the run will not start: a node with its lifecycle up is shut down (it ends the run
         # it was in), one still starting is stopped (it has not joined any)
         starting = [n for n in procs.alive() if not manager.ready(n)]
