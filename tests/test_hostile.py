@@ -306,6 +306,28 @@ def test_a_log_folder_rcl_cannot_write_is_one_line_or_avoided(tmp_path: Path) ->
     check_ros_environment({"ROS_LOG_DIR": str(tmp_path), "ROS_HOME": str(blocker)})
 
 
+def test_the_project_names_its_fast_dds_profiles_unless_the_user_did() -> None:
+    """The project's profiles file (the run-end markers' heartbeat, so that a node's last
+    wait for their acknowledgement takes milliseconds, not its bound) is set where no
+    profiles file is named; one the user named, under either of Fast DDS's names, stays."""
+    import xml.etree.ElementTree as ET
+
+    from xy_graph.core.environment import PROFILES, ensure_ros_environment
+    from xy_interfaces_py import contract
+
+    env = ensure_ros_environment({"HOME": "/nonexistent"})
+    assert env["FASTRTPS_DEFAULT_PROFILES_FILE"] == PROFILES
+    spaces = {"f": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    (writer,) = ET.parse(PROFILES).getroot().findall("f:profiles/f:publisher", spaces)
+    assert writer.get("profile_name") == contract.RUN_END  # (the topic's name, unmangled)
+    period = writer.find("f:times/f:heartbeatPeriod", spaces)
+    assert period is not None and 0 < int(period.find("f:nanosec", spaces).text) < 1e8
+    for name in ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE"):
+        mine = ensure_ros_environment({"HOME": "/nonexistent", name: "/etc/mine.xml"})
+        assert mine[name] == "/etc/mine.xml"
+        assert mine.get("FASTRTPS_DEFAULT_PROFILES_FILE", "/etc/mine.xml") == "/etc/mine.xml"
+
+
 @pytest.mark.slow
 def test_the_environment_through_the_real_entry_points(tmp_path: Path) -> None:
     """A log folder that cannot be made: ``xyc topic list``, ``xyc graph`` and a node script

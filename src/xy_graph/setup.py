@@ -6,7 +6,7 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=[package_name, f"{package_name}.core", f"{package_name}.ros"],
-    package_data={package_name: ["py.typed"]},
+    package_data={package_name: ["py.typed", "fastdds.xml"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
         ("share/" + package_name, ["package.xml"]),

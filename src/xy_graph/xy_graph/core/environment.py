@@ -20,16 +20,25 @@ def writable_dir(path: str) -> bool:
     return os.path.isdir(probe) and os.access(probe, os.W_OK | os.X_OK)
 
 
+#: The project's Fast DDS profiles (see the file: the run-end markers' heartbeat).
+PROFILES = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
+                        "fastdds.xml")
+
+
 def ensure_ros_environment(environ: MutableMapping[str, str] | None = None
                            ) -> MutableMapping[str, str]:
     """Fill what the ROS 2 wheels need and the project's loopback rule, where unset:
     ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``, ``AMENT_PREFIX_PATH`` = this environment's
-    prefix, and a log directory (``ROS_LOG_DIR``, in the temporary folder) when neither it nor
-    ``ROS_HOME`` is set and ``HOME`` is unset or its ``.ros/log`` cannot be written (rcl
-    would refuse to start with a traceback). Changes ``os.environ`` unless a mapping is given;
-    returns it."""
+    prefix, the project's Fast DDS profiles (:data:`PROFILES`, unless a profiles file is
+    named already), and a log directory (``ROS_LOG_DIR``, in the temporary folder) when
+    neither it nor ``ROS_HOME`` is set and ``HOME`` is unset or its ``.ros/log`` cannot be
+    written (rcl would refuse to start with a traceback). Changes ``os.environ`` unless a
+    mapping is given; returns it."""
     env: MutableMapping[str, str] = os.environ if environ is None else environ
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if not (env.get("FASTRTPS_DEFAULT_PROFILES_FILE")
+            or env.get("FASTDDS_DEFAULT_PROFILES_FILE")):
+        env["FASTRTPS_DEFAULT_PROFILES_FILE"] = PROFILES
     if not env.get("AMENT_PREFIX_PATH"):
         env["AMENT_PREFIX_PATH"] = sys.prefix
     if not env.get("ROS_LOG_DIR") and not env.get("ROS_HOME"):
