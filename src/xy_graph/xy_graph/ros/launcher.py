@@ -425,8 +425,9 @@ class _Manager:
         self.clients = {spec.name: self.node.create_client(ChangeState,
                                                            f"/{spec.name}/change_state")
                         for spec in GRAPH}
-        self.states = {spec.name: self.node.create_client(GetState, f"/{spec.name}/get_state")
-                       for spec in GRAPH}
+        self.state_clients = {spec.name: self.node.create_client(GetState,
+                                                                 f"/{spec.name}/get_state")
+                              for spec in GRAPH}
         self.markers: list[contract.RunEnd] = []
         #: per node :meth:`change_all` left unfinished: where it was at
         self.waiting: dict[str, str] = {}
@@ -466,7 +467,7 @@ class _Manager:
         sent: dict[str, int] = {}  # (how many requests each node was sent)
         asking: dict[str, tuple[Any, float]] = {}  # (a question for its state, when asked)
         judging: set[str] = set()  # (a request failed: the state says whether it refused)
-        states: dict[str, str] = {}  # (the last state each node said it was in)
+        said: dict[str, str] = {}  # (the last state each node said it was in)
         results = {n: False for n in self.clients if names is None or n in names}
 
         def request(name: str) -> None:
@@ -482,7 +483,8 @@ class _Manager:
             asking.pop(name, None)
 
         def ask(name: str) -> None:
-            asking[name] = (self.states[name].call_async(GetState.Request()), time.monotonic())
+            asking[name] = (self.state_clients[name].call_async(GetState.Request()),
+                            time.monotonic())
 
         while True:
             now = time.monotonic()
@@ -519,7 +521,7 @@ class _Manager:
                 del asking[name]
                 state = question.result()
                 at = state.current_state.label if state is not None else ""
-                states[name] = at
+                said[name] = at
                 if at == goal:  # (it took the transition: an answer was lost)
                     finish(name, True)
                 elif at in sources and name in judging:  # (it failed a request: refused)
@@ -535,7 +537,7 @@ class _Manager:
                 # (what each node not done was at: for the line that names it)
                 self.waiting = {**{n: "its lifecycle service never seen" for n in pending},
                                 **{n: f"{sent[n]} request(s) unanswered"
-                                   + (f", its state {states[n]!r}" if n in states else "")
+                                   + (f", its state {said[n]!r}" if n in said else "")
                                    for n in asked}}
                 return results
             self.spin(POLL_S)
