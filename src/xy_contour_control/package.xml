@@ -21,6 +21,11 @@
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <!-- keys the rosdistro lacks: rosdep/xy_contour.yaml -->
+  <exec_depend>python3-mcap</exec_depend>
+  <exec_depend>python3-mcap-ros2-support</exec_depend>
+  <exec_depend>python3-rosbags</exec_depend>
+  <exec_depend>python3-foxglove-sdk</exec_depend>
   <!-- from PyPI (no rosdep key; setup.py install_requires and requirements.txt pin them):
        mcap, mcap-ros2-support (reading bags), rosbags (writing the bag directory) -->
   <test_depend>python3-pytest</test_depend>

@@ -689,6 +689,11 @@ class GraphParams(Section):
                                     "waits, applying the newest command it holds for each axis "
                                     "(1 / experiment.period_s is true real time)", "1/s", 0.0,
                                     100000.0)
+    diagnostics_period_s: float = param(1.0, "wall time between two of a node's reports on "
+                                        "/diagnostics (0: none)", "s", 0.0, 3600.0)
+    live_view_port: int = param(-1, "the recorder serves the run live to Foxglove on a "
+                                "WebSocket at ws://127.0.0.1:PORT (0: a free port, printed; "
+                                "-1: no live view)", "", -1, 65535)
 
 
 GRAPH_PREFIX = "graph."

@@ -66,6 +66,9 @@ PARAMETER_CHANGES = "/xy/parameter_changes"
 READY = "/xy/ready"
 RECORDER_ACK = "/xy/recorder/ack"
 RECORDER_DONE = "/xy/recorder/done"
+#: Every node's health, about once a second of wall time (the ROS convention's topic and
+#: type: rqt's and Foxglove's diagnostics panels read it); stamped at the node's sim time.
+DIAGNOSTICS = "/diagnostics"
 
 CLOCK_TYPE = "rosgraph_msgs/msg/Clock"
 HEADER = "std_msgs/msg/Header"
@@ -87,6 +90,7 @@ RECORDED_TOPICS: dict[str, str] = {
     CONFIG: STRING,
     PARAMETER_CHANGES: DIAGNOSTIC_ARRAY,
     APPLIED: JOINT_STATE,
+    DIAGNOSTICS: DIAGNOSTIC_ARRAY,
 }
 #: The topics of the graph that are not recorded (handshake and flow control).
 CONTROL_TOPICS: dict[str, str] = {READY: STRING, RECORDER_ACK: HEADER,

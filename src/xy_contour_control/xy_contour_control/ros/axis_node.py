@@ -14,6 +14,7 @@ from typing import Any
 
 from rclpy.parameter import Parameter
 
+from xy_graph.core.diagnostics import Reading
 from xy_graph.ros.node import LockstepNode, console_main
 from xy_interfaces_py import cdr, contract
 from xy_interfaces_py.contract import ZERO
@@ -55,6 +56,9 @@ class AxisNode(LockstepNode):
                        limits.saturation_steps(self.config))
         self.peak = self.config.plant.axis(self.axis).peak_force_n
         self.saturated = 0.0
+        #: the largest following error since the last report, as a fraction of the limit at
+        #: its step, with the error and that limit [m] (:meth:`readings`)
+        self.worst = (0.0, 0.0, self.limits[0])
         free = self.graph.realtime_rate_hz > 0.0  # real time: the plant does not wait
         self.inputs = StepJoin(("state", "reference", "compensation"),
                                ahead={"state": None if free else 0, "reference": None,
@@ -118,12 +122,25 @@ class AxisNode(LockstepNode):
                 return
             code, self.saturated, value, bound = limits.axis_limit(
                 ref_p, ref_v, meas, force, self.peak, self.saturated, *self.limits)
+            error = ref_p - meas
+            allowed = max(self.limits[0], self.limits[1] * abs(ref_v) / self.limits[2])
+            if abs(error) > self.worst[0] * allowed:
+                self.worst = (abs(error) / allowed, error, allowed)
             if code:  # the command of a tripping step is not sent: the plant stops there
                 self.trip(str(limits.trip(code, self.axis, value, bound, k, period_s)), k)
                 return
             self.pub.publish(contract.write_command(self.msg, k, self.experiment.period_ns,
                                                     force, self.controller.state()))
             self.progressed(k + 1)
+
+
+    def readings(self) -> list[Reading]:
+        """The largest following error since the last report against the limit that trips
+        it (``limits.*following_error_m``: the limit at that step, which grows with the
+        reference's speed)."""
+        _, error, allowed = self.worst
+        self.worst = (0.0, 0.0, self.limits[0])
+        return [Reading("following_error", error, allowed, 1e6, "um")]
 
 
 main = console_main(AxisNode)

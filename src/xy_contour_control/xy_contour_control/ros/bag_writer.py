@@ -222,7 +222,8 @@ class BagWriter:
         self._connections = {
             topic: self._writer.add_connection(
                 topic, msgtype, typestore=store,
-                offered_qos_profiles=[_qos(True, True, qos_depth.get(topic, 1))])
+                offered_qos_profiles=[_qos(True, topic != contract.DIAGNOSTICS,
+                                           qos_depth.get(topic, 1))])
             for topic, msgtype in contract.RECORDED_TOPICS.items()}
         self.count = 0
         self.closed = False
@@ -235,6 +236,28 @@ class BagWriter:
         except OSError as exc:
             raise BagError(f"cannot write to bag {self.path}: {exc.strerror or exc}") from None
         self.count += 1
+
+    @staticmethod
+    def topic_schemas() -> dict[str, tuple[str, str, str]]:
+        """Each recorded topic's message type, schema encoding and schema text, as a bag's
+        channels have them (rosbags' definition of the type with its dependencies, as
+        rosbags' writer makes it for :meth:`__init__`'s connections)."""
+        from rosbags.typesys import Stores, get_typestore
+
+        store = get_typestore(Stores.ROS2_JAZZY)
+        out = {}
+        for topic, msgtype in contract.RECORDED_TOPICS.items():
+            text, _ = store.generate_msgdef(msgtype, ros_version=2)
+            out[topic] = (msgtype, "ros2idl" if text.startswith("=" * 80 + "\nIDL: ")
+                          else "ros2msg", text)
+        return out
+
+    def size_bytes(self) -> int:
+        """The size of the bag's MCAP file so far [bytes] (0 if it cannot be read)."""
+        try:
+            return sum(f.stat().st_size for f in self.path.glob("*.mcap"))
+        except OSError:
+            return 0
 
     def set_config(self, config_yaml: str) -> None:
         self._writer.set_custom_data(CONFIG_KEY, config_yaml)

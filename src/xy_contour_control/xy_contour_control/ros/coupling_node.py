@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from xy_graph.core.diagnostics import Reading
 from xy_graph.ros.node import LockstepNode, console_main
 from xy_interfaces_py import cdr, contract
 from xy_interfaces_py.stepping import StepJoin
@@ -26,6 +27,8 @@ class CouplingNode(LockstepNode):
 
     def setup_run(self) -> None:
         self.law = coupling_law(self.config)
+        #: the largest |contour error estimate| since the last report [m]
+        self.worst = 0.0
         self.pub = self.publisher(contract.COMPENSATION)
         self.msg = cdr.trajectory(contract.COMPENSATION_NAMES, points=1, run_id=self.run_id)
         # the plant may be up to d steps ahead of this node (the axes use k - d)
@@ -68,12 +71,21 @@ class CouplingNode(LockstepNode):
             if self.pending_change is not None:
                 self.apply_changes(k)
             eps, cx, cy = self.law.step(r.x, r.y, r.vx, r.vy, mx, my)
+            if not abs(eps) <= self.worst:  # (a NaN is kept: the report says so)
+                self.worst = abs(eps)
             if limits.contour_beyond(eps, bound):  # no compensation for a tripping step
                 self.trip(str(limits.trip(limits.CONTOUR, "", eps, bound, k,
                                           self.experiment.period_s)), k)
                 return
             self.pub.publish(contract.write_compensation(self.msg, k, period_ns, eps, cx, cy))
             self.progressed(k + 1)
+
+
+    def readings(self) -> list[Reading]:
+        """The largest contour error estimate since the last report against its limit
+        (``limits.contour_error_m``)."""
+        worst, self.worst = self.worst, 0.0
+        return [Reading("contour_error", worst, self.config.limits.contour_error_m, 1e6, "um")]
 
 
 main = console_main(CouplingNode)

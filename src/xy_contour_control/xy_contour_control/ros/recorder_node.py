@@ -28,6 +28,7 @@ from typing import Any
 
 from rclpy.serialization import serialize_message
 
+from xy_graph.core.diagnostics import Reading
 from xy_graph.core.phases import Phase
 from xy_graph.ros.node import SINGLE_WRITER, STALL_S, TICK_S, LockstepNode, console_main
 from xy_interfaces_py import contract
@@ -51,7 +52,8 @@ PUBLISHED = {
 }
 #: Recorded topics the handshake does not wait for: written only when something happens
 #: (the run end, a gain change) or only in real-time mode (what the plant applied).
-UNWATCHED = (contract.RUN_END, contract.PARAMETER_CHANGES, contract.APPLIED)
+UNWATCHED = (contract.RUN_END, contract.PARAMETER_CHANGES, contract.APPLIED,
+             contract.DIAGNOSTICS)
 #: Once an incomplete run ended, the bag closes after this many ticks (20 ms of steady time
 #: each) in a row with no message between them: counted in ticks, not read off the clock,
 #: so that a recorder that was frozen (SIGSTOP) drains its queue before it calls it quiet.
@@ -143,10 +145,26 @@ class RecorderNode(LockstepNode):
         """The bag is created here (a path that cannot take it fails the configure: one
         line, exit 5)."""
         progress = self._show_progress
+        self.live = None
+        port = self.graph.live_view_port
+        if port >= 0:  # (before the bag: a port that is taken refuses the run, leaving none)
+            from .live_view import LiveView
+
+            self.live = LiveView(port, BagWriter.topic_schemas())
+            print(f"recorder: live view on {self.live.url} (Foxglove: Open connection, "
+                  "Foxglove WebSocket)", file=sys.stderr, flush=True)
         path = (self._bag_path or str(self.local["bag.path"])
                 or time.strftime("xyc_%Y%m%d_%H%M%S"))
         depths = {t: messages.qos_for(t).depth for t in contract.RECORDED_TOPICS}
-        self.bag = BagWriter(path, depths, dump_params_file(self.config.values), self.run_id)
+        try:
+            self.bag = BagWriter(path, depths, dump_params_file(self.config.values),
+                                 self.run_id)
+        except BagError:
+            self.close_live_view()
+            raise
+        #: records one message: the bag's write, or :meth:`_write_and_serve` with the view
+        self._write: Callable[[str, int, bytes], None] = (
+            self.bag.write if self.live is None else self._write_and_serve)
         self.show_progress = progress
         steps = self.experiment.steps
         self.last_step = {t: -1 for t in (*contract.PER_STEP_TOPICS, contract.REFERENCE)}
@@ -203,7 +221,7 @@ class RecorderNode(LockstepNode):
             if self.config_run(data) == self.run_id and (
                     seen := self.content(topic, data)) not in self._seen:
                 self._seen.add(seen)
-                self.bag.write(topic, 0, data)
+                self._write(topic, 0, data)
             return
         if topic == contract.RUN_END and data == self._own_marker:
             return  # this recorder's own marker, written when it was sent
@@ -224,11 +242,11 @@ class RecorderNode(LockstepNode):
             return
         if self.rescue is not None and self.had(topic, log_time, data):
             return  # (both participants get it: the first copy is in)
-        if topic in (contract.RUN_END, contract.PARAMETER_CHANGES):
+        if topic in (contract.RUN_END, contract.PARAMETER_CHANGES, contract.DIAGNOSTICS):
             self._seen.add(self.content(topic, data))
         elif topic == contract.APPLIED:
             self._last_applied = max(self._last_applied, log_time)
-        self.bag.write(topic, log_time, data)
+        self._write(topic, log_time, data)
         self._idle_ticks = 0
         self._recorded_since_tick = True
         if topic == contract.RUN_END:
@@ -245,6 +263,17 @@ class RecorderNode(LockstepNode):
                 self.set_sim_time(log_time)
             if self.run_end_seen:
                 self.maybe_close()
+
+    def _write_and_serve(self, topic: str, log_time: int, data: bytes) -> None:
+        """Record one message and serve the same bytes on the live view."""
+        self.bag.write(topic, log_time, data)
+        assert self.live is not None
+        self.live.log(topic, data, log_time)
+
+    def close_live_view(self) -> None:
+        live = getattr(self, "live", None)
+        if live is not None:
+            live.close()
 
     def had(self, topic: str, log_time: int, data: bytes) -> bool:
         """Whether the bag has this message already. Each topic of the run has one writer,
@@ -336,6 +365,15 @@ class RecorderNode(LockstepNode):
                 self._next_report += max(1, steps // 10)
             self._report_by = now + 10.0
 
+    def readings(self) -> list[Reading]:
+        """The bag's size and how far the recorder is behind the newest step it has (the
+        per-step topic it waits for longest)."""
+        newest = max(self.last_step.values())
+        behind = newest - min(self.last_step[t] for t in contract.PER_STEP_TOPICS)
+        return [Reading("bag_bytes", self.bag.size_bytes()),
+                Reading("messages_recorded", self.bag.count),
+                Reading("steps_behind", max(behind, 0))]
+
     def maybe_close(self) -> None:
         """Close a complete run's bag as soon as every per-step topic reached its last step
         (an incomplete run's is drained, see :meth:`on_tick`)."""
@@ -350,6 +388,8 @@ class RecorderNode(LockstepNode):
             if self.rescue is None and not self.bag.closed:
                 self.start_rescue(now - self._last_tick_at)
         self._last_tick_at = now
+        if self.live is not None:
+            self.live.time(max(self.last_step[contract.CLOCK], 0) * self.experiment.period_ns)
         inbox = self.rescue.inbox if self.rescue is not None else None
         while inbox:
             self.on_message(*inbox.popleft())
@@ -456,7 +496,7 @@ class RecorderNode(LockstepNode):
         self._own_marker = data
         self._seen.add(self.content(contract.RUN_END, data))
         try:
-            self.bag.write(contract.RUN_END, contract.stamp_ns(data), data)
+            self._write(contract.RUN_END, contract.stamp_ns(data), data)
         except BagError as exc:
             self.bag_failed(exc)
             return
@@ -471,6 +511,7 @@ class RecorderNode(LockstepNode):
 
     def destroy_node(self) -> None:
         self.close_outputs()
+        self.close_live_view()
         if self.rescue is not None:
             self.rescue.close(delete=self.may_delete_participant)
         super().destroy_node()

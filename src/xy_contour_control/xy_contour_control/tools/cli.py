@@ -99,6 +99,8 @@ def _graph_set(args: argparse.Namespace) -> dict[str, object]:
     values = {k: v for k, v in _parse_set(args.set).items() if k.startswith("graph.")}
     if getattr(args, "realtime_rate", None) is not None:
         values["graph.realtime_rate_hz"] = args.realtime_rate
+    if getattr(args, "live_view", None) is not None:
+        values["graph.live_view_port"] = args.live_view
     return values
 
 
@@ -237,6 +239,23 @@ def _ahead(config: ExperimentConfig) -> threading.Thread:
     return thread
 
 
+def _check_port(port: int) -> None:
+    """Refuse a live-view port that is taken before anything starts (one line, exit 3; the
+    recorder refuses it too, should it be taken in between)."""
+    if port <= 0:
+        return
+    import socket
+
+    from ..ros.live_view import HOST
+
+    with socket.socket() as probe:
+        try:
+            probe.bind((HOST, port))
+        except OSError as exc:
+            raise InputError(f"live view: cannot serve on {HOST}:{port}: "
+                             f"{exc.strerror or exc}") from None
+
+
 def cmd_graph(args: argparse.Namespace) -> int:
     from xy_graph.ros.launcher import (
         RunFailed,
@@ -249,6 +268,8 @@ def cmd_graph(args: argparse.Namespace) -> int:
 
     _check_writable(args.json)
     config = _config_from(args)
+    graph = graph_values(_graph_set(args))
+    _check_port(int(graph.get("graph.live_view_port", -1)))  # type: ignore[call-overload]
     from ..ros.bag_writer import check_new_bag
 
     bag = Path(args.bag or _default_bag(config))
@@ -259,7 +280,6 @@ def cmd_graph(args: argparse.Namespace) -> int:
     print(f"graph: {_label(config)} {config.experiment.trajectory}, {steps} steps, {mode}, "
           f"bag {bag}", file=sys.stderr)
     started = time.perf_counter()
-    graph = graph_values(_graph_set(args))
     ends = bool(getattr(args, "ends_process", False))
     if ends:  # (the program of this process: its stacks on demand, its end bounded)
         import faulthandler
@@ -733,6 +753,10 @@ def build_parser() -> argparse.ArgumentParser:
                        help="free-running: the plant steps on a wall-clock timer at HZ steps/s "
                        "and never waits (1 / experiment.period_s is true real time); the "
                        "metrics gain a 'realtime' section (graph.realtime_rate_hz)")
+    graph.add_argument("--live-view", nargs="?", const=0, metavar="PORT",
+                       type=count("--live-view", 0, 65535),
+                       help="serve the run live to Foxglove on ws://127.0.0.1:PORT (no PORT or "
+                       "0: a free one, printed; graph.live_view_port)")
     graph.set_defaults(func=cmd_graph)
     score = sub.add_parser("score", help="score a recorded bag (directory or .mcap); exit 0 "
                            "complete, 6 scored but not complete, 5 unscorable")

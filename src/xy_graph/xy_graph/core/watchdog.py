@@ -56,6 +56,13 @@ class Watchdog:
             return Alarm.STALLED
         return None
 
+    def margin_s(self, now_s: float, stepping: bool) -> float:
+        """Steady seconds left before the deadline that applies now (the start-up one before
+        the first step, else the one of no progress) would pass, as of ``now_s``."""
+        if not stepping or self._since is None:
+            return self.startup_timeout_s - (now_s - self._born)
+        return self.timeout_s - (now_s - self._since)
+
     def started_s(self, now_s: float) -> float:
         """Steady seconds since the node started, less the time its process did not run."""
         return now_s - self._born

@@ -600,6 +600,7 @@ def run_multi_process(config: ExperimentConfig, bag: str | Path, domain_id: int 
         manager = _Manager(domain.domain, run_id)
         try:
             first = _start(manager, procs, resolved)
+            refused = first is not None  # (the run did not start: a refusal keeps its code)
             if first is None:
                 first = _watch(manager, procs, time.monotonic() + timeout_s, bound, segments)
             if first is not None:
@@ -624,7 +625,9 @@ def run_multi_process(config: ExperimentConfig, bag: str | Path, domain_id: int 
         for _ in range(5):  # the last markers still on the wire
             manager.spin(0.01)
         exits = {n: c for n, c in procs.exits().items() if n not in procs.killed}
-        failure = failure_of(first_ending(manager.markers), exits, bag, first)
+        # (a run that did not start has no ending: the markers are the shutdown's)
+        failure = failure_of(None if refused else first_ending(manager.markers), exits, bag,
+                             first)
         if failure is not None:
             raise failure
     finally:

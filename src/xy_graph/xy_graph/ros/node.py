@@ -74,6 +74,7 @@ from xy_interfaces_py.errors import ConfigError, InputError, MessageError, Safet
 from xy_interfaces_py.parameters import ParamSpec
 from xy_interfaces_py.ros import messages
 
+from ..core.diagnostics import Reading, report
 from ..core.domains import check_domain, mapped_shm, start_reaper
 from ..core.environment import check_ros_environment, ensure_ros_environment
 from ..core.exit_bound import ExitBound
@@ -201,6 +202,12 @@ class LockstepNode(LifecycleNode):
         self.pending_change: tuple[ExperimentConfig, dict[str, object]] | None = None
         #: the changes this node applied (:class:`~xy_interfaces_py.contract.ParameterChange`)
         self.changes: list[contract.ParameterChange] = []
+        #: the ``/diagnostics`` writer (None: ``graph.diagnostics_period_s`` is 0), when the
+        #: next report is due (steady) and where the last one stood (steady time, progress)
+        self._diagnostics_pub: Any = None
+        self._next_report_at = 0.0
+        self._reported = (0.0, 0)
+        self._reported_end = False
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.create_timer(TICK_S, self._tick, clock=self.steady)
 
@@ -279,6 +286,10 @@ class LockstepNode(LifecycleNode):
         if self.writable():
             self.change_pub = self.publisher(contract.PARAMETER_CHANGES)
         self.subscribe(contract.PARAMETER_CHANGES, self._on_parameter_change, watched=False)
+        self._diagnostics_pub = None
+        if self.graph.diagnostics_period_s > 0.0:
+            self._diagnostics_pub = self.publisher(contract.DIAGNOSTICS)
+            self._reported_end = False
         self.subscribe(contract.RUN_END, self._on_run_end, watched=False)
         self.subscribe(contract.RECORDER_DONE, self._on_recorder_done, watched=False)
         if not self.closes_the_bag:
@@ -441,6 +452,44 @@ class LockstepNode(LifecycleNode):
             self.config = self._loader({**self.config.values, **values})
         except Exception as exc:  # noqa: BLE001 - a bad message must not stop the node
             self.reject(contract.PARAMETER_CHANGES, f"unusable parameter change: {exc}")
+
+    def readings(self) -> list[Reading]:
+        """What this node alone reports on ``/diagnostics`` since its last report (a hook:
+        nothing here; see :mod:`xy_graph.core.diagnostics`)."""
+        return []
+
+    def _diagnose(self, now: float) -> None:
+        """Publish this node's report on ``/diagnostics`` when one is due (every
+        ``graph.diagnostics_period_s`` of steady time from activation, and once as soon as
+        the run ended), stamped at the node's sim time."""
+        run, pub = self.run, self._diagnostics_pub
+        if run is None or pub is None or self._watchdog is None:
+            return
+        ended = run.over
+        if (ended and self._reported_end) or (not ended and now < self._next_report_at):
+            return
+        self._reported_end = ended
+        self._next_report_at = now + self.graph.diagnostics_period_s
+        at, progress = self._reported
+        rate = (self.progress - progress) / (now - at) if at and now > at else 0.0
+        self._reported = (now, self.progress)
+        status = run.status
+        failure = None
+        if ended and run.ending is not None and status != contract.RUN_COMPLETE:
+            failure = run.ending.reason
+        steps = self.experiment.steps
+        try:
+            readings = self.readings()
+        except Exception as exc:  # noqa: BLE001 - a report must never stop the node
+            readings = []
+            self.get_logger().warning(f"diagnostics: {exc!r}")
+        status_report = report(
+            self.get_name(), self.run_id, run.phase.label, self.progress, steps, rate,
+            sum(self.rejected.values()), self._watchdog.margin_s(now, run.stepping),
+            self.graph.timeout_s if run.stepping else self.graph.startup_timeout_s,
+            readings, status, failure)
+        stamp = min(self.progress, steps - 1) * self._period_ns
+        pub.publish(messages.diagnostics(stamp, self.run_id, [status_report]))
 
     def handshake_done(self) -> bool:
         """Whether this node may announce itself: every watched input has a publisher."""
@@ -744,6 +793,10 @@ class LockstepNode(LifecycleNode):
         return None
 
     def _incompatible(self, topic: str, info: Any) -> None:
+        if topic == contract.DIAGNOSTICS:  # (another program's health reports: not the run's)
+            self.get_logger().warning(f"incompatible QoS with a writer or reader of {topic} "
+                                      f"(policy {getattr(info, 'last_policy_kind', '?')})")
+            return
         self.abort(f"{self.get_name()}: incompatible QoS with a peer on {topic} (policy "
                    f"{getattr(info, 'last_policy_kind', '?')}, writers "
                    f"{self.writers(topic)})")
@@ -805,6 +858,7 @@ class LockstepNode(LifecycleNode):
                 run.finish()
         if self._active:
             self.on_tick()
+        self._diagnose(now)
 
     def _launcher_lost(self) -> None:
         """The launcher that started this process is gone (its parent changed): the run

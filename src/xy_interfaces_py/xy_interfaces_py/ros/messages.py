@@ -37,6 +37,12 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                          reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
+#: ``/diagnostics``: volatile, as the ROS tools publish it (a transient-local reader would
+#: refuse their writers; a reader that comes late needs no old health report)
+DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE)
+
 MESSAGE_TYPES: dict[str, Any] = {
     contract.CLOCK_TYPE: Clock,
     contract.JOINT_STATE: JointState,
@@ -54,6 +60,8 @@ def message_type(topic: str) -> Any:
 
 
 def qos_for(topic: str) -> QoSProfile:
+    if topic == contract.DIAGNOSTICS:
+        return DIAGNOSTICS_QOS
     return LATCHED_QOS if topic in contract.LATCHED_TOPICS else STREAM_QOS
 
 
@@ -117,6 +125,20 @@ def run_end(step: int, period_ns: int, status: str, reason: str, steps: int,
     return contract.write_run_end(msg, step, period_ns, contract.RunEnd(status, reason, steps,
                                                                    node, values),
                                   new_status, KeyValue)
+
+
+def diagnostics(stamp_ns: int, run_id: str, statuses: Sequence[Any]) -> DiagnosticArray:
+    """A ``/diagnostics`` message of the run ``run_id`` stamped ``stamp_ns`` (sim time) from
+    :class:`xy_graph.core.diagnostics.Report`-like objects (``level``, ``name``,
+    ``message``, ``hardware_id``, ``values``: key-value pairs of strings)."""
+    msg = DiagnosticArray()
+    msg.header.frame_id = run_id
+    msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+    msg.status = [DiagnosticStatus(level=bytes([s.level]), name=s.name, message=s.message,
+                                   hardware_id=s.hardware_id,
+                                   values=[KeyValue(key=k, value=v) for k, v in s.values])
+                  for s in statuses]
+    return msg
 
 
 def text(value: str, run_id: str | None = None) -> String:

@@ -24,6 +24,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
+from xy_graph.core.diagnostics import Reading
 from xy_graph.ros.node import LockstepNode, console_main
 from xy_interfaces_py import cdr, contract
 from xy_interfaces_py.contract import AxisTruth
@@ -218,6 +219,18 @@ class PlantNode(LockstepNode):
             self.step_plant(k, fx * scale, fy * scale)
         self.get_logger().info(f"safe action: force ramped to zero over steps {first}-"
                                f"{last - 1} (from x {fx:.3f} N, y {fy:.3f} N)")
+
+    def readings(self) -> list[Reading]:
+        """The last force commands applied against the motors' peak forces, and how far the
+        plant is ahead of the recorder's acknowledgement against the window at which it
+        waits (``graph.recorder_window_steps``)."""
+        out = [Reading(f"force_{axis}", force, self.config.plant.axis(axis).peak_force_n,
+                       unit="N") for axis, force in zip(contract.AXES, self.last_command)]
+        if self.graph.recorder and not self.realtime:
+            out.append(Reading("steps_ahead_of_recorder",
+                               max(self.progress - 1 - self.recorder_step, 0),
+                               self.graph.recorder_window_steps))
+        return out
 
     def publish_step(self) -> None:
         k, period_ns = self.progress, self.experiment.period_ns  # (= the commands' next step)
