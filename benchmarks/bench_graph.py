@@ -6,6 +6,9 @@ simulated seconds (0.5 s = 5,000 steps) and prints the recorder's steps/s from t
 the last step (start-up excluded), plus each node process's peak RSS and CPU time per step
 (multi-process mode: where the time goes; start-up excluded).
 Targets: multi-process >= 1,000 steps/s, single-process >= 3,000 steps/s, <= 100 MB a node.
+
+``--live-view PAIRS``: the cost of the live view instead, PAIRS runs of each mode with and
+without ``--live-view 0`` (no client connected), interleaved, each run's rate and the means.
 """
 
 from __future__ import annotations
@@ -54,7 +57,8 @@ def sample(pid: int) -> tuple[str, float, float] | None:
     return name, int(match.group(1)) / 1024.0, (int(fields[11]) + int(fields[12])) / TICKS
 
 
-def run(mode: str, duration: float) -> tuple[float, dict[str, float], dict[str, float]]:
+def run(mode: str, duration: float, *extra: str
+        ) -> tuple[float, dict[str, float], dict[str, float]]:
     """The recorder's rate, each process's peak RSS and its CPU from the first step on."""
     bag = Path(tempfile.mkdtemp(prefix="xyc_bench_")) / "bag"
     args = [str(XYC), "graph", "--duration", str(duration), "--bag", str(bag),
@@ -62,6 +66,7 @@ def run(mode: str, duration: float) -> tuple[float, dict[str, float], dict[str, 
             "--set", f"experiment.window_start_s={min(0.2, duration / 4)}"]
     if mode == "single":
         args.append("--single-process")
+    args += extra
     log = bag.parent / "stderr.txt"
     with open(log, "w") as err:
         proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=err,
@@ -91,7 +96,12 @@ def run(mode: str, duration: float) -> tuple[float, dict[str, float], dict[str, 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--duration", type=float, default=0.5)
+    parser.add_argument("--live-view", type=int, metavar="PAIRS", default=0)
+    parser.add_argument("--mode", choices=("multi", "single", "both"), default="both")
     args = parser.parse_args()
+    if args.live_view:
+        modes = ("multi", "single") if args.mode == "both" else (args.mode,)
+        return live_view(args.duration, args.live_view, modes)
     print(f"{os.cpu_count()} cores; {args.duration:g} s of sim time "
           f"({round(args.duration / 1e-4):,} steps), recorder and /clock on")
     steps = round(args.duration / 1e-4)
@@ -109,6 +119,26 @@ def main() -> int:
         else:
             print(f"  whole process            peak RSS {max(peaks.values()):6.1f} MB  CPU "
                   f"{1e6 * max(cpu.values()) / steps:6.0f} us/step")
+    return 0
+
+
+def live_view(duration: float, pairs: int, modes: tuple[str, ...]) -> int:
+    """Each mode with and without the live view, interleaved (the order alternating)."""
+    print(f"{os.cpu_count()} cores; {duration:g} s of sim time; {pairs} pairs a mode, "
+          "with and without --live-view 0 (no client)")
+    for mode in modes:
+        rates: dict[str, list[float]] = {"without": [], "with": []}
+        for i in range(pairs):
+            order = ("without", "with") if i % 2 == 0 else ("with", "without")
+            for kind in order:
+                extra = ("--live-view", "0") if kind == "with" else ()
+                rates[kind].append(run(mode, duration, *extra)[0])
+        for kind, values in rates.items():
+            print(f"{mode}-process {kind:7} live view: "
+                  + " / ".join(f"{v:,.0f}" for v in values)
+                  + f" steps/s (mean {sum(values) / len(values):,.0f})")
+        change = sum(rates["with"]) / sum(rates["without"]) - 1.0
+        print(f"{mode}-process: with the live view {change:+.1%}")
     return 0
 
 

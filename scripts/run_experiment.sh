@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Run the whole node graph as separate processes (one per node, each started as `ros2 run`
 # would), record a bag, score it: `xyc graph` with a bag under runs/ by default.
-#   scripts/run_experiment.sh [--bag DIR] [--realtime-rate HZ]
+#   scripts/run_experiment.sh [--bag DIR] [--realtime-rate HZ] [--live-view PORT]
 #                             [xyc experiment options: --config FILE --controller M3
 #                              --case 0 --trajectory clover --duration 4 --set NAME=VALUE ...]
 # The domain: ROS_DOMAIN_ID if set (refused when in use), else a free one; either is locked

@@ -3,9 +3,13 @@ list`` and ``xyc topic hz``."""
 
 from __future__ import annotations
 
+import os
+import signal
+import subprocess
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import pytest
 import yaml
 
 from xy_interfaces_py.topology import GRAPH
@@ -47,3 +51,129 @@ def test_the_rosdep_keys_name_the_pinned_versions_and_cover_the_package_xml() ->
     ours = {"python3-numba", "python3-mcap", "python3-mcap-ros2-support", "python3-rosbags",
             "python3-foxglove-sdk"}
     assert ours <= depends and set(keys) == ours
+
+
+def _ours(stderr: str) -> list[str]:
+    """The lines of a run's stderr but Fast DDS's own log: with the plant stopped (SIGSTOP),
+    Fast DDS in a newcomer's process may report that it could not take over the stopped
+    process's shared-memory port (`[RTPS_TRANSPORT_SHM Error] Failed init_port ...`), on
+    stderr (the project's profiles file sends Fast DDS's log there, not to stdout)."""
+    return [line for line in stderr.splitlines() if "RTPS_TRANSPORT_SHM" not in line]
+
+
+def _xyc(domain_id: int, *args: str, timeout: float = 60.0) -> subprocess.CompletedProcess[str]:
+    from .tools.stops import VENV_BIN, env_for
+
+    return subprocess.run([str(VENV_BIN / "xyc"), *args], env=env_for(domain_id),
+                          capture_output=True, text=True, timeout=timeout)
+
+
+@pytest.mark.slow
+def test_param_node_and_hz_on_a_live_run(tmp_path: Path, domain_id: int) -> None:
+    """`xyc node list`, `xyc param list|get|set|dump` and `xyc topic hz` on a live M2 run,
+    the plant held (SIGSTOP, under a watchdog longer than the calls take) from 900 steps of
+    3,000 so that the run is still going for every call: a change the node accepts is
+    applied and recorded (the bag equals the offline run with it at its step); an unstable
+    one is refused with the CEAM reason (exit 2), as are a read-only parameter and a gain
+    another node owns; a missing node, a missing parameter and a wrong type are one line,
+    exit 3; the dump is a params file the nodes accept, with the change in it."""
+    from xy_contour_control.tools.bag_reader import read_bag
+    from xy_contour_control.tools.rebuild import rebuild
+    from xy_interfaces_py.config import load_config
+    from xy_interfaces_py.parameters import read_params_file
+
+    from .tools.stops import DEADLINE_S, Graph, victim
+
+    bag = tmp_path / "bag"
+    graph = Graph(bag, domain_id, "--controller", "M2", "--compare-offline",
+                  "--set", f"graph.timeout_s={DEADLINE_S / 2:g}", duration=0.3)
+    graph.wait_for("recorder: 900/", timeout_s=DEADLINE_S)
+    plant = victim("plant_node --ros-args", graph)
+    os.kill(plant, signal.SIGSTOP)
+    try:
+        nodes = _xyc(domain_id, "node", "list", "--wait", "5")
+        listed = _xyc(domain_id, "param", "list", "/axis_x")
+        got = _xyc(domain_id, "param", "get", "axis_x", "control.cascade.x.position_kt")
+        accepted = _xyc(domain_id, "param", "set", "/axis_x", "control.cascade.x.position_kt",
+                        "0.3")
+        unstable = _xyc(domain_id, "param", "set", "/coupling_node", "control.m2.cx",
+                        "20000.0")
+        read_only = _xyc(domain_id, "param", "set", "/axis_x", "plant.x.mass_kg", "30.0")
+        not_owned = _xyc(domain_id, "param", "set", "/axis_x", "control.m2.cx", "300.0")
+        wrong_type = _xyc(domain_id, "param", "set", "/coupling_node", "control.m2.cx", "abc")
+        no_param = _xyc(domain_id, "param", "get", "/axis_x", "control.nothing")
+        no_node = _xyc(domain_id, "param", "get", "/axis_z", "axis", "--timeout", "1")
+        dump = _xyc(domain_id, "param", "dump", "/axis_x", "-o", str(tmp_path / "dump.yaml"))
+        hz = _xyc(domain_id, "topic", "hz", "/diagnostics", "--window", "3", "--count", "2")
+        no_topic = _xyc(domain_id, "topic", "hz", "/xy/nothing", "--timeout", "1")
+    finally:
+        os.kill(plant, signal.SIGCONT)
+    code = graph.wait()
+    assert code == 0, graph.stderr
+    names = set(nodes.stdout.split())
+    # (the plant is stopped: nothing of its process answers a newcomer's discovery)
+    assert {f"/{n.name}" for n in GRAPH if n.name != "plant"} <= names, nodes.stdout
+    assert "  control.cascade.x.position_kt" in listed.stdout.splitlines(), listed.stderr
+    assert got.stdout == "Double value is: 0.25\n", got.stdout + got.stderr
+    assert (accepted.returncode, accepted.stdout) == (0, "Set parameter successful\n"), \
+        accepted.stderr
+    for refused, code_, words in ((unstable, 2, "Routh table unstable"),
+                                  (read_only, 2, "read-only"),
+                                  (not_owned, 2, "one of the gains axis_x may change"),
+                                  (wrong_type, 3, "is a double parameter"),
+                                  (no_param, 3, "has no parameter control.nothing"),
+                                  (no_node, 3, "no node /axis_z"),
+                                  (no_topic, 3, "no publisher of /xy/nothing")):
+        assert refused.returncode == code_, (words, refused.returncode, refused.stderr)
+        lines = _ours(refused.stderr)
+        assert len(lines) == 1 and words in lines[0], refused.stderr
+    assert dump.returncode == 0, dump.stderr
+    assert hz.returncode == 0 and "average rate: " in hz.stdout, hz.stdout + hz.stderr
+    dumped = read_params_file(tmp_path / "dump.yaml")
+    assert dumped["control.cascade.x.position_kt"] == 0.3
+    load_config(None, dumped)  # (the nodes' own checks accept it)
+    assert "offline comparison: the bag's trace equals" in (graph.proc.stdout.read()
+                                                            if graph.proc.stdout else "")
+    changes = rebuild(read_bag(bag)).changes
+    assert [(c.node, c.values) for c in changes] == [
+        ("axis_x", {"control.cascade.x.position_kt": "0.3"})]
+    assert changes[0].step >= 900
+
+
+@pytest.mark.parametrize("argv, words", [
+    (["param", "get", "/axis_q", "axis"], "no node /axis_q with parameter services"),
+    (["param", "set", "/axis_q", "axis", "x"], "no node /axis_q with parameter services"),
+    (["param", "dump", "axis_q"], "no node /axis_q with parameter services"),
+    (["topic", "hz", "/xy/nothing"], "no publisher of /xy/nothing found within 0.3 s"),
+])
+def test_a_live_verb_on_nothing_is_one_line_and_exit_3(argv: list[str], words: str,
+                                                       capsys: pytest.CaptureFixture[str],
+                                                       monkeypatch: pytest.MonkeyPatch,
+                                                       domain_id: int) -> None:
+    from xy_contour_control.tools import cli
+
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain_id))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    assert cli.main([*argv, "--timeout", "0.3"]) == 3
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and words in err, err
+
+
+@pytest.mark.parametrize("argv", [["param", "get", "/a", "b", "--timeout", "0"],
+                                  ["topic", "hz", "/a", "--window", "nan"],
+                                  ["topic", "hz", "/a", "--count", "0"],
+                                  ["node", "list", "--wait", "-1"]])
+def test_bad_numbers_of_the_live_verbs_are_one_line_and_exit_3(
+        argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    from xy_contour_control.tools import cli
+
+    assert cli.main(argv) == 3
+    assert len(capsys.readouterr().err.splitlines()) == 1
+
+
+def test_param_set_without_a_value_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> None:
+    from xy_contour_control.tools import cli
+
+    with pytest.raises(SystemExit) as usage:
+        cli.main(["param", "set", "/axis_x", "control.m2.cx"])
+    assert usage.value.code == 2 and len(capsys.readouterr().err.splitlines()) == 1

@@ -7,7 +7,11 @@
      writer's heartbeat asks it to, and Fast DDS's default heartbeat is seconds apart: the
      last node to exit waited its whole bound (0.5 s) on every run. A heartbeat every 20 ms
      on this topic's writers only (a marker or two per node a run) makes it milliseconds;
-     no other topic's writers change. -->
+     no other topic's writers change.
+
+     The log: Fast DDS's warnings and errors to stderr, not stdout (its default consumer
+     writes them to stdout, where they mixed with what xyc prints there: a stopped peer's
+     shared-memory port once put an error line before `xyc param get`'s value). -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
     <publisher profile_name="/xy/run_end">
@@ -16,4 +20,14 @@
       </times>
     </publisher>
   </profiles>
+  <log>
+    <use_default>FALSE</use_default>
+    <consumer>
+      <class>StdoutErrConsumer</class>
+      <property>
+        <name>stderr_threshold</name>
+        <value>Log::Kind::Warning</value>
+      </property>
+    </consumer>
+  </log>
 </dds>

@@ -52,7 +52,9 @@ class LiveView:
                                                 data=text.encode()),
                            message_encoding="cdr", context=self._context)
             for topic, (msgtype, encoding, text) in schemas.items()}
-        self._logs = {topic: channel.base.log for topic, channel in self._channels.items()}
+        #: topic -> the channel's own log (bytes, log time, sink: None for every client),
+        #: for the recorder to call per message without a layer between (about 0.15 us)
+        self.loggers = {topic: channel.base.log for topic, channel in self._channels.items()}
         self._time = -1
         self.closed = False
 
@@ -62,7 +64,7 @@ class LiveView:
 
     def log(self, topic: str, data: bytes, log_time_ns: int) -> None:
         """Serve one recorded message (its bytes as recorded) at its log time."""
-        log = self._logs.get(topic)
+        log = self.loggers.get(topic)
         if log is not None and not self.closed:
             log(data, log_time_ns, None)
 

@@ -162,6 +162,8 @@ class RecorderNode(LockstepNode):
         except BagError:
             self.close_live_view()
             raise
+        self._serve: dict[str, Callable[[bytes, int, None], None]] = (
+            {} if self.live is None else self.live.loggers)
         #: records one message: the bag's write, or :meth:`_write_and_serve` with the view
         self._write: Callable[[str, int, bytes], None] = (
             self.bag.write if self.live is None else self._write_and_serve)
@@ -267,8 +269,7 @@ class RecorderNode(LockstepNode):
     def _write_and_serve(self, topic: str, log_time: int, data: bytes) -> None:
         """Record one message and serve the same bytes on the live view."""
         self.bag.write(topic, log_time, data)
-        assert self.live is not None
-        self.live.log(topic, data, log_time)
+        self._serve[topic](data, log_time, None)
 
     def close_live_view(self) -> None:
         live = getattr(self, "live", None)

@@ -423,7 +423,31 @@ def cmd_topic(args: argparse.Namespace) -> int:
     if args.topic_command == "list":
         topic_list(args.wait)
         return 0
+    if args.topic_command == "hz":
+        from .ros_verbs import topic_hz
+
+        return topic_hz(args.topic, args.window, args.count, args.timeout)
     return topic_echo(args.topic, args.once, args.wait)
+
+
+def cmd_param(args: argparse.Namespace) -> int:
+    from . import ros_verbs
+
+    verb = args.param_command
+    if verb == "list":
+        return ros_verbs.param_list(args.node, args.timeout)
+    if verb == "get":
+        return ros_verbs.param_get(args.node, args.name, args.timeout)
+    if verb == "set":
+        return ros_verbs.param_set(args.node, args.name, args.value, args.timeout)
+    _check_writable(args.output)
+    return ros_verbs.param_dump(args.node, args.timeout, args.output)
+
+
+def cmd_node(args: argparse.Namespace) -> int:
+    from .ros_verbs import node_list
+
+    return node_list(args.wait)
 
 
 def cmd_ceam(args: argparse.Namespace) -> int:
@@ -799,7 +823,41 @@ def build_parser() -> argparse.ArgumentParser:
     techo.add_argument("--once", action="store_true")
     techo.add_argument("--wait", type=wait("--wait"), default=5.0, metavar="S",
                        help="how long to look for a publisher [s]")
+    thz = topic_sub.add_parser("hz", help="the rate of a topic, as ros2 topic hz")
+    thz.add_argument("topic", metavar="TOPIC")
+    thz.add_argument("--window", type=timeout("--window"), default=1.0, metavar="S",
+                     help="wall time a rate is taken over [s]")
+    thz.add_argument("--count", type=count("--count"), default=5, metavar="N",
+                     help="rates to print, then exit")
+    thz.add_argument("--timeout", type=timeout("--timeout"), default=5.0, metavar="S",
+                     help="how long to look for a publisher [s]")
     topic.set_defaults(func=cmd_topic)
+    node = sub.add_parser("node", help="the nodes of a live graph (this ROS_DOMAIN_ID)")
+    node_sub = node.add_subparsers(dest="node_command", required=True)
+    nlist = node_sub.add_parser("list")
+    nlist.add_argument("--wait", type=wait("--wait"), default=5.0, metavar="S",
+                       help="discovery time at most [s] (less once every node of the "
+                       "project's graph is seen)")
+    node.set_defaults(func=cmd_node)
+    param = sub.add_parser("param", help="a live node's parameters, as ros2 param (this "
+                           "ROS_DOMAIN_ID; xyc graph prints the one it leased)")
+    param_sub = param.add_subparsers(dest="param_command", required=True)
+    for verb, text in (("list", "the node's parameters"), ("get", "one parameter's value"),
+                       ("set", "change a parameter through the node's own checks (the gains "
+                        "it owns, the CEAM gate); applied at its next step and recorded"),
+                       ("dump", "the experiment's parameters as the node holds them, as a "
+                        "params file")):
+        p = param_sub.add_parser(verb, help=text)
+        p.add_argument("node", metavar="NODE", help="e.g. /axis_x")
+        if verb in ("get", "set"):
+            p.add_argument("name", metavar="NAME")
+        if verb == "set":
+            p.add_argument("value", metavar="VALUE", help="YAML: 500.0, true, abc")
+        if verb == "dump":
+            p.add_argument("-o", "--output", metavar="OUT.yaml")
+        p.add_argument("--timeout", type=timeout("--timeout"), default=5.0, metavar="S",
+                       help="how long to wait for the node and each answer [s]")
+    param.set_defaults(func=cmd_param)
     sw = sub.add_parser("sweep", help="many offline runs over a grid (--vary) or a sample "
                         "(--sample, --range) of parameters, controllers and cases")
     sw.add_argument("--config", metavar="FILE", help="ROS 2 params file (YAML): the base")
@@ -881,8 +939,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = parser.parse_args(argv)  # (a refused number is an InputError: one line)
         args.ends_process = argv is None  # (the program itself, not a call from Python)
-        if args.command in ("topic", "graph"):  # (the verbs that start rcl here)
-            check_ros_environment(domain=args.command == "topic")
+        if args.command in ("topic", "graph", "node", "param"):  # (they start rcl here)
+            check_ros_environment(domain=args.command != "graph")
         return int(args.func(args))
     except XycError as exc:
         print(f"xyc: error: {exc}", file=sys.stderr)

@@ -85,6 +85,11 @@ class RunFailed(XycError):
         super().__init__(f"run {status}{who}: {reason}")
 
 
+def _say_domain(domain: int) -> None:
+    print(f"graph: ROS_DOMAIN_ID={domain} (ROS_DOMAIN_ID={domain} xyc node list, xyc param, "
+          "xyc topic reach the run)", file=sys.stderr, flush=True)
+
+
 def new_run_id() -> str:
     """A fresh run identity: ``r`` and 12 hex digits (a letter first: YAML reads every
     spelling as text)."""
@@ -228,6 +233,7 @@ def run_single_process(config: ExperimentConfig, bag: str | Path,
     from .node import StopFlag, spin_nodes
 
     domain = lease(domain_id)
+    _say_domain(domain.domain)
     os.environ.update(ros_environment(domain.domain))
     context = rclpy.Context()
     rclpy.init(args=[], context=context, signal_handler_options=SignalHandlerOptions.NO)
@@ -579,6 +585,7 @@ def run_multi_process(config: ExperimentConfig, bag: str | Path, domain_id: int 
     run_id = str(values["graph.run_id"])
     bound = bag_bound_s(resolved)
     domain: DomainLease = lease(domain_id)
+    _say_domain(domain.domain)
     env = {**ros_environment(domain.domain), LAUNCHER_ENV: str(os.getpid())}
     params = _params_fd(dump_params_file(values))
     procs = _Processes()
