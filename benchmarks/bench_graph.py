@@ -8,7 +8,9 @@ the last step (start-up excluded), plus each node process's peak RSS and CPU tim
 Targets: multi-process >= 1,000 steps/s, single-process >= 3,000 steps/s, <= 100 MB a node.
 
 ``--live-view PAIRS``: the cost of the live view instead, PAIRS runs of each mode with and
-without ``--live-view 0`` (no client connected), interleaved, each run's rate and the means.
+without ``--live-view 0`` (no client connected), interleaved, each run's rate, mean and
+median; ``--diagnostics PAIRS`` the same for ``/diagnostics`` (on, the default, against
+``graph.diagnostics_period_s=0``); ``--mode`` one of the modes only.
 """
 
 from __future__ import annotations
@@ -97,11 +99,16 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--duration", type=float, default=0.5)
     parser.add_argument("--live-view", type=int, metavar="PAIRS", default=0)
+    parser.add_argument("--diagnostics", type=int, metavar="PAIRS", default=0)
     parser.add_argument("--mode", choices=("multi", "single", "both"), default="both")
     args = parser.parse_args()
+    modes = ("multi", "single") if args.mode == "both" else (args.mode,)
     if args.live_view:
-        modes = ("multi", "single") if args.mode == "both" else (args.mode,)
-        return live_view(args.duration, args.live_view, modes)
+        return compare(args.duration, args.live_view, modes, "the live view (no client)",
+                       ("--live-view", "0"), ())
+    if args.diagnostics:
+        return compare(args.duration, args.diagnostics, modes, "/diagnostics", (),
+                       ("--set", "graph.diagnostics_period_s=0"))
     print(f"{os.cpu_count()} cores; {args.duration:g} s of sim time "
           f"({round(args.duration / 1e-4):,} steps), recorder and /clock on")
     steps = round(args.duration / 1e-4)
@@ -122,23 +129,26 @@ def main() -> int:
     return 0
 
 
-def live_view(duration: float, pairs: int, modes: tuple[str, ...]) -> int:
-    """Each mode with and without the live view, interleaved (the order alternating)."""
+def compare(duration: float, pairs: int, modes: tuple[str, ...], what: str,
+            on: tuple[str, ...], off: tuple[str, ...]) -> int:
+    """Each mode with ``what`` on (options ``on``) and off (``off``), interleaved (the order
+    alternating), each run's rate and the means."""
     print(f"{os.cpu_count()} cores; {duration:g} s of sim time; {pairs} pairs a mode, "
-          "with and without --live-view 0 (no client)")
+          f"with and without {what}")
     for mode in modes:
         rates: dict[str, list[float]] = {"without": [], "with": []}
         for i in range(pairs):
             order = ("without", "with") if i % 2 == 0 else ("with", "without")
             for kind in order:
-                extra = ("--live-view", "0") if kind == "with" else ()
-                rates[kind].append(run(mode, duration, *extra)[0])
+                rates[kind].append(run(mode, duration, *(on if kind == "with" else off))[0])
         for kind, values in rates.items():
-            print(f"{mode}-process {kind:7} live view: "
+            ordered = sorted(values)
+            median = (ordered[(len(values) - 1) // 2] + ordered[len(values) // 2]) / 2
+            print(f"{mode}-process {kind:7} {what}: "
                   + " / ".join(f"{v:,.0f}" for v in values)
-                  + f" steps/s (mean {sum(values) / len(values):,.0f})")
+                  + f" steps/s (mean {sum(values) / len(values):,.0f}, median {median:,.0f})")
         change = sum(rates["with"]) / sum(rates["without"]) - 1.0
-        print(f"{mode}-process: with the live view {change:+.1%}")
+        print(f"{mode}-process: with {what} {change:+.1%} (means)")
     return 0
 
 

@@ -57,6 +57,7 @@ def _port(proc: subprocess.Popen[str], deadline: float) -> tuple[int, list[str]]
 
 
 @pytest.mark.slow
+@pytest.mark.alone
 def test_a_client_gets_every_channel_and_the_bag_is_the_same_with_clients_coming_and_going(
         tmp_path: Path) -> None:
     """Client A subscribes before the run steps and stays; client B comes mid-run and

@@ -69,6 +69,7 @@ def _xyc(domain_id: int, *args: str, timeout: float = 60.0) -> subprocess.Comple
 
 
 @pytest.mark.slow
+@pytest.mark.alone
 def test_param_node_and_hz_on_a_live_run(tmp_path: Path, domain_id: int) -> None:
     """`xyc node list`, `xyc param list|get|set|dump` and `xyc topic hz` on a live M2 run,
     the plant held (SIGSTOP, under a watchdog longer than the calls take) from 900 steps of
