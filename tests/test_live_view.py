@@ -113,6 +113,35 @@ def test_a_client_gets_every_channel_and_the_bag_is_the_same_with_clients_coming
             assert plain[topic] == bag[topic], topic
 
 
+@pytest.mark.slow
+@pytest.mark.alone
+def test_the_view_can_serve_every_nth_step_of_the_per_step_topics(tmp_path: Path) -> None:
+    """``graph.live_view_every_steps=10``: a per-step topic's messages of every tenth step
+    only, the reference and the reports every one; the bag every message."""
+    deadline = time.monotonic() + 120.0
+    proc = _graph(tmp_path / "bag", "--live-view", "0", "--set",
+                  "graph.live_view_every_steps=10", "--set", "graph.diagnostics_period_s=0.05")
+    try:
+        port, _ = _port(proc, deadline)
+        client = Client(f"ws://127.0.0.1:{port}")
+        _, err = proc.communicate(timeout=max(deadline - time.monotonic(), 1.0))
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, err
+    client.thread.join(30.0)
+    bag = _messages(tmp_path / "bag")
+    got = client.received.messages
+    period = 100_000
+    for topic in contract.PER_STEP_TOPICS:
+        assert got[topic] and all(t % (10 * period) == 0 for t, _ in got[topic]), topic
+        served = [m for m in bag[topic] if m[0] % (10 * period) == 0]
+        assert got[topic] == served[len(served) - len(got[topic]):], topic
+    for topic in (contract.REFERENCE, contract.DIAGNOSTICS):
+        assert got[topic] and set(got[topic]) <= set(bag[topic])
+    reference = got[contract.REFERENCE]
+    assert reference == bag[contract.REFERENCE][len(bag[contract.REFERENCE]) - len(reference):]
+
+
 def test_a_port_that_is_taken_is_one_line_and_exit_3_before_the_run(tmp_path: Path) -> None:
     with socket.socket() as taken:
         taken.bind(("127.0.0.1", 0))

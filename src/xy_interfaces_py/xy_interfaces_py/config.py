@@ -694,6 +694,9 @@ class GraphParams(Section):
     live_view_port: int = param(-1, "the recorder serves the run live to Foxglove on a "
                                 "WebSocket at ws://127.0.0.1:PORT (0: a free port, printed; "
                                 "-1: no live view)", "", -1, 65535)
+    live_view_every_steps: int = param(1, "the live view serves the per-step topics' messages "
+                                       "of every N-th step only (the others' every message; "
+                                       "the bag gets every message whatever N)", "", 1, 10000)
 
 
 GRAPH_PREFIX = "graph."

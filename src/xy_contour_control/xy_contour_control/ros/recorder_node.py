@@ -164,6 +164,10 @@ class RecorderNode(LockstepNode):
             raise
         self._serve: dict[str, Callable[[bytes, int, None], None]] = (
             {} if self.live is None else self.live.loggers)
+        #: the per-step topics are served every N-th step (graph.live_view_every_steps)
+        self._serve_every_ns = self.graph.live_view_every_steps * self.experiment.period_ns
+        self._thinned = frozenset(contract.PER_STEP_TOPICS) if (
+            self.graph.live_view_every_steps > 1) else frozenset()
         #: records one message: the bag's write, or :meth:`_write_and_serve` with the view
         self._write: Callable[[str, int, bytes], None] = (
             self.bag.write if self.live is None else self._write_and_serve)
@@ -267,9 +271,11 @@ class RecorderNode(LockstepNode):
                 self.maybe_close()
 
     def _write_and_serve(self, topic: str, log_time: int, data: bytes) -> None:
-        """Record one message and serve the same bytes on the live view."""
+        """Record one message and serve the same bytes on the live view (a per-step topic's
+        of every ``graph.live_view_every_steps``-th step only)."""
         self.bag.write(topic, log_time, data)
-        self._serve[topic](data, log_time, None)
+        if topic not in self._thinned or log_time % self._serve_every_ns == 0:
+            self._serve[topic](data, log_time, None)
 
     def close_live_view(self) -> None:
         live = getattr(self, "live", None)
