@@ -11,7 +11,9 @@ published is in (the peers keep their writers, and with them what a frozen recor
 to receive, as long: Fast DDS resends it at its next heartbeat), at the latest
 ``graph.close_timeout_s`` (counted in ticks) after the run end. On SIGINT/SIGTERM (or the
 launcher's peer-lost signal) it records an "aborted" run-end marker, drains what arrives
-within the stop's grace time and closes the bag cleanly.
+within the stop's grace time and closes the bag cleanly. With ``graph.live_view_port`` it
+also serves every message it records, the same bytes at the same log time, to Foxglove
+(:mod:`.live_view`).
 
 Run: ``ros2 run xy_contour_control recorder --ros-args --params-file experiment.yaml
 -p bag.path:=runs/my_run``

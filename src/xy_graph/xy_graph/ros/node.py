@@ -35,6 +35,9 @@ stepping, ended, draining, finished):
   node's next step (:meth:`LockstepNode.apply_changes`): the outputs of that step on use the
   new values, and the change is published on ``/xy/parameter_changes`` stamped at that step
   (recorded; every other node of the run updates its copy of the configuration from it);
+* health: a node reports on ``/diagnostics`` every ``graph.diagnostics_period_s`` of steady
+  time from activation and once when the run ended (:meth:`LockstepNode.readings`, the levels
+  of :mod:`xy_graph.core.diagnostics`);
 * the end: a node is finished when the run ended and the recorder closed the bag (or, without a
   recorder, a short grace time after the run end), so that its last messages reach the bag.
 
