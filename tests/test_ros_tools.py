@@ -68,6 +68,25 @@ def _xyc(domain_id: int, *args: str, timeout: float = 60.0) -> subprocess.Comple
                           capture_output=True, text=True, timeout=timeout)
 
 
+def _xyc_all(domain_id: int, calls: dict[str, tuple[str, ...]]
+             ) -> dict[str, subprocess.CompletedProcess[str]]:
+    """Every call of ``calls`` at once, each within 60 s."""
+    from .tools.stops import VENV_BIN, env_for
+
+    procs = {name: subprocess.Popen([str(VENV_BIN / "xyc"), *args], env=env_for(domain_id),
+                                    stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for name, args in calls.items()}
+    done = {}
+    try:
+        for name, proc in procs.items():
+            out, err = proc.communicate(timeout=60.0)
+            done[name] = subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+    finally:
+        for proc in procs.values():
+            proc.kill()
+    return done
+
+
 @pytest.mark.slow
 @pytest.mark.alone
 def test_param_node_and_hz_on_a_live_run(tmp_path: Path, domain_id: int) -> None:
@@ -92,25 +111,28 @@ def test_param_node_and_hz_on_a_live_run(tmp_path: Path, domain_id: int) -> None
     plant = victim("plant_node --ros-args", graph)
     os.kill(plant, signal.SIGSTOP)
     try:
-        nodes = _xyc(domain_id, "node", "list", "--wait", "5")
-        listed = _xyc(domain_id, "param", "list", "/axis_x")
         got = _xyc(domain_id, "param", "get", "axis_x", "control.cascade.x.position_kt")
         accepted = _xyc(domain_id, "param", "set", "/axis_x", "control.cascade.x.position_kt",
                         "0.3")
-        unstable = _xyc(domain_id, "param", "set", "/coupling_node", "control.m2.cx",
-                        "20000.0")
-        read_only = _xyc(domain_id, "param", "set", "/axis_x", "plant.x.mass_kg", "30.0")
-        not_owned = _xyc(domain_id, "param", "set", "/axis_x", "control.m2.cx", "300.0")
-        wrong_type = _xyc(domain_id, "param", "set", "/coupling_node", "control.m2.cx", "abc")
-        no_param = _xyc(domain_id, "param", "get", "/axis_x", "control.nothing")
-        no_node = _xyc(domain_id, "param", "get", "/axis_z", "axis", "--timeout", "1")
-        dump = _xyc(domain_id, "param", "dump", "/axis_x", "-o", str(tmp_path / "dump.yaml"))
-        hz = _xyc(domain_id, "topic", "hz", "/diagnostics", "--window", "3", "--count", "2")
-        no_topic = _xyc(domain_id, "topic", "hz", "/xy/nothing", "--timeout", "1")
+        # (the rest at once, after the change: each waits on its own discovery, not on the
+        # others; none of them changes anything)
+        calls = {"nodes": ("node", "list", "--wait", "5"),
+                 "listed": ("param", "list", "/axis_x"),
+                 "unstable": ("param", "set", "/coupling_node", "control.m2.cx", "20000.0"),
+                 "read_only": ("param", "set", "/axis_x", "plant.x.mass_kg", "30.0"),
+                 "not_owned": ("param", "set", "/axis_x", "control.m2.cx", "300.0"),
+                 "wrong_type": ("param", "set", "/coupling_node", "control.m2.cx", "abc"),
+                 "no_param": ("param", "get", "/axis_x", "control.nothing"),
+                 "no_node": ("param", "get", "/axis_z", "axis", "--timeout", "1"),
+                 "dump": ("param", "dump", "/axis_x", "-o", str(tmp_path / "dump.yaml")),
+                 "hz": ("topic", "hz", "/diagnostics", "--window", "3", "--count", "2"),
+                 "no_topic": ("topic", "hz", "/xy/nothing", "--timeout", "1")}
+        done = _xyc_all(domain_id, calls)
     finally:
         os.kill(plant, signal.SIGCONT)
     code = graph.wait()
     assert code == 0, graph.stderr
+    nodes, listed = done["nodes"], done["listed"]
     names = set(nodes.stdout.split())
     # (the plant is stopped: nothing of its process answers a newcomer's discovery)
     assert {f"/{n.name}" for n in GRAPH if n.name != "plant"} <= names, nodes.stdout
@@ -118,16 +140,18 @@ def test_param_node_and_hz_on_a_live_run(tmp_path: Path, domain_id: int) -> None
     assert got.stdout == "Double value is: 0.25\n", got.stdout + got.stderr
     assert (accepted.returncode, accepted.stdout) == (0, "Set parameter successful\n"), \
         accepted.stderr
-    for refused, code_, words in ((unstable, 2, "Routh table unstable"),
-                                  (read_only, 2, "read-only"),
-                                  (not_owned, 2, "one of the gains axis_x may change"),
-                                  (wrong_type, 3, "is a double parameter"),
-                                  (no_param, 3, "has no parameter control.nothing"),
-                                  (no_node, 3, "no node /axis_z"),
-                                  (no_topic, 3, "no publisher of /xy/nothing")):
+    for name, code_, words in (("unstable", 2, "Routh table unstable"),
+                               ("read_only", 2, "read-only"),
+                               ("not_owned", 2, "one of the gains axis_x may change"),
+                               ("wrong_type", 3, "is a double parameter"),
+                               ("no_param", 3, "has no parameter control.nothing"),
+                               ("no_node", 3, "no node /axis_z"),
+                               ("no_topic", 3, "no publisher of /xy/nothing")):
+        refused = done[name]
         assert refused.returncode == code_, (words, refused.returncode, refused.stderr)
         lines = _ours(refused.stderr)
         assert len(lines) == 1 and words in lines[0], refused.stderr
+    dump, hz = done["dump"], done["hz"]
     assert dump.returncode == 0, dump.stderr
     assert hz.returncode == 0 and "average rate: " in hz.stdout, hz.stdout + hz.stderr
     dumped = read_params_file(tmp_path / "dump.yaml")
