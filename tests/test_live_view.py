@@ -185,6 +185,31 @@ def test_the_recorder_refuses_a_taken_port_before_the_run_with_exit_3(tmp_path: 
     assert not (tmp_path / "bag").exists()
 
 
+@pytest.mark.slow
+@pytest.mark.alone
+def test_a_refusal_at_configure_keeps_its_code_across_processes(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """One process per node, the recorder refusing a taken port at configure: the others
+    were configured and send shutdown markers, but the run did not start, and the launcher
+    says so with the recorder's code (it said "run aborted", exit 4, before)."""
+    from xy_graph.ros.launcher import RunFailed, run_multi_process
+
+    from .conftest import short_config
+
+    monkeypatch.setenv("AMENT_PREFIX_PATH", sys.prefix)
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    with socket.socket() as taken:
+        taken.bind(("127.0.0.1", 0))
+        taken.listen()
+        port = taken.getsockname()[1]
+        with pytest.raises(RunFailed) as refused:
+            run_multi_process(short_config(0.01), tmp_path / "bag",
+                              graph={"graph.live_view_port": port})
+    assert refused.value.exit_code == 3 and refused.value.by == "recorder"
+    assert "the run did not start: recorder refused with exit 3" in str(refused.value)
+    assert not (tmp_path / "bag").exists()
+
+
 def test_the_shipped_layout_is_the_layout_apis_and_names_real_fields() -> None:
     """The file in the package is what the SDK's layout API makes of
     :func:`foxglove_layout`, and every message path in it is a recorded topic and a field
