@@ -102,14 +102,10 @@ def test_param_node_and_hz_on_a_live_run(tmp_path: Path, domain_id: int) -> None
     from xy_interfaces_py.config import load_config
     from xy_interfaces_py.parameters import read_params_file
 
-    from .tools.stops import DEADLINE_S, Graph, victim
+    from .tools.stops import m2_run_held
 
     bag = tmp_path / "bag"
-    graph = Graph(bag, domain_id, "--controller", "M2", "--compare-offline",
-                  "--set", f"graph.timeout_s={DEADLINE_S / 2:g}", duration=0.3)
-    graph.wait_for("recorder: 900/", timeout_s=DEADLINE_S)
-    plant = victim("plant_node --ros-args", graph)
-    os.kill(plant, signal.SIGSTOP)
+    graph, plant = m2_run_held(bag, domain_id)
     try:
         got = _xyc(domain_id, "param", "get", "axis_x", "control.cascade.x.position_kt")
         accepted = _xyc(domain_id, "param", "set", "/axis_x", "control.cascade.x.position_kt",

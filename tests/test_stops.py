@@ -23,7 +23,7 @@ import pytest
 
 from xy_graph.core.domains import clean_shm, ports_of
 
-from .tools.stops import DEADLINE_S, ROWS, Graph, Row, env_for, score, victim
+from .tools.stops import DEADLINE_S, ROWS, Graph, Row, env_for, m2_run_held, score
 
 #: Every test here starts processes: the slow tier.
 pytestmark = [pytest.mark.slow, pytest.mark.alone]
@@ -56,11 +56,7 @@ def test_gains_change_while_the_run_goes(tmp_path: Path, domain_id: int) -> None
     from xy_contour_control.tools.rebuild import rebuild
 
     bag = tmp_path / "bag"
-    graph = Graph(bag, domain_id, "--controller", "M2", "--compare-offline",
-                  "--set", f"graph.timeout_s={DEADLINE_S / 2:g}", duration=0.3)
-    graph.wait_for("recorder: 900/", timeout_s=DEADLINE_S)
-    plant = victim("plant_node --ros-args", graph)
-    os.kill(plant, signal.SIGSTOP)
+    graph, plant = m2_run_held(bag, domain_id)
     try:
         asked = subprocess.run(
             [sys.executable, str(SET_PARAM), "--wait", f"{DEADLINE_S / 4:g}",

@@ -130,6 +130,19 @@ def score(bag: Path, tmp_path: Path) -> tuple[int, dict[str, object], str]:
     return rc, json.loads(out.read_text()) if out.exists() else {}, err.getvalue()
 
 
+def m2_run_held(bag: Path, domain_id: int) -> tuple[Graph, int]:
+    """An M2 ``xyc graph`` of 3,000 steps (``--compare-offline``) whose plant is held
+    (SIGSTOP, under a watchdog of half the deadline) from step 900: the graph and the
+    plant's pid (SIGCONT it when done). A user's calls on a live run take seconds here (a
+    newcomer's discovery), so without the hold the run could end before the last one."""
+    graph = Graph(bag, domain_id, "--controller", "M2", "--compare-offline",
+                  "--set", f"graph.timeout_s={DEADLINE_S / 2:g}", duration=0.3)
+    graph.wait_for("recorder: 900/", timeout_s=DEADLINE_S)
+    plant = victim("plant_node --ros-args", graph)
+    os.kill(plant, signal.SIGSTOP)
+    return graph, plant
+
+
 def victim(pattern: str, graph: Graph) -> int:
     """The pid of the node process of ``graph`` whose command line matches ``pattern``."""
     found = subprocess.run(["pgrep", "-P", str(graph.proc.pid), "-f", pattern],

@@ -62,12 +62,6 @@ class LiveView:
     def url(self) -> str:
         return f"ws://{HOST}:{self.port}"
 
-    def log(self, topic: str, data: bytes, log_time_ns: int) -> None:
-        """Serve one recorded message (its bytes as recorded) at its log time."""
-        log = self.loggers.get(topic)
-        if log is not None and not self.closed:
-            log(data, log_time_ns, None)
-
     def time(self, stamp_ns: int) -> None:
         """Move the clients' timeline to ``stamp_ns`` (sim time), if it moved."""
         if stamp_ns > self._time and not self.closed:

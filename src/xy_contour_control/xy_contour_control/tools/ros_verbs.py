@@ -152,6 +152,15 @@ def _get(node: Any, client: Any, target: str, names: Sequence[str], timeout_s: f
     return values
 
 
+def _one(node: Any, client: Any, target: str, name: str, timeout_s: float) -> Any:
+    """One parameter's ParameterValue (InputError: not declared, or no value given)."""
+    value = _get(node, client, target, [name], timeout_s).get(name)
+    if value is None:
+        raise InputError(f"node {target} gives no value for {name} (an empty list: ROS 2 "
+                         "has no type for it; a params file sets it)")
+    return value
+
+
 def param_list(target: str, timeout_s: float, out: TextIO | None = None) -> int:
     """``xyc param list NODE``: the node's parameters, one a line, sorted."""
     target = _qualified(target)
@@ -168,10 +177,7 @@ def param_get(target: str, name: str, timeout_s: float, out: TextIO | None = Non
     target = _qualified(target)
     with live_node() as node:
         client = _client(node, target, timeout_s)
-        value = _get(node, client, target, [name], timeout_s).get(name)
-    if value is None:
-        raise InputError(f"node {target} gives no value for {name} (an empty list: ROS 2 "
-                         "has no type for it)")
+        value = _one(node, client, target, name, timeout_s)
     kind = _TYPES.get(value.type, ("Not set", ""))[0]
     print(f"{kind} value{'s are' if value.type >= 5 else ' is'}: {_value(value)}",
           file=out or sys.stdout)
@@ -205,10 +211,7 @@ def param_set(target: str, name: str, text: str, timeout_s: float,
     target = _qualified(target)
     with live_node() as node:
         client = _client(node, target, timeout_s)
-        current = _get(node, client, target, [name], timeout_s).get(name)
-        if current is None:
-            raise InputError(f"node {target} gives no value for {name} (an empty list: "
-                             "ROS 2 has no type for it); set it in a params file")
+        current = _one(node, client, target, name, timeout_s)
         value = _typed(name, text, current)
         answer = _wait(node, client.set_parameters([Parameter(name, value=value)]), timeout_s,
                        f"{target} set_parameters")
