@@ -312,6 +312,50 @@ def test_bag_info_and_echo(fixtures: dict[str, Path], capsys) -> None:  # type: 
     assert "not in" in capsys.readouterr().err
 
 
+def test_bag_echo_of_the_config_is_yaml_that_parses_back(fixtures: dict[str, Path],
+                                                        capsys: Any) -> None:
+    from xy_contour_control.tools.bag_reader import read_bag
+
+    assert main(["bag", "echo", str(fixtures["good"]), contract.CONFIG]) == 0
+    out = capsys.readouterr().out
+    message = next(yaml.safe_load_all(out))  # (a stream of documents, one per message)
+    recorded = read_bag(fixtures["good"]).messages[contract.CONFIG][0]
+    assert message == {"data": recorded.data}
+    assert "data: |" in out  # (a block a reader can read, not one quoted line)
+    params = yaml.safe_load(message["data"])["/**"]["ros__parameters"]
+    assert params["experiment"]["case"] == "0"
+
+
+_LEAF = (st.none() | st.booleans() | st.integers(-2**63, 2**64) | st.floats()
+         | st.text(max_size=30) | st.sampled_from(["true", "null", "1e-05", "a: b", "- x",
+                                                  "#c", "x\ny\n", " x\n  y", "x\n\n",
+                                                  "[a, b]", "'q'", "~", ""]))
+_PLAIN = st.recursive(_LEAF, lambda inner: st.lists(inner, max_size=4) | st.dictionaries(
+    st.from_regex(r"[a-z_][a-z0-9_]{0,8}", fullmatch=True), inner, min_size=1, max_size=4),
+    max_leaves=12)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.dictionaries(st.from_regex(r"[a-z_][a-z0-9_]{0,8}", fullmatch=True), _PLAIN,
+                       min_size=1, max_size=5))
+def test_echoed_messages_read_back_as_they_were(message: dict[str, Any]) -> None:
+    from xy_contour_control.tools.inspection import yaml_text
+
+    back = yaml.safe_load(yaml_text(message))
+
+    def same(a: Any, b: Any) -> bool:
+        if isinstance(a, float) and math.isnan(a):
+            return isinstance(b, float) and math.isnan(b)
+        if isinstance(a, dict):
+            return isinstance(b, dict) and a.keys() == b.keys() and all(
+                same(a[k], b[k]) for k in a)
+        if isinstance(a, list):
+            return isinstance(b, list) and len(a) == len(b) and all(map(same, a, b))
+        return type(a) is type(b) and a == b
+
+    assert same(message, back), (message, yaml_text(message), back)
+
+
 def test_compare_puts_runs_side_by_side(fixtures: dict[str, Path], tmp_path: Path,
                                         capsys) -> None:  # type: ignore[no-untyped-def]
     other = tmp_path / "copy"

@@ -8,6 +8,7 @@ import math
 import os
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -291,6 +292,44 @@ def test_xyc_sim_engines_print_the_same_metrics(tmp_path) -> None:  # type: igno
                         "--json", str(path)], check=True, capture_output=True, timeout=120)
         out[name] = json.loads(path.read_text())
     assert out["fast"] == out["reference"]
+
+
+WITHOUT_NUMBA = Path(__file__).parent / "tools" / "without_numba"
+
+
+def _sim_without_numba(tmp_path: Path, *args: str) -> subprocess.CompletedProcess[str]:
+    """``xyc sim ARGS`` in a process where importing numba fails, as where it is not
+    installed."""
+    env = {**os.environ, "PYTHONPATH": f"{WITHOUT_NUMBA}:{os.environ.get('PYTHONPATH', '')}"}
+    return subprocess.run([sys.executable, "-m", "xy_contour_control.tools.cli", "sim", *args],
+                          capture_output=True, text=True, timeout=240, env=env, cwd=tmp_path)
+
+
+@pytest.mark.parametrize("trajectory", [
+    "line", pytest.param("clover", marks=pytest.mark.slow)])  # (the clover's table: ~10 s)
+def test_the_reference_engine_runs_without_numba_and_to_the_same_bits(
+        tmp_path: Path, trajectory: str) -> None:
+    args = ["--trajectory", trajectory, "--duration", "0.05", "--controller", "M3",
+            "--set", "experiment.window_start_s=0", "--engine", "reference"]
+    done = _sim_without_numba(tmp_path, *args, "--json", "without.json")
+    assert done.returncode == 0, done.stderr
+    assert "numba" not in done.stderr
+    with_numba = subprocess.run([sys.executable, "-m", "xy_contour_control.tools.cli", "sim",
+                                 *args, "--json", "with.json"], capture_output=True, text=True,
+                                timeout=240, cwd=tmp_path, check=True)
+    assert with_numba.stdout == done.stdout
+    assert json.loads((tmp_path / "with.json").read_text()) == json.loads(
+        (tmp_path / "without.json").read_text())
+
+
+def test_the_fast_engine_without_numba_is_one_line(tmp_path: Path) -> None:
+    done = _sim_without_numba(tmp_path, "--trajectory", "line", "--duration", "0.05",
+                              "--set", "experiment.window_start_s=0")
+    assert done.returncode == 1
+    assert done.stderr.strip().splitlines()[-1].startswith(
+        "xyc: error: the fast engine needs numba, which cannot be imported")
+    assert "--engine reference" in done.stderr
+    assert "Traceback" not in done.stderr
 
 
 @pytest.mark.slow

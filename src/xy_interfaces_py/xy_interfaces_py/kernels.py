@@ -16,6 +16,11 @@ checks it on whole runs). A kernel may loop with ``prange`` (its module defines
 ``prange = range``): compiled with ``parallel=True`` the iterations are shared among the
 cores.
 
+numba is needed by the fast engine only. The code both engines share (the trace's derived
+signals, the true contour error) asks for :func:`runnable`: compiled where numba imports,
+else the kernel interpreted, so the reference engine and the scoring work without numba and
+give the same bits (``tests/test_engine.py`` runs them with numba's import failing).
+
 Compiled code is cached on disk (numba's ``cache=True``), so only the first run after a
 change pays the compile time. numba keys a cached function by its own file only, not by the
 kernels it calls: after an edit of ``ladrc.py`` alone it would load the engine's loop with
@@ -38,11 +43,15 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, TypeVar
 
+from .errors import XycError
+
 _COMPILED: dict[tuple[Any, ...], Any] = {}
 #: Held while a dispatcher is made: :func:`compiled` sets numba's cache folder for the time
 #: it makes one, and a thread may load kernels ahead of their use (``xyc graph``).
 _MAKING = threading.RLock()
 F = TypeVar("F", bound=Callable[..., Any])
+#: Why numba could not be imported, once it was tried and failed.
+_MISSING: str | None = None
 
 
 def kernel(fn: F) -> F:
@@ -120,8 +129,31 @@ def compiled(fn: Callable[..., Any], **options: Any) -> Any:
     return _COMPILED[key]
 
 
+class NumbaMissing(XycError):
+    """A kernel was to be compiled and numba cannot be imported."""
+
+
+def runnable(fn: Callable[..., Any], **options: Any) -> Any:
+    """:func:`compiled` ``fn`` where numba is installed, else ``fn`` itself, interpreted: the
+    same bits, slower (see the module docstring). For the code both engines share (the trace's
+    derived signals, the true contour error), so that the reference engine and the scoring run
+    where numba is not installed; the fast engine asks for :func:`compiled` and is refused."""
+    try:
+        return compiled(fn, **options)
+    except NumbaMissing:
+        return fn
+
+
 def _dispatcher(fn: Callable[..., Any], options: dict[str, Any]) -> Any:
-    import numba
+    global _MISSING
+    if _MISSING is not None:  # (tried once: an import that failed fails again)
+        raise NumbaMissing(_MISSING)
+    try:
+        import numba
+    except ImportError as exc:
+        _MISSING = (f"the fast engine needs numba, which cannot be imported ({exc}); install "
+                    "it (scripts/setup.sh does), or use --engine reference")
+        raise NumbaMissing(_MISSING) from None
 
     namespace = dict(fn.__globals__)
     namespace["prange"] = numba.prange  # a kernel's parallel loop (``range`` when interpreted)

@@ -28,7 +28,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
-from xy_interfaces_py.kernels import compiled, kernel
+from xy_interfaces_py.kernels import kernel, runnable
 
 from .nearest import Nearest
 from .trajectory import Line, Trajectory
@@ -252,7 +252,7 @@ def true_contour_error(trajectory: Trajectory, t: Array, px: Array, py: Array,
     rows_x, rows_y = np.atleast_2d(px), np.atleast_2d(py)
     out = np.empty_like(rows_x)
     doubtful = np.empty(rows_x.shape, dtype=np.bool_)
-    compiled(local_feet, parallel=True)(table.dense, table.spacing_s, periodic,
+    runnable(local_feet, parallel=True)(table.dense, table.spacing_s, periodic,
                                          table.clearance_m, table.exclusion_m, t, rows_x,
                                          rows_y, out, doubtful)
     flat, fx, fy = out.reshape(-1), rows_x.reshape(-1), rows_y.reshape(-1)
@@ -262,7 +262,7 @@ def true_contour_error(trajectory: Trajectory, t: Array, px: Array, py: Array,
         # nearly the same distance, the nearest sample may lie on the farther one
         _, seeds = table.tree.query(np.column_stack([fx[check], fy[check]]), k=GLOBAL_SEEDS)
         best = flat[check]
-        compiled(nearest_feet, parallel=True)(table.dense, table.spacing_s, periodic, seeds,
+        runnable(nearest_feet, parallel=True)(table.dense, table.spacing_s, periodic, seeds,
                                               fx[check], fy[check], best)
         flat[check] = best
     return out.reshape(px.shape)

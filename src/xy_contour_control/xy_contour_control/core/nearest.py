@@ -22,7 +22,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from xy_interfaces_py.kernels import compiled, kernel
+from xy_interfaces_py.kernels import kernel, runnable
 
 Array = NDArray[np.float64]
 
@@ -153,7 +153,7 @@ class Nearest:
         queries = np.asarray(queries, dtype=np.float64).reshape(-1, 2)
         dist = np.full((len(queries), k), np.inf)
         index = np.full((len(queries), k), self.n, dtype=np.int64)
-        compiled(nearest_in_grid, parallel=True)(
+        runnable(nearest_in_grid, parallel=True)(
             self.px, self.py, self.order, self.starts, self.nx, self.ny, self.x0, self.y0,
             self.h, np.ascontiguousarray(queries[:, 0]), np.ascontiguousarray(queries[:, 1]),
             dist, index)

@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 
 from xy_interfaces_py.config import ExperimentConfig
 from xy_interfaces_py.errors import InputError
-from xy_interfaces_py.kernels import compiled
+from xy_interfaces_py.kernels import runnable
 from xy_plant_sim.core.pmlsm import friction_samples
 
 from . import metrics
@@ -115,7 +115,7 @@ def derive_trace(config: ExperimentConfig, raw: dict[str, NDArray[np.float64]]
         params = config.plant.axis(axis)
         velocity = np.ascontiguousarray(raw[f"vel_{axis}"], dtype=np.float64)
         friction = np.empty_like(velocity)
-        compiled(friction_samples)(velocity, friction, params.viscous_n_s_per_m,
+        runnable(friction_samples)(velocity, friction, params.viscous_n_s_per_m,
                                    params.coulomb_n, params.static_n,
                                    params.stribeck_velocity_mps,
                                    1.0 / params.friction_smoothing_mps)

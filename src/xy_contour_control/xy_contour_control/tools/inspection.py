@@ -6,11 +6,15 @@ from __future__ import annotations
 
 import csv
 import importlib
+import math
+import re
 import sys
 import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any, TextIO
+
+import yaml
 
 from xy_graph.core.environment import ensure_ros_environment
 from xy_interfaces_py import contract
@@ -46,15 +50,20 @@ def flat(value: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
 
 
 def yaml_text(value: Any, indent: int = 0) -> str:
+    """A plain message as YAML that parses back to it (``yaml.safe_load``): strings that
+    would read as something else are quoted, a multi-line string is a literal block."""
     pad = "  " * indent
     if isinstance(value, dict):
         lines = []
-        for key, item in value.items():
+        for name, item in value.items():
+            key = _scalar(name)  # (a field named on or no is quoted)
             if isinstance(item, list) and all(not isinstance(v, (dict, list)) for v in item):
                 lines.append(f"{pad}{key}: [{', '.join(_scalar(v) for v in item)}]")
             elif isinstance(item, (dict, list)) and item:
                 lines.append(f"{pad}{key}:")
                 lines.append(yaml_text(item, indent + 1))
+            elif isinstance(item, str) and (block := _block(item, pad)) is not None:
+                lines.append(f"{pad}{key}: {block}")
             else:
                 lines.append(f"{pad}{key}: {_scalar(item)}")
         return "\n".join(lines)
@@ -65,14 +74,60 @@ def yaml_text(value: Any, indent: int = 0) -> str:
     return pad + _scalar(value)
 
 
+#: A string that may stand unquoted, also inside a flow list ``[a, b]`` (and then only if it
+#: reads back as itself: not ``true``, ``null``, ``1.5``).
+_PLAIN = re.compile(r"[A-Za-z_/][A-Za-z0-9_./+-]*")
+
+
+def _block(text: str, pad: str) -> str | None:
+    """A multi-line string as a literal block (``|``, ``|-``) under a key indented by ``pad``,
+    if it reads back exactly as ``text`` (checked by reading it), else None."""
+    if "\n" not in text.rstrip("\n"):
+        return None
+    body = "\n".join(f"{pad}  {line}" if line else "" for line in text.splitlines())
+    block = f"|{'' if text.endswith(chr(10)) else '-'}\n{body}"
+    try:
+        same = yaml.safe_load(f"{pad}k: {block}\n") == {"k": text}
+    except yaml.YAMLError:
+        return None
+    return block if same else None
+
+
 def _scalar(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
     if isinstance(value, float):
-        return repr(value)
+        if math.isnan(value):
+            return ".nan"
+        if math.isinf(value):
+            return ".inf" if value > 0 else "-.inf"
+        text = repr(value)  # (YAML 1.1 reads 1e-05 as a string: it needs the point)
+        return text if "." in text or "e" not in text else text.replace("e", ".0e", 1)
+    if value is None:
+        return "null"
     if isinstance(value, list) and not value:
         return "[]"
     if isinstance(value, str):
-        return repr(value) if (not value or "\n" in value or ":" in value) else value
+        if _PLAIN.fullmatch(value) and yaml.safe_load(value) == value:
+            return value
+        return _quoted(value)
     return str(value)
+
+
+def _quoted(text: str) -> str:
+    """A YAML double-quoted string: what is not printable escaped by its code point (YAML's
+    reader refuses some characters raw and takes others, such as U+0085, for line breaks)."""
+    out = []
+    for c in text:
+        if c in '"\\':
+            out.append("\\" + c)
+        elif c.isprintable():
+            out.append(c)
+        else:
+            code = ord(c)
+            out.append(f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}" if code < 0x10000
+                       else f"\\U{code:08x}")
+    return '"' + "".join(out) + '"'
 
 
 def bag_info(path: str | Path, out: TextIO | None = None) -> None:
