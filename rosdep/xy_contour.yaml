@@ -23,3 +23,7 @@ python3-foxglove-sdk:
   ubuntu:
     pip:
       packages: [foxglove-sdk==0.30.3]
+python3-xarray:
+  ubuntu:
+    pip:
+      packages: [xarray==2026.9.0]

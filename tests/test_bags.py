@@ -341,7 +341,7 @@ _PLAIN = st.recursive(_LEAF, lambda inner: st.lists(inner, max_size=4) | st.dict
 def test_echoed_messages_read_back_as_they_were(message: dict[str, Any]) -> None:
     from xy_contour_control.tools.inspection import yaml_text
 
-    back = yaml.safe_load(yaml_text(message))
+    back = yaml.safe_load(yaml_text(message) + "\n")  # (as printed: a line each)
 
     def same(a: Any, b: Any) -> bool:
         if isinstance(a, float) and math.isnan(a):
@@ -354,6 +354,7 @@ def test_echoed_messages_read_back_as_they_were(message: dict[str, Any]) -> None
         return type(a) is type(b) and a == b
 
     assert same(message, back), (message, yaml_text(message), back)
+    assert same(message, next(yaml.safe_load_all(yaml_text(message) + "\n---\n")))
 
 
 def test_compare_puts_runs_side_by_side(fixtures: dict[str, Path], tmp_path: Path,

@@ -5,7 +5,9 @@ Layers, bottom up (the folders say which a module is in):
 0. core: ``xy_interfaces_py`` (all but ``ros/``), ``xy_graph/core``, ``xy_plant_sim/core``,
    ``xy_contour_control/core``; no rclpy, no ROS message package;
 1. ros: the ``ros/`` folders of the four packages;
-2. tools: ``xy_contour_control/tools``.
+2. tools: ``xy_contour_control/tools``, and the package ``xy_contour_control`` itself, whose
+   ``__init__`` is the face of the Python API in ``tools/api.py`` (its names loaded when first
+   used, so that a node's import does not load the tools: the last test here checks it).
 
 Among the packages, ``xy_interfaces_py`` < ``xy_graph`` < ``xy_plant_sim`` <
 ``xy_contour_control``: the runtime imports only the contract, the node packages the runtime. Every
@@ -47,6 +49,8 @@ def modules() -> dict[str, Path]:
 def place(module: str) -> tuple[int, int]:
     """``(layer, package)`` ranks of a first-party module."""
     parts = module.split(".")
+    if module == "xy_contour_control":  # (the API's face)
+        return LAYERS.index("tools"), PACKAGES.index(module)
     layer = LAYERS.index(parts[1]) if len(parts) > 1 and parts[1] in LAYERS else 0
     return layer, PACKAGES.index(parts[0])
 
@@ -132,3 +136,15 @@ def test_a_ros_import_in_a_core_folder_would_be_caught(tmp_path: Path) -> None:
     found = imports("xy_contour_control.core.bad", bad)
     assert "rclpy.node" in found and "xy_contour_control.ros" in found
     assert place("xy_contour_control.ros") > place("xy_contour_control.core.bad")
+
+
+def test_the_api_face_loads_the_tools_only_when_asked() -> None:
+    """``import xy_contour_control`` (which every node module's import runs) loads no tool;
+    the first API name asked for does."""
+    code = ("import sys\nimport xy_contour_control as x\n"
+            "before = sorted(m for m in sys.modules if m.startswith('xy_contour_control.'))\n"
+            "x.simulate\n"
+            "print(before, 'xy_contour_control.tools.api' in sys.modules)\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[] True"

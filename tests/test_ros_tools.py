@@ -49,7 +49,7 @@ def test_the_rosdep_keys_name_the_pinned_versions_and_cover_the_package_xml() ->
     package = ET.parse(ROOT / "src" / "xy_contour_control" / "package.xml").getroot()
     depends = {d.text for d in package.findall("exec_depend")}
     ours = {"python3-numba", "python3-mcap", "python3-mcap-ros2-support", "python3-rosbags",
-            "python3-foxglove-sdk"}
+            "python3-foxglove-sdk", "python3-xarray"}
     assert ours <= depends and set(keys) == ours
 
 

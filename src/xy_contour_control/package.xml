@@ -26,6 +26,8 @@
   <exec_depend>python3-mcap-ros2-support</exec_depend>
   <exec_depend>python3-rosbags</exec_depend>
   <exec_depend>python3-foxglove-sdk</exec_depend>
+  <exec_depend>python3-pandas</exec_depend>
+  <exec_depend>python3-xarray</exec_depend>
   <!-- from PyPI (no rosdep key; setup.py install_requires and requirements.txt pin them):
        mcap, mcap-ros2-support (reading bags), rosbags (writing the bag directory) -->
   <test_depend>python3-pytest</test_depend>

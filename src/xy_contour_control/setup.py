@@ -5,7 +5,8 @@ package_name = "xy_contour_control"
 setup(
     name=package_name,
     version="0.1.0",
-    packages=[package_name, *(f"{package_name}.{layer}" for layer in ("core", "ros", "tools"))],
+    packages=[package_name, *(f"{package_name}.{layer}" for layer in ("core", "ros", "tools")),
+              f"{package_name}.tools.commands"],
     package_data={package_name: ["py.typed", "config/*.yaml", "foxglove_layout.json"]},
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/" + package_name]),
@@ -16,6 +17,7 @@ setup(
     # ROS packages (rclpy and the messages) come from ROS: see package.xml
     install_requires=["setuptools", "numpy", "scipy", "numba", "PyYAML", "mcap==1.6.0",
                       "mcap-ros2-support", "rosbags", "matplotlib", "foxglove-sdk",
+                      "pandas", "xarray",
                       "xy_interfaces_py", "xy_graph", "xy_plant_sim"],
     zip_safe=False,
     maintainer="xy-contour developers",

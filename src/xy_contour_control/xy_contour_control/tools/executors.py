@@ -112,17 +112,22 @@ class DaskExecutor:
     ``address`` (``tcp://HOST:PORT``). Its workers need this project installed in the same
     versions; results travel back by value, so they equal a local run's."""
 
-    def __init__(self, address: str, timeout_s: float = 10.0) -> None:
+    def __init__(self, address: str, timeout_s: float = 10.0, client: Any = None) -> None:
         from distributed import Client
 
         from xy_interfaces_py.errors import InputError
 
+        self.address = address
+        self._owned = client is None
+        self._futures: set[Any] = set()
+        if client is not None:  # (a client of the caller's: used, not closed)
+            self.client = client
+            return
         try:
             self.client = Client(address, timeout=timeout_s)
         except (OSError, TimeoutError, ValueError) as exc:
             raise InputError(f"no Dask scheduler reached at {address} within {timeout_s:g} s "
                              f"({type(exc).__name__}: {exc})") from None
-        self._futures: set[Any] = set()
         # a scheduler with no workers would take the tasks and never run them: wait for one
         # (saying so), then refuse
         if not self.client.scheduler_info().get("workers"):
@@ -135,6 +140,12 @@ class DaskExecutor:
                 raise InputError(f"the Dask scheduler at {address} has no workers (none "
                                  f"joined within {timeout_s:g} s): start one with `dask "
                                  f"worker {address}`") from None
+
+    @classmethod
+    def of(cls, client: Any) -> DaskExecutor:
+        """An executor on a ``distributed.Client`` the caller made (and closes)."""
+        return cls(str(getattr(client.scheduler, "address", "") or "its scheduler"),
+                   client=client)
 
     def run(self, fn: Callable[[Chunk], list[Any]], chunks: Iterable[Chunk]
             ) -> Iterator[tuple[int, list[Any]]]:
@@ -159,7 +170,8 @@ class DaskExecutor:
         for future in self._futures:
             future.cancel()
         self._futures.clear()
-        self.client.close()
+        if self._owned:
+            self.client.close()
 
 
 def executor_for(scheduler: str | None, workers: int | None,
