@@ -246,3 +246,24 @@ def test_the_api_reference_path_runs_without_numba(tmp_path: Path) -> None:
                               overrides={"experiment.window_start_s": 0.0})
     assert json.loads(done.stdout) == with_numba.metrics.document
     assert math.isfinite(with_numba.metrics.eps_true_rms_um)
+
+
+def test_calibrate_from_python_equals_xyc_tune_fit(tmp_path: Path) -> None:
+    base = xyc.simulate(controller="M1", **SHORT).metrics.eps_est_rms_um
+    target = 1.3 * base
+    found = xyc.calibrate(controller="M1", cases="0", fit={"eps_est_rms_um": target},
+                          free={"plant.encoder_resolution_m": (1e-7, 8e-6)}, generations=2,
+                          population=3, workers=1, time_budget_s=600, **SHORT)
+    expected = _cli_json(tmp_path, "tune", *SHORT_ARGS, "--controller", "M1", "--case", "0",
+                         "--fit", f"eps_est_rms_um={target!r}", "--free",
+                         "plant.encoder_resolution_m=1e-7:8e-6", "--generations", "2",
+                         "--population", "3", "--workers", "1", "-o",
+                         str(tmp_path / "c.yaml"))
+    assert found.document() == expected
+    frame = found.frame()
+    assert len(frame) == 9 and set(frame["controller"]) == {"M1", "M2", "M3"}
+    written = xyc.configure(found.write(tmp_path / "mine.yaml"))
+    assert written.values["plant.encoder_resolution_m"] == found.parameters[
+        "plant.encoder_resolution_m"]
+    with pytest.raises(InputError, match="both"):
+        xyc.calibrate(fit={"eps_est_rms_um": 1.0}, free={}, **SHORT)
