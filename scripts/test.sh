@@ -14,7 +14,7 @@ bash "$root/scripts/setup.sh" --dev
 venv="$root/.venv"
 cd "$root"
 echo "== ruff" >&2
-"$venv/bin/ruff" check src tests benchmarks
+"$venv/bin/ruff" check src tests benchmarks examples
 echo "== mypy" >&2
 "$venv/bin/mypy" src/xy_interfaces_py/xy_interfaces_py src/xy_graph/xy_graph src/xy_plant_sim/xy_plant_sim \
   src/xy_contour_control/xy_contour_control
