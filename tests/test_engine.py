@@ -447,3 +447,65 @@ def test_a_checked_pack_is_check_objects_and_pack(overrides: dict[str, object],
     for name in ("axes", "laws", "scalars", "events", "event_state"):
         assert np.array_equal(getattr(got, name), getattr(expected, name)), name
     assert (got.delay, got.sources) == (expected.delay, expected.sources)
+
+
+def test_the_compiled_engines_layouts_agree_with_the_trace_and_the_kernels() -> None:
+    """The engine addresses its arrays by named indexes derived from the layouts: each index
+    names what the layout says, the rows are the trace's columns, the law layouts are the law
+    kernels' parameters, and a packed scenario holds each value where its name says."""
+    import inspect
+
+    from xy_contour_control.core.cascade import cascade_law
+    from xy_contour_control.core.ladrc import ladrc_law
+    from xy_contour_control.core.trace import RAW_COLUMNS
+    from xy_plant_sim.core import pmlsm
+
+    for law, kernel in ((engine.CASCADE_LAW, cascade_law), (engine.LADRC_LAW, ladrc_law)):
+        names = [n for n in inspect.signature(kernel).parameters if n != "dt"]
+        assert tuple(names[:len(law)]) == law
+    assert engine.LAW_SIZE >= max(len(engine.CASCADE_LAW), len(engine.LADRC_LAW))
+    raw = RAW_COLUMNS
+    assert raw[engine.R_COMP:engine.R_COMP + 6] == tuple(
+        f"comp_{c}" for c in engine.COMPENSATION)
+    assert raw[engine.R_STATE:engine.R_STATE + 6] == tuple(
+        f"{a}_state{i}" for a in "xy" for i in range(3))
+    rows = {"R_MEAS_X": "meas_x", "R_MEAS_Y": "meas_y", "R_TRUE_X": "true_x",
+            "R_TRUE_Y": "true_y", "R_VEL_X": "vel_x", "R_VEL_Y": "vel_y", "R_CMD_X": "cmd_x",
+            "R_CMD_Y": "cmd_y", "R_EPS": "eps_est", "R_FORCE_X": "x_force_n",
+            "R_FORCE_Y": "y_force_n", "R_LOAD_X": "x_load_n", "R_LOAD_Y": "y_load_n",
+            "R_ADDED_X": "x_added_mass_kg", "R_ADDED_Y": "y_added_mass_kg"}
+    for name, column in rows.items():
+        assert raw[getattr(engine, name)] == column, name
+    # every column of a full row is written by one of them
+    written = {getattr(engine, n) for n in rows} | set(range(engine.R_COMP, engine.R_COMP + 6)) \
+        | set(range(engine.R_STATE, engine.R_STATE + 6))
+    assert written == set(range(len(raw)))
+    assert [engine.METRIC_COLUMNS[i] for i in (engine.M_MEAS_X, engine.M_MEAS_Y,
+                                                engine.M_CMD_X, engine.M_CMD_Y, engine.M_EPS)] \
+        == ["meas_x", "meas_y", "cmd_x", "cmd_y", "eps_est"]
+    assert engine.GUARD[engine.G_LAST:engine.G_LAST + 7] == engine.GUARD_INPUTS
+    assert engine.GUARD[engine.G_TRIPPED:engine.G_TRIPPED + 7] == tuple(
+        f"tripped_{n}" for n in engine.GUARD_INPUTS)
+    assert engine.REFERENCE[engine.REF_V:engine.REF_V + 2] == ("vx", "vy")
+    assert engine.REFERENCE[engine.REF_A:engine.REF_A + 2] == ("ax", "ay")
+    # the codes a run returns decode to the trip they encode
+    assert engine.DONE < engine.GUARD_TRIP < engine.GUARD_TRIP + 1 < engine.LIMIT
+    assert engine.LIMIT_STRIDE > 1  # (room for both axes)
+    # a packed scenario: each value where its name says
+    config = load_config(None, {"experiment.controller": "M3",
+                                "experiment.coupling_delay_steps": 3,
+                                "limits.contour_error_m": 2e-3})
+    packed = engine.pack(config)
+    assert packed.scalars[engine.S_DELAY] == 3.0 and packed.scalars[engine.S_LADRC] == 1.0
+    assert packed.scalars[engine.S_CONTOUR] == 2e-3
+    assert packed.scalars[engine.S_PERIOD] == config.experiment.period_s
+    law = dict(zip(engine.LADRC_LAW, packed.laws[1]))
+    assert law["limit"] == config.plant.y.peak_force_n and law["tracking"] == 0.0
+    axis = experiment.plant(config).axes[0]
+    named = dict(zip(pmlsm.AXIS_CONSTANTS, axis.constants))
+    assert named["mass_kg"] == config.plant.x.mass_kg == axis.constants[pmlsm.A_MASS]
+    assert named["peak_force_n"] == axis.constants[pmlsm.A_PEAK]
+    assert named["emf_constant"] == config.plant.x.emf_constant_v_s_per_m
+    assert len(axis.constants) == len(pmlsm.AXIS_CONSTANTS)
+    indexes = {v for n, v in vars(pmlsm).items() if n.startswith("A_") and isinstance(v, int)}
+    assert indexes == set(range(len(pmlsm.AXIS_CONSTANTS)))  # (one name for each)

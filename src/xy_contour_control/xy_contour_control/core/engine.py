@@ -42,7 +42,7 @@ from xy_interfaces_py.errors import InputError, SafetyTrip
 from xy_interfaces_py.kernels import compiled, kernel
 from xy_plant_sim.core.disturbance import sample_loads
 from xy_plant_sim.core.plant import quantise
-from xy_plant_sim.core.pmlsm import axis_step
+from xy_plant_sim.core.pmlsm import A_PEAK, axis_step
 
 from . import experiment, limits, metrics
 from .cascade import CascadeAxisController, cascade_law
@@ -62,15 +62,99 @@ SCALARS = ("ladrc", "resolution_m", "delay_steps", "period_s", "max_bad_steps",
            "kp_x", "kv_x", "ka_x", "kp_y", "kv_y", "ka_y", "min_following_error_m",
            "following_error_m", "max_velocity_mps", "travel_m", "saturation_steps",
            "contour_error_m")
-#: Layout of an axis controller's constants: M1/M2 ``(kp, kvp, kvk, alpha, limit)``, M3
-#: ``(kp, kd, b0, l1, l2, l3, T^2/2, limit, tracking)``.
-LAW_SIZE = 9
-#: Guard state per axis: the last good inputs ``(p*, v*, a*, p, dp, dv, da)``, the count of
-#: consecutive bad steps, the inputs that tripped it, the steps at the force limit.
-GUARD_SIZE = 16
-#: Return codes of :func:`run_steps` for a limit: ``LIMIT + 10 * code + axis``
-#: (:mod:`.limits`; the contour limit's axis is 0).
+#: Layout of an axis controller's constants, M1/M2 and M3: the law kernel's parameters in
+#: its order, the period ``dt`` left out (a test checks them against the signatures).
+CASCADE_LAW = ("kp", "kvp", "kvk", "alpha", "limit")
+LADRC_LAW = ("kp", "kd", "b0", "l1", "l2", "l3", "half_t2", "limit", "tracking")
+LAW_SIZE = max(len(CASCADE_LAW), len(LADRC_LAW))
+#: Layout of an axis controller's state, M1/M2 and M3 (the LESO's predicted and corrected
+#: estimates).
+CASCADE_STATE = ("velocity", "integrator", "previous", "velocity_ref")
+LADRC_STATE = ("z1_predicted", "z2_predicted", "z3_predicted", "z1", "z2", "z3")
+CTRL_SIZE = max(len(CASCADE_STATE), len(LADRC_STATE))
+#: Layout of an axis' plant state (what :func:`xy_plant_sim.core.pmlsm.axis_step` steps).
+PLANT_STATE = ("p", "v", "i", "integral", "force")
+#: Inputs an axis' guard holds, in order: the last good ones, then those that tripped it.
+GUARD_INPUTS = ("rp", "rv", "ra", "meas", "cp", "cv", "ca")
+#: Guard state per axis: the last good inputs, the count of consecutive bad steps, the
+#: inputs that tripped it, the steps at the force limit.
+GUARD = (*GUARD_INPUTS, "bad_steps", *(f"tripped_{n}" for n in GUARD_INPUTS),
+         "saturated_steps")
+GUARD_SIZE = len(GUARD)
+#: Coupling state: the held tangent, the delay line's head, and a trip's step, value, limit.
+COUPLING_STATE = ("cos", "sin", "head", "trip_step", "trip_value", "trip_limit")
+#: Layout of the reference table's rows (:func:`_reference`).
+REFERENCE = ("x", "y", "vx", "vy", "ax", "ay")
+#: The compensation of both axes: ``(p, v, a)`` of X, then of Y.
+COMPENSATION = ("x_p", "x_v", "x_a", "y_p", "y_v", "y_a")
+# Where each of them sits (numba folds these module globals into the compiled code; a test
+# checks them against the layouts and the trace's columns).
+S_LADRC = SCALARS.index("ladrc")
+S_RESOLUTION = SCALARS.index("resolution_m")
+S_DELAY = SCALARS.index("delay_steps")
+S_PERIOD = SCALARS.index("period_s")
+S_MAX_BAD = SCALARS.index("max_bad_steps")
+S_COUPLING = SCALARS.index("kp_x")  # the six coupling factors from here
+S_MIN_FOLLOWING = SCALARS.index("min_following_error_m")
+S_FOLLOWING = SCALARS.index("following_error_m")
+S_MAX_VELOCITY = SCALARS.index("max_velocity_mps")
+S_TRAVEL = SCALARS.index("travel_m")
+S_SATURATION = SCALARS.index("saturation_steps")
+S_CONTOUR = SCALARS.index("contour_error_m")
+C_COS = COUPLING_STATE.index("cos")
+C_SIN = COUPLING_STATE.index("sin")
+C_HEAD = COUPLING_STATE.index("head")
+C_TRIP_STEP = COUPLING_STATE.index("trip_step")
+C_TRIP_VALUE = COUPLING_STATE.index("trip_value")
+C_TRIP_LIMIT = COUPLING_STATE.index("trip_limit")
+G_LAST = GUARD.index("rp")  # the seven last good inputs from here
+G_BAD = GUARD.index("bad_steps")
+G_TRIPPED = GUARD.index("tripped_rp")  # the seven inputs that tripped it from here
+G_SATURATED = GUARD.index("saturated_steps")
+P_POS = PLANT_STATE.index("p")
+P_VEL = PLANT_STATE.index("v")
+P_CURRENT = PLANT_STATE.index("i")
+P_INTEGRAL = PLANT_STATE.index("integral")
+P_FORCE = PLANT_STATE.index("force")
+Q_VELOCITY = CASCADE_STATE.index("velocity")
+Q_INTEGRATOR = CASCADE_STATE.index("integrator")
+Q_PREVIOUS = CASCADE_STATE.index("previous")
+Q_VELOCITY_REF = CASCADE_STATE.index("velocity_ref")
+Z_PREDICTED = LADRC_STATE.index("z1_predicted")  # z1..z3 predicted from here
+Z_CORRECTED = LADRC_STATE.index("z1")  # z1..z3 corrected from here
+REF_P = REFERENCE.index("x")  # + axis
+REF_V = REFERENCE.index("vx")  # + axis
+REF_A = REFERENCE.index("ax")  # + axis
+# the rows a run writes (:data:`.trace.RAW_COLUMNS`, or :data:`METRIC_COLUMNS`)
+R_MEAS_X = RAW_COLUMNS.index("meas_x")
+R_MEAS_Y = RAW_COLUMNS.index("meas_y")
+R_TRUE_X = RAW_COLUMNS.index("true_x")
+R_TRUE_Y = RAW_COLUMNS.index("true_y")
+R_VEL_X = RAW_COLUMNS.index("vel_x")
+R_VEL_Y = RAW_COLUMNS.index("vel_y")
+R_CMD_X = RAW_COLUMNS.index("cmd_x")
+R_CMD_Y = RAW_COLUMNS.index("cmd_y")
+R_EPS = RAW_COLUMNS.index("eps_est")
+R_COMP = RAW_COLUMNS.index("comp_x_p")  # the six of COMPENSATION from here
+R_STATE = RAW_COLUMNS.index("x_state0")  # x_state0..2, y_state0..2 from here
+R_FORCE_X = RAW_COLUMNS.index("x_force_n")
+R_FORCE_Y = RAW_COLUMNS.index("y_force_n")
+R_LOAD_X = RAW_COLUMNS.index("x_load_n")
+R_LOAD_Y = RAW_COLUMNS.index("y_load_n")
+R_ADDED_X = RAW_COLUMNS.index("x_added_mass_kg")
+R_ADDED_Y = RAW_COLUMNS.index("y_added_mass_kg")
+M_MEAS_X = METRIC_COLUMNS.index("meas_x")
+M_MEAS_Y = METRIC_COLUMNS.index("meas_y")
+M_CMD_X = METRIC_COLUMNS.index("cmd_x")
+M_CMD_Y = METRIC_COLUMNS.index("cmd_y")
+M_EPS = METRIC_COLUMNS.index("eps_est")
+#: What :func:`run_steps` returns: :data:`DONE`; :data:`GUARD_TRIP` ``+ axis`` when that
+#: axis' input guard tripped; :data:`LIMIT` ``+ LIMIT_STRIDE * code + axis`` when a limit
+#: did (``code`` of :mod:`.limits`; the contour limit's axis is 0).
+DONE = 0
+GUARD_TRIP = 1
 LIMIT = 100
+LIMIT_STRIDE = 10
 #: An event row that never acts (pads the event tables of a batch to one size).
 NO_EVENT = (0.0, 0.0, 0.0, math.inf, math.nan, math.inf, 0.0, 0.0)
 #: Steps per call of the compiled loop in a single run (progress is reported between calls).
@@ -87,38 +171,43 @@ def run_steps(axes: Array, laws: Array, scalars: Array, events: Array, plant: Ar
     ``z1..z3``, corrected ``z1..z3``), ``guard``, ``event_state``, ``coupling = (cos, sin,
     delay-line head, trip step, value and limit of a limit trip)``, ``ring`` (the delay line).
     Writes one row per step into ``out`` (:data:`.trace.RAW_COLUMNS` if ``full``, else
-    :data:`METRIC_COLUMNS`). Returns 0, ``1 + axis`` when that axis' input guard tripped, or
-    :data:`LIMIT` ``+ 10 code + axis`` when a limit did (:mod:`.limits`), at step
-    ``coupling[3]``."""
-    is_ladrc = scalars[0] != 0.0
-    res, delay, dt, max_bad = scalars[1], int(scalars[2]), scalars[3], scalars[4]
-    use = np.zeros(6)
+    :data:`METRIC_COLUMNS`). Returns :data:`DONE`, or the code of a trip (:data:`GUARD_TRIP`,
+    :data:`LIMIT`) at step ``coupling[C_TRIP_STEP]``. Every array is addressed by the named
+    indexes of its layout (:data:`SCALARS`, :data:`COUPLING_STATE`, :data:`GUARD`, ...)."""
+    is_ladrc = scalars[S_LADRC] != 0.0
+    res, delay = scalars[S_RESOLUTION], int(scalars[S_DELAY])
+    dt, max_bad = scalars[S_PERIOD], scalars[S_MAX_BAD]
+    use = np.zeros(len(COMPENSATION))
     force = np.zeros(2)
     for k in range(k0, k1):
-        px, vx, py, vy = plant[0, 0], plant[0, 1], plant[1, 0], plant[1, 1]
+        px, vx = plant[0, P_POS], plant[0, P_VEL]
+        py, vy = plant[1, P_POS], plant[1, P_VEL]
         mx = quantise(px, res)
         my = quantise(py, res)
-        rx, ry, rvx, rvy = ref[k, 0], ref[k, 1], ref[k, 2], ref[k, 3]
+        rx, ry = ref[k, REF_P], ref[k, REF_P + 1]
+        rvx, rvy = ref[k, REF_V], ref[k, REF_V + 1]
+        f0 = S_COUPLING
         eps, cos_t, sin_t, c0, c1, c2, c3, c4, c5 = coupling_law(
-            coupling[0], coupling[1], scalars[5], scalars[6], scalars[7], scalars[8],
-            scalars[9], scalars[10], rx, ry, rvx, rvy, mx, my)
-        coupling[0] = cos_t
-        coupling[1] = sin_t
-        if contour_beyond(eps, scalars[16]):
-            coupling[3], coupling[4], coupling[5] = k, eps, scalars[16]
-            return LIMIT + 10 * CONTOUR
+            coupling[C_COS], coupling[C_SIN], scalars[f0], scalars[f0 + 1], scalars[f0 + 2],
+            scalars[f0 + 3], scalars[f0 + 4], scalars[f0 + 5], rx, ry, rvx, rvy, mx, my)
+        coupling[C_COS] = cos_t
+        coupling[C_SIN] = sin_t
+        if contour_beyond(eps, scalars[S_CONTOUR]):
+            coupling[C_TRIP_STEP], coupling[C_TRIP_VALUE] = k, eps
+            coupling[C_TRIP_LIMIT] = scalars[S_CONTOUR]
+            return LIMIT + LIMIT_STRIDE * CONTOUR
         if delay > 0:
-            head = int(coupling[2])
-            for c in range(6):
+            head = int(coupling[C_HEAD])
+            for c in range(len(COMPENSATION)):
                 use[c] = ring[head, c]
             ring[head, 0], ring[head, 1], ring[head, 2] = c0, c1, c2
             ring[head, 3], ring[head, 4], ring[head, 5] = c3, c4, c5
-            coupling[2] = (head + 1) % delay
+            coupling[C_HEAD] = (head + 1) % delay
         else:
             use[0], use[1], use[2], use[3], use[4], use[5] = c0, c1, c2, c3, c4, c5
         for axis in range(2):
             meas = mx if axis == 0 else my
-            rp, rv, ra = ref[k, axis], ref[k, 2 + axis], ref[k, 4 + axis]
+            rp, rv, ra = ref[k, REF_P + axis], ref[k, REF_V + axis], ref[k, REF_A + axis]
             cp, cv, ca = use[3 * axis], use[3 * axis + 1], use[3 * axis + 2]
             # the input guard (.guard.InputGuard): the same fast check as the objects
             g = guard[axis]
@@ -133,59 +222,71 @@ def run_steps(axes: Array, laws: Array, scalars: Array, events: Array, plant: Ar
                 if is_ladrc:
                     finite = finite and math.isfinite(cp) and math.isfinite(ca)
             if finite:
-                g[0], g[1], g[2], g[3], g[4], g[5], g[6] = rp, rv, ra, meas, cp, cv, ca
-                g[7] = 0.0
+                g[G_LAST], g[G_LAST + 1], g[G_LAST + 2], g[G_LAST + 3] = rp, rv, ra, meas
+                g[G_LAST + 4], g[G_LAST + 5], g[G_LAST + 6] = cp, cv, ca
+                g[G_BAD] = 0.0
             else:
-                g[7] += 1.0
-                if g[7] > max_bad:
-                    g[8], g[9], g[10], g[11], g[12], g[13], g[14] = rp, rv, ra, meas, cp, cv, ca
-                    coupling[3] = k
-                    return 1 + axis
-                rp, rv, ra, meas, cp, cv, ca = g[0], g[1], g[2], g[3], g[4], g[5], g[6]
-            law = laws[axis]
+                g[G_BAD] += 1.0
+                if g[G_BAD] > max_bad:
+                    t0 = G_TRIPPED
+                    g[t0], g[t0 + 1], g[t0 + 2], g[t0 + 3] = rp, rv, ra, meas
+                    g[t0 + 4], g[t0 + 5], g[t0 + 6] = cp, cv, ca
+                    coupling[C_TRIP_STEP] = k
+                    return GUARD_TRIP + axis
+                rp, rv, ra, meas = g[G_LAST], g[G_LAST + 1], g[G_LAST + 2], g[G_LAST + 3]
+                cp, cv, ca = g[G_LAST + 4], g[G_LAST + 5], g[G_LAST + 6]
+            law = laws[axis]  # (the law's parameters in its order, dt left out: *_LAW)
             st = ctrl[axis]
             if is_ladrc:
-                f, st[0], st[1], st[2], st[3], st[4], st[5] = ladrc_law(
+                (f, st[Z_PREDICTED], st[Z_PREDICTED + 1], st[Z_PREDICTED + 2],
+                 st[Z_CORRECTED], st[Z_CORRECTED + 1], st[Z_CORRECTED + 2]) = ladrc_law(
                     law[0], law[1], law[2], law[3], law[4], law[5], dt, law[6], law[7],
-                    law[8] != 0.0, st[0], st[1], st[2], rp, rv, ra, meas, cp, ca)
+                    law[8] != 0.0, st[Z_PREDICTED], st[Z_PREDICTED + 1], st[Z_PREDICTED + 2],
+                    rp, rv, ra, meas, cp, ca)
             else:
-                f, st[0], st[1], st[3] = cascade_law(law[0], law[1], law[2], law[3], law[4],
-                                                     dt, st[0], st[1], st[2], rp, meas, cv)
-                st[2] = meas
+                f, st[Q_VELOCITY], st[Q_INTEGRATOR], st[Q_VELOCITY_REF] = cascade_law(
+                    law[0], law[1], law[2], law[3], law[4], dt, st[Q_VELOCITY],
+                    st[Q_INTEGRATOR], st[Q_PREVIOUS], rp, meas, cv)
+                st[Q_PREVIOUS] = meas
             force[axis] = f
-            code, g[15], value, bound = axis_limit(ref[k, axis], ref[k, 2 + axis],
-                                                   mx if axis == 0 else my, f, axes[axis, 1],
-                                                   g[15],
-                                                   scalars[11], scalars[12], scalars[13],
-                                                   scalars[14], scalars[15])
+            code, g[G_SATURATED], value, bound = axis_limit(
+                ref[k, REF_P + axis], ref[k, REF_V + axis], mx if axis == 0 else my, f,
+                axes[axis, A_PEAK], g[G_SATURATED], scalars[S_MIN_FOLLOWING],
+                scalars[S_FOLLOWING], scalars[S_MAX_VELOCITY], scalars[S_TRAVEL],
+                scalars[S_SATURATION])
             if code:
-                coupling[3], coupling[4], coupling[5] = k, value, bound
-                return LIMIT + 10 * code + axis
+                coupling[C_TRIP_STEP], coupling[C_TRIP_VALUE] = k, value
+                coupling[C_TRIP_LIMIT] = bound
+                return LIMIT + LIMIT_STRIDE * code + axis
         lx, ly, ax, ay = sample_loads(k * dt, px, py, events, event_state)
         for axis in range(2):
             p = plant[axis]
-            p[0], p[1], p[2], p[3], p[4] = axis_step(
-                axes[axis], p[0], p[1], p[2], p[3], force[axis], lx if axis == 0 else ly,
-                ax if axis == 0 else ay, dt)
+            p[P_POS], p[P_VEL], p[P_CURRENT], p[P_INTEGRAL], p[P_FORCE] = axis_step(
+                axes[axis], p[P_POS], p[P_VEL], p[P_CURRENT], p[P_INTEGRAL], force[axis],
+                lx if axis == 0 else ly, ax if axis == 0 else ay, dt)
         row = out[k - k0]
         if full:
-            row[0], row[1], row[2], row[3], row[4], row[5] = mx, my, px, py, vx, vy
-            row[6], row[7], row[8] = force[0], force[1], eps
-            for c in range(6):
-                row[9 + c] = use[c]
+            row[R_MEAS_X], row[R_MEAS_Y], row[R_TRUE_X], row[R_TRUE_Y] = mx, my, px, py
+            row[R_VEL_X], row[R_VEL_Y] = vx, vy
+            row[R_CMD_X], row[R_CMD_Y], row[R_EPS] = force[0], force[1], eps
+            for c in range(len(COMPENSATION)):
+                row[R_COMP + c] = use[c]
             for axis in range(2):
                 st = ctrl[axis]
+                at = R_STATE + 3 * axis
                 if is_ladrc:
-                    row[15 + 3 * axis], row[16 + 3 * axis], row[17 + 3 * axis] = (
-                        st[3], st[4], st[5])
+                    row[at], row[at + 1], row[at + 2] = (
+                        st[Z_CORRECTED], st[Z_CORRECTED + 1], st[Z_CORRECTED + 2])
                 else:
-                    row[15 + 3 * axis], row[16 + 3 * axis], row[17 + 3 * axis] = (
-                        st[0], st[1], st[3])
-            row[21], row[22], row[23], row[24] = plant[0, 4], plant[1, 4], lx, ly
-            row[25], row[26] = ax, ay
+                    row[at], row[at + 1], row[at + 2] = (
+                        st[Q_VELOCITY], st[Q_INTEGRATOR], st[Q_VELOCITY_REF])
+            row[R_FORCE_X], row[R_FORCE_Y] = plant[0, P_FORCE], plant[1, P_FORCE]
+            row[R_LOAD_X], row[R_LOAD_Y] = lx, ly
+            row[R_ADDED_X], row[R_ADDED_Y] = ax, ay
         else:
-            row[0], row[1], row[2], row[3], row[4] = mx, my, force[0], force[1], eps
-    return 0
+            row[M_MEAS_X], row[M_MEAS_Y] = mx, my
+            row[M_CMD_X], row[M_CMD_Y], row[M_EPS] = force[0], force[1], eps
+    return DONE
 
 
 #: ``numba.prange`` where compiled (see :mod:`xy_interfaces_py.kernels`).
@@ -231,19 +332,27 @@ def pack(config: ExperimentConfig, checked: bool = False) -> Packed:
         sources.append(ctrl.guard.source)
         if isinstance(ctrl, CascadeAxisController):
             g = ctrl.gains
-            laws[axis, :5] = (g.kp, g.kvp, g.kvk, ctrl.alpha(dt), ctrl.force_limit_n)
+            law = {"kp": g.kp, "kvp": g.kvp, "kvk": g.kvk, "alpha": ctrl.alpha(dt),
+                   "limit": ctrl.force_limit_n}
+            laws[axis, :len(CASCADE_LAW)] = [law[name] for name in CASCADE_LAW]
         else:
-            laws[axis] = (ctrl.kp, ctrl.kd, ctrl.b0, ctrl.l1, ctrl.l2, ctrl.l3, ctrl.half_t2,
-                          ctrl.force_limit_n, 1.0 if ctrl.tracking else 0.0)
+            law = {"kp": ctrl.kp, "kd": ctrl.kd, "b0": ctrl.b0, "l1": ctrl.l1, "l2": ctrl.l2,
+                   "l3": ctrl.l3, "half_t2": ctrl.half_t2, "limit": ctrl.force_limit_n,
+                   "tracking": 1.0 if ctrl.tracking else 0.0}
+            laws[axis, :len(LADRC_LAW)] = [law[name] for name in LADRC_LAW]
     delay = config.experiment.coupling_delay_steps
     lim = config.limits
-    scalars = np.array([1.0 if config.experiment.controller == "M3" else 0.0,
-                        plant.resolution_m, float(delay), dt,
-                        float(config.control.max_bad_input_steps),
-                        *experiment.coupling_law(config).factors(),
-                        lim.min_following_error_m, lim.following_error_m,
-                        lim.max_velocity_mps, lim.travel_m, saturation_steps(config),
-                        lim.contour_error_m])
+    factors = experiment.coupling_law(config).factors()
+    named = {"ladrc": 1.0 if config.experiment.controller == "M3" else 0.0,
+             "resolution_m": plant.resolution_m, "delay_steps": float(delay), "period_s": dt,
+             "max_bad_steps": float(config.control.max_bad_input_steps),
+             **dict(zip(("kp_x", "kv_x", "ka_x", "kp_y", "kv_y", "ka_y"), factors)),
+             "min_following_error_m": lim.min_following_error_m,
+             "following_error_m": lim.following_error_m,
+             "max_velocity_mps": lim.max_velocity_mps, "travel_m": lim.travel_m,
+             "saturation_steps": saturation_steps(config),
+             "contour_error_m": lim.contour_error_m}
+    scalars = np.array([named[name] for name in SCALARS], dtype=np.float64)
     table = np.array(plant.schedule.table, dtype=np.float64).reshape(-1, len(NO_EVENT))
     state = np.array(plant.schedule.state, dtype=np.float64).reshape(-1, 2)
     return Packed(np.array([a.constants for a in plant.axes]), laws, scalars, table, state,
@@ -257,18 +366,18 @@ class _State:
         count = len(packs)
         size = max(1, max(p.events.shape[0] for p in packs))
         depth = max(1, max(p.delay for p in packs))
-        self.plant = np.zeros((count, 2, 5))
-        self.ctrl = np.zeros((count, 2, 6))
+        self.plant = np.zeros((count, 2, len(PLANT_STATE)))
+        self.ctrl = np.zeros((count, 2, CTRL_SIZE))
         self.guard = np.zeros((count, 2, GUARD_SIZE))
-        self.coupling = np.zeros((count, 6))
-        self.coupling[:, 0] = 1.0  # the held tangent before the first |v*| > 0
-        self.rings = np.zeros((count, depth, 6))
+        self.coupling = np.zeros((count, len(COUPLING_STATE)))
+        self.coupling[:, C_COS] = 1.0  # the held tangent before the first |v*| > 0
+        self.rings = np.zeros((count, depth, len(COMPENSATION)))
         self.events = np.tile(np.array(NO_EVENT), (count, size, 1))
         self.event_state = np.full((count, size, 2), math.nan)
         self.event_state[:, :, 0] = math.inf
         for s, p in enumerate(packs):
-            if not p.scalars[0]:
-                self.ctrl[s, :, 2] = math.nan  # no previous reading yet
+            if not p.scalars[S_LADRC]:
+                self.ctrl[s, :, Q_PREVIOUS] = math.nan  # no previous reading yet
             self.events[s, :p.events.shape[0]] = p.events
             self.event_state[s, :p.events.shape[0]] = p.event_state
 
@@ -276,15 +385,17 @@ class _State:
 def _trip(packed: Packed, state: _State, s: int, code: int) -> SafetyTrip:
     """The reference path's :class:`SafetyTrip` for a guard or a limit that tripped."""
     if code >= LIMIT:
-        kind, axis = divmod(code - LIMIT, 10)
+        kind, axis = divmod(code - LIMIT, LIMIT_STRIDE)
         c = state.coupling[s]
-        return limits.trip(kind, "" if kind == CONTOUR else "xy"[axis], float(c[4]),
-                           float(c[5]), int(c[3]), float(packed.scalars[3]))
-    axis = code - 1
+        return limits.trip(kind, "" if kind == CONTOUR else "xy"[axis],
+                           float(c[C_TRIP_VALUE]), float(c[C_TRIP_LIMIT]),
+                           int(c[C_TRIP_STEP]), float(packed.scalars[S_PERIOD]))
+    axis = code - GUARD_TRIP
     g = state.guard[s, axis]
-    rp, rv, ra, meas, cp, cv, ca = (float(v) for v in g[8:15])
-    values = (rp, rv, ra, meas, cp, cv, ca) if packed.scalars[0] else (rp, meas, cv, rv, ra)
-    limit = int(packed.scalars[4])
+    rp, rv, ra, meas, cp, cv, ca = (float(v) for v in g[G_TRIPPED:G_TRIPPED + 7])
+    values = ((rp, rv, ra, meas, cp, cv, ca) if packed.scalars[S_LADRC] else
+              (rp, meas, cv, rv, ra))
+    limit = int(packed.scalars[S_MAX_BAD])
     return SafetyTrip(packed.sources[axis], f"non-finite input for {limit + 1} consecutive "
                       f"steps (limit {limit}): {values}")
 
@@ -348,7 +459,7 @@ def simulate_fast(config: ExperimentConfig,
         code = step(packed.axes, packed.laws, packed.scalars, state.events[0],
                     state.plant[0], state.ctrl[0], state.guard[0], state.event_state[0],
                     state.coupling[0], state.rings[0], ref, k0, k1, out[k0:k1], full)
-        if code:
+        if code != DONE:
             raise _trip(packed, state, 0, code)
         if progress is not None:
             progress(k1, n)
@@ -402,10 +513,10 @@ def run_batch(configs: Sequence[ExperimentConfig], group_size: int = 32,
                 columns.transpose(0, 2, 1), status)
             t = np.arange(ref.shape[0], dtype=np.float64) * configs[chunk[0]].experiment.period_s
             eps_true = true_contour_error(experiment.trajectory(configs[chunk[0]]), t,
-                                          columns[:, 0], columns[:, 1])
+                                          columns[:, M_MEAS_X], columns[:, M_MEAS_Y])
             windows: dict[tuple[float, float], list[int]] = {}
             for s, index in enumerate(chunk):
-                if status[s]:
+                if status[s] != DONE:
                     outcomes[index] = Outcome(None, _trip(packed[s], state, s, int(status[s])))
                 else:
                     windows.setdefault(configs[index].experiment.window(), []).append(s)

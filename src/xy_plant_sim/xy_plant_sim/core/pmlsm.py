@@ -70,6 +70,23 @@ def friction_n(params: PlantAxisParams, velocity_mps: float) -> float:
 AXIS_CONSTANTS = ("mass_kg", "peak_force_n", "viscous", "coulomb", "static", "stribeck_velocity",
                   "inv_smoothing", "electrical", "substeps", "force_constant", "current_kp",
                   "current_ki", "bus_voltage", "inv_inductance", "resistance", "emf_constant")
+# Where each constant sits (numba folds these module globals into the compiled code).
+A_MASS = AXIS_CONSTANTS.index("mass_kg")
+A_PEAK = AXIS_CONSTANTS.index("peak_force_n")
+A_VISCOUS = AXIS_CONSTANTS.index("viscous")
+A_COULOMB = AXIS_CONSTANTS.index("coulomb")
+A_STATIC = AXIS_CONSTANTS.index("static")
+A_STRIBECK = AXIS_CONSTANTS.index("stribeck_velocity")
+A_INV_SMOOTHING = AXIS_CONSTANTS.index("inv_smoothing")
+A_ELECTRICAL = AXIS_CONSTANTS.index("electrical")
+A_SUBSTEPS = AXIS_CONSTANTS.index("substeps")
+A_FORCE_CONSTANT = AXIS_CONSTANTS.index("force_constant")
+A_CURRENT_KP = AXIS_CONSTANTS.index("current_kp")
+A_CURRENT_KI = AXIS_CONSTANTS.index("current_ki")
+A_BUS_VOLTAGE = AXIS_CONSTANTS.index("bus_voltage")
+A_INV_INDUCTANCE = AXIS_CONSTANTS.index("inv_inductance")
+A_RESISTANCE = AXIS_CONSTANTS.index("resistance")
+A_EMF_CONSTANT = AXIS_CONSTANTS.index("emf_constant")
 
 
 @kernel
@@ -80,16 +97,17 @@ def axis_step(c: tuple[float, ...], p: float, v: float, i: float, integral: floa
     (:data:`AXIS_CONSTANTS`), state ``(p, v, i, current-PI integral)``, the force command, the
     load force and added mass held over ``dt``. Returns the new state and the motor force
     applied (for the electrical model, the mean of the period's end points)."""
-    peak = c[1]
+    peak = c[A_PEAK]
     if force_cmd > peak:
         force_cmd = peak
     elif force_cmd < -peak:
         force_cmd = -peak
-    b, fc, fs, vst, inv_vs = c[2], c[3], c[4], c[5], c[6]
-    inv_m = 1.0 / (c[0] + added_mass)
-    substeps = int(c[8])
+    b, fc, fs = c[A_VISCOUS], c[A_COULOMB], c[A_STATIC]
+    vst, inv_vs = c[A_STRIBECK], c[A_INV_SMOOTHING]
+    inv_m = 1.0 / (c[A_MASS] + added_mass)
+    substeps = int(c[A_SUBSTEPS])
     h = dt / substeps
-    if c[7] == 0.0:
+    if c[A_ELECTRICAL] == 0.0:
         # ideal current loop: F = clip(F_cmd), RK4 of (p, v) with F held
         drive = force_cmd + load
         half = 0.5 * h
@@ -106,10 +124,11 @@ def axis_step(c: tuple[float, ...], p: float, v: float, i: float, integral: floa
             v += sixth * (a1 + 2.0 * a2 + 2.0 * a3 + a4)
         return p, v, i, integral, force_cmd
     # electrical: drive current PI (once per period, held) and RK4 of (p, v, i)
-    kf, vbus, inv_l, r, ke = c[9], c[12], c[13], c[14], c[15]
+    kf, vbus, inv_l = c[A_FORCE_CONSTANT], c[A_BUS_VOLTAGE], c[A_INV_INDUCTANCE]
+    r, ke = c[A_RESISTANCE], c[A_EMF_CONSTANT]
     error = force_cmd / kf - i
-    new_integral = integral + c[11] * dt * error
-    voltage = c[10] * error + new_integral
+    new_integral = integral + c[A_CURRENT_KI] * dt * error
+    voltage = c[A_CURRENT_KP] * error + new_integral
     if voltage > vbus or voltage < -vbus:
         voltage = max(-vbus, min(vbus, voltage))
         # conditional integration: do not wind the integrator further into the limit
