@@ -384,7 +384,9 @@ def test_a_bag_recorded_before_the_floor_plan_still_scores(monkeypatch) -> None:
     from xy_contour_control.core.trace import TRACE_COLUMNS
     from xy_contour_control.tools.rebuild import trace_from_bag
 
-    def law_of_0_1(cos_t, sin_t, kpx, kvx, kax, kpy, kvy, kay, rx, ry, vx, vy, mx, my):  # type: ignore[no-untyped-def]
+    def law_of_0_1(cos_t, sin_t, kpx, kvx, kax, kpy, kvy, kay, estimate, kind, c0, c1, t,  # type: ignore[no-untyped-def]
+                   rx, ry, vx, vy, ax, ay, mx, my):
+        assert estimate == coupling.TANGENT  # (0.1 knew only (4); its bag asks for nothing)
         speed = math.hypot(vx, vy)  # the one difference from coupling.coupling_law
         if speed > 0.0:
             cos_t, sin_t = vx / speed, vy / speed

@@ -49,6 +49,17 @@ def test_robustness_sweep_example(tmp_path: Path) -> None:
     assert (tmp_path / "robustness_y_mass.png").stat().st_size > 10_000
 
 
+def test_contour_estimates_example() -> None:
+    done = _run(str(EXAMPLES / "contour_estimates.py"), "--duration", "0.05", "--markdown")
+    assert done.returncode == 0, done.stderr
+    rows = [line for line in done.stdout.splitlines() if line.startswith("| ") and
+            "plant" not in line and "---" not in line]
+    assert len(rows) == 3 * 3 * 2  # controllers x cases x plants
+    # M1 has no coupling: the estimate changes its estimated error, not its true one
+    m1 = [r.split(" | ") for r in rows if "| M1 |" in r]
+    assert all(r[6] == r[7] == r[8] for r in m1)
+
+
 @pytest.mark.slow
 def test_tune_then_graph_example(tmp_path: Path) -> None:
     domain = free_domain()

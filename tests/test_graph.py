@@ -36,6 +36,18 @@ def test_single_process_graph_equals_offline(tmp_path: Path, domain_id: int, con
     assert_same_trace(bag, config)
 
 
+@pytest.mark.parametrize("estimate", ["circle", "foot_point"])
+@pytest.mark.parametrize("controller", ["M2", "M3"])
+def test_the_graph_equals_offline_with_each_contour_estimate(
+        tmp_path: Path, domain_id: int, controller: str, estimate: str) -> None:
+    """The coupling node runs the estimate at the graph's rate, to the offline bits."""
+    config = short_config(0.04, experiment__controller=controller,
+                          experiment__coupling_delay_steps=1,
+                          **{"control.contour_estimate": estimate})
+    bag = run_single_process(config, tmp_path / "bag", domain_id, recorder_progress=False)
+    assert_same_trace(bag, config)
+
+
 def test_graph_equals_offline_on_a_line_with_custom_events(tmp_path: Path,
                                                            domain_id: int) -> None:
     config = short_config(0.03, experiment__trajectory="line", **{

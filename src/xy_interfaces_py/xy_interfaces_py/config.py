@@ -499,10 +499,19 @@ class M3Params(CouplingGains):
     cy: float = _nonnegative(151250.0, "CCC gain C_y", "1/s^2")
 
 
+#: The contour error estimates the coupling law can act on (``control.contour_estimate``).
+ESTIMATES = ("tangent", "circle", "foot_point")
+
+
 @dataclass(frozen=True)
 class ControlParams(Section):
     max_bad_input_steps: int = param(10, "consecutive non-finite inputs held before a safety "
                                      "trip", "", 0, 10000)
+    contour_estimate: str = param(
+        "tangent", "the contour error estimate the coupling (M2, M3) acts on: tangent (the "
+        "paper's (4), first order), circle (to the reference's osculating circle, second "
+        "order) or foot_point (to the nearest point of the reference near its time, exact)",
+        choices=ESTIMATES)
     cascade: CascadeParams = section(CascadeParams)
     m2: M2Params = section(M2Params, "M2 ")
     ladrc: LadrcParams = section(LadrcParams)

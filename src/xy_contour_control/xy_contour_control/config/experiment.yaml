@@ -62,6 +62,7 @@
       events: []  # names of user-defined events, each described by disturbance.event.<name>.{kind,axis,value,...}: a list of strings
     control:
       max_bad_input_steps: 10  # consecutive non-finite inputs held before a safety trip: an integer >= 0 and <= 10000
+      contour_estimate: tangent  # the contour error estimate the coupling (M2, M3) acts on: tangent (the paper's (4), first order), circle (to the reference's osculating circle, second order) or foot_point (to the nearest point of the reference near its time, exact): one of tangent, circle, foot_point
       cascade:
         velocity_filter_s: 0.0005  # M1/M2 velocity filter time constant: a finite number > 0 [s]
         velocity_h: 5.0  # M1/M2 oscillation-index width h = (Mr + 1) / (Mr - 1): a finite number > 1

@@ -59,9 +59,9 @@ Array = NDArray[np.float64]
 METRIC_COLUMNS = ("meas_x", "meas_y", "cmd_x", "cmd_y", "eps_est")
 #: Layout of a scenario's scalars.
 SCALARS = ("ladrc", "resolution_m", "delay_steps", "period_s", "max_bad_steps",
-           "kp_x", "kv_x", "ka_x", "kp_y", "kv_y", "ka_y", "min_following_error_m",
-           "following_error_m", "max_velocity_mps", "travel_m", "saturation_steps",
-           "contour_error_m")
+           "kp_x", "kv_x", "ka_x", "kp_y", "kv_y", "ka_y", "estimate", "path_kind", "path_c0",
+           "path_c1", "min_following_error_m", "following_error_m", "max_velocity_mps",
+           "travel_m", "saturation_steps", "contour_error_m")
 #: Layout of an axis controller's constants, M1/M2 and M3: the law kernel's parameters in
 #: its order, the period ``dt`` left out (a test checks them against the signatures).
 CASCADE_LAW = ("kp", "kvp", "kvk", "alpha", "limit")
@@ -95,6 +95,7 @@ S_DELAY = SCALARS.index("delay_steps")
 S_PERIOD = SCALARS.index("period_s")
 S_MAX_BAD = SCALARS.index("max_bad_steps")
 S_COUPLING = SCALARS.index("kp_x")  # the six coupling factors from here
+S_ESTIMATE = SCALARS.index("estimate")  # the estimate and its path's three constants
 S_MIN_FOLLOWING = SCALARS.index("min_following_error_m")
 S_FOLLOWING = SCALARS.index("following_error_m")
 S_MAX_VELOCITY = SCALARS.index("max_velocity_mps")
@@ -186,10 +187,12 @@ def run_steps(axes: Array, laws: Array, scalars: Array, events: Array, plant: Ar
         my = quantise(py, res)
         rx, ry = ref[k, REF_P], ref[k, REF_P + 1]
         rvx, rvy = ref[k, REF_V], ref[k, REF_V + 1]
-        f0 = S_COUPLING
+        rax, ray = ref[k, REF_A], ref[k, REF_A + 1]
+        f0, e0 = S_COUPLING, S_ESTIMATE
         eps, cos_t, sin_t, c0, c1, c2, c3, c4, c5 = coupling_law(
             coupling[C_COS], coupling[C_SIN], scalars[f0], scalars[f0 + 1], scalars[f0 + 2],
-            scalars[f0 + 3], scalars[f0 + 4], scalars[f0 + 5], rx, ry, rvx, rvy, mx, my)
+            scalars[f0 + 3], scalars[f0 + 4], scalars[f0 + 5], scalars[e0], scalars[e0 + 1],
+            scalars[e0 + 2], scalars[e0 + 3], k * dt, rx, ry, rvx, rvy, rax, ray, mx, my)
         coupling[C_COS] = cos_t
         coupling[C_SIN] = sin_t
         if contour_beyond(eps, scalars[S_CONTOUR]):
@@ -342,11 +345,14 @@ def pack(config: ExperimentConfig, checked: bool = False) -> Packed:
             laws[axis, :len(LADRC_LAW)] = [law[name] for name in LADRC_LAW]
     delay = config.experiment.coupling_delay_steps
     lim = config.limits
-    factors = experiment.coupling_law(config).factors()
+    coupling = experiment.coupling_law(config)
+    factors = coupling.factors()
     named = {"ladrc": 1.0 if config.experiment.controller == "M3" else 0.0,
              "resolution_m": plant.resolution_m, "delay_steps": float(delay), "period_s": dt,
              "max_bad_steps": float(config.control.max_bad_input_steps),
              **dict(zip(("kp_x", "kv_x", "ka_x", "kp_y", "kv_y", "ka_y"), factors)),
+             **dict(zip(("estimate", "path_kind", "path_c0", "path_c1"),
+                        coupling.estimate_constants())),
              "min_following_error_m": lim.min_following_error_m,
              "following_error_m": lim.following_error_m,
              "max_velocity_mps": lim.max_velocity_mps, "travel_m": lim.travel_m,

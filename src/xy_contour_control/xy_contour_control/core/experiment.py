@@ -92,8 +92,11 @@ def owned_gains(config: ExperimentConfig, owner: str) -> frozenset[str]:
 
 
 def coupling_law(config: ExperimentConfig) -> CouplingLaw:
-    with reported_as(config.coupling_prefix(), {"controller": "experiment.controller"}):
-        return CouplingLaw(config.experiment.controller, config.coupling_gains())
+    with reported_as(config.coupling_prefix(), {"controller": "experiment.controller",
+                                                "contour_estimate": "control.contour_estimate"}):
+        return CouplingLaw(config.experiment.controller, config.coupling_gains(),
+                           config.control.contour_estimate,
+                           trajectory(config).path_constants())
 
 
 def plant(config: ExperimentConfig) -> XyPlant:

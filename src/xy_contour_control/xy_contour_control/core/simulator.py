@@ -95,7 +95,8 @@ def simulate_reference(config: ExperimentConfig,
             ctrl_y = experiment.retuned(ctrl_y, config, "y")
             coupling = experiment.coupling_law(config)
         mx, my = plant.measured()
-        eps, comp_x, comp_y = coupling.step(rx[k], ry[k], rvx[k], rvy[k], mx, my)
+        eps, comp_x, comp_y = coupling.step(rx[k], ry[k], rvx[k], rvy[k], mx, my, rax[k],
+                                            ray[k], times[k])
         if limits.contour_beyond(eps, lim.contour_error_m):
             raise limits.trip(limits.CONTOUR, "", eps, lim.contour_error_m, k, dt)
         if delay:

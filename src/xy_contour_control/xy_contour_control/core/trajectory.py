@@ -23,6 +23,7 @@ from xy_interfaces_py.config import (
     TrajectoryParams,
 )
 from xy_interfaces_py.errors import ConfigError
+from xy_interfaces_py.kernels import kernel
 
 Array = NDArray[np.float64]
 
@@ -55,6 +56,10 @@ class Trajectory:
     def repeats_after_s(self) -> float | None:
         return None
 
+    def path_constants(self) -> tuple[float, float, float]:
+        """``(kind, c0, c1)``: the curve as :func:`path_point` evaluates it."""
+        raise NotImplementedError  # pragma: no cover - abstract
+
     def sample(self, t: ArrayLike) -> Samples:  # pragma: no cover - abstract
         raise NotImplementedError
 
@@ -74,6 +79,9 @@ class Clover(CloverParams, Trajectory):
     @property
     def repeats_after_s(self) -> float:
         return 4.0 * math.pi / self.omega_rad_s
+
+    def path_constants(self) -> tuple[float, float, float]:
+        return PATH_CLOVER, self.q_m, self.omega_rad_s
 
     def sample(self, t: ArrayLike) -> Samples:
         t = np.asarray(t, dtype=float)
@@ -105,6 +113,9 @@ class Line(LineParams, Trajectory):
         v = self.speed_mps
         return Samples(t, v * c * t, v * s * t, zero + v * c, zero + v * s, zero, zero.copy())
 
+    def path_constants(self) -> tuple[float, float, float]:
+        return PATH_LINE, self.speed_mps, self.angle_rad
+
 
 @dataclass(frozen=True)
 class Circle(CircleParams, Trajectory):
@@ -117,12 +128,43 @@ class Circle(CircleParams, Trajectory):
     def repeats_after_s(self) -> float:
         return self.period_s
 
+    def path_constants(self) -> tuple[float, float, float]:
+        return PATH_CIRCLE, self.radius_m, 2.0 * math.pi / self.period_s
+
     def sample(self, t: ArrayLike) -> Samples:
         t = np.asarray(t, dtype=float)
         r, w = self.radius_m, 2.0 * math.pi / self.period_s
         c, s = np.cos(w * t), np.sin(w * t)
         return Samples(t, r * (c - 1.0), r * s, -r * w * s, r * w * c,
                        -r * w * w * c, -r * w * w * s)
+
+
+#: The curves :func:`path_point` evaluates (``Trajectory.path_constants``'s kind).
+PATH_CLOVER, PATH_CIRCLE, PATH_LINE = 0.0, 1.0, 2.0
+
+
+@kernel
+def path_point(kind: float, c0: float, c1: float, t: float
+               ) -> tuple[float, float, float, float, float, float]:
+    """``(x, y, vx, vy, ax, ay)`` of a curve at time ``t`` (a kernel: the scalar twin of the
+    classes' ``sample``, with ``math``, for a search along the curve at run time; its last
+    bits may differ from ``sample``'s numpy ones, and every engine and node calls this one).
+    ``kind`` and ``c0``, ``c1`` as ``Trajectory.path_constants`` gives them: the clover (q, w),
+    the circle (radius, w), the line (speed, angle)."""
+    if kind == PATH_CLOVER:
+        q, w = c0, c1
+        sa, ca = math.sin(w * t), math.cos(w * t)
+        sb, cb = math.sin(0.5 * w * t), math.cos(0.5 * w * t)
+        return (q * sa * sb, q * sa * cb, q * w * (ca * sb + 0.5 * sa * cb),
+                q * w * (ca * cb - 0.5 * sa * sb), q * w * w * (ca * cb - 1.25 * sa * sb),
+                q * w * w * (-1.25 * sa * cb - ca * sb))
+    if kind == PATH_CIRCLE:
+        r, w = c0, c1
+        c, s = math.cos(w * t), math.sin(w * t)
+        return r * (c - 1.0), r * s, -r * w * s, r * w * c, -r * w * w * c, -r * w * w * s
+    v, angle = c0, c1
+    c, s = math.cos(angle), math.sin(angle)
+    return v * c * t, v * s * t, v * c, v * s, 0.0, 0.0
 
 
 #: The reference is sampled in blocks of this many steps, aligned at multiples of it from step

@@ -70,7 +70,8 @@ class CouplingNode(LockstepNode):
             k, (r, (mx, my)) = inputs.pop()
             if self.pending_change is not None:
                 self.apply_changes(k)
-            eps, cx, cy = self.law.step(r.x, r.y, r.vx, r.vy, mx, my)
+            eps, cx, cy = self.law.step(r.x, r.y, r.vx, r.vy, mx, my, r.ax, r.ay,
+                                        k * self.experiment.period_s)
             if not abs(eps) <= self.worst:  # (a NaN is kept: the report says so)
                 self.worst = abs(eps)
             if limits.contour_beyond(eps, bound):  # no compensation for a tripping step

@@ -32,6 +32,7 @@ from xy_interfaces_py.config import CouplingGains, ExperimentConfig
 from xy_interfaces_py.errors import BagError, MessageError
 
 from ..core.coupling import CouplingLaw
+from ..core.experiment import trajectory
 from ..core.trace import Trace
 from .bag_reader import Recorded
 from .rebuild import BagTrace, of_run, read_for_trace, rebuild, run_id_of
@@ -119,11 +120,14 @@ def score_bag(path: str | Path, window: tuple[float, float] | None = None) -> Sc
     if (missing_eps.all() and contract.COMPENSATION in rebuilt.missing_topics) or (
             rebuilt.applied is not None and missing_eps.any()):
         # without the coupling node's output (or, in real time, where its last steps never
-        # came), recompute the estimate (4) from the bag: it holds no gain
-        law = CouplingLaw("M1", CouplingGains(0.0, 0.0, 0.0))
+        # came), recompute the run's estimate ((4) unless it asked for another) from the bag:
+        # it holds no gain
+        config = trace.config
+        law = CouplingLaw("M1", CouplingGains(0.0, 0.0, 0.0), config.control.contour_estimate,
+                          trajectory(config).path_constants())
         eps = np.asarray([law.step(*v)[0] for v in zip(
             data["ref_x"], data["ref_y"], data["ref_vx"], data["ref_vy"], data["meas_x"],
-            data["meas_y"])], dtype=np.float64)
+            data["meas_y"], data["ref_ax"], data["ref_ay"], data["t"])], dtype=np.float64)
         data["eps_est"] = np.where(missing_eps, eps, data["eps_est"])
     bad = [(int(np.flatnonzero(~np.isfinite(data[c]))[0]), c) for c in SCORED
            if not np.isfinite(data[c]).all()]
@@ -248,7 +252,6 @@ def prepare(config: ExperimentConfig) -> None:
     from xy_plant_sim.core.pmlsm import friction_samples
 
     from ..core.contour import true_contour_error
-    from ..core.experiment import trajectory
     from .bag_reader import chunk_records
 
     compiled(chunk_records)(np.frombuffer(b"", dtype=np.uint8), np.empty((1, 5), np.int64))
