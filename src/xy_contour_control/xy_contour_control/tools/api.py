@@ -945,13 +945,13 @@ def ceam(config: ExperimentConfig | None = None, *, controllers: str | Sequence[
 
     names = list(CONTROLLERS) if controllers == "all" else choices(
         controllers, CONTROLLERS, "controllers") or []
-    base = dict(configure_kwargs)
-    configs = {}
-    for name in names:
-        if config is not None:
-            configs[name] = load_config(None, {**config.values, "experiment.controller": name})
-        else:
-            configs[name] = configure(gate=False, **{**base, "controller": name})
+    if config is not None and configure_kwargs:
+        raise InputError(f"give either config= or {', '.join(sorted(configure_kwargs))}, "
+                         "not both")
+    configs = {name: load_config(None, {**config.values, "experiment.controller": name})
+               if config is not None else
+               configure(gate=False, **{**configure_kwargs, "controller": name})
+               for name in names}  # (each loaded as its controller: its own checks only)
     out: dict[str, Any] = {name: ceam_report.report(c) for name, c in configs.items()}
     if plot is not None:
         out["plots"] = [str(p) for p in ceam_report.plot(configs, plot)]

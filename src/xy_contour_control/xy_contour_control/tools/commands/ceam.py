@@ -9,7 +9,7 @@ from xy_interfaces_py.config import CONTROLLERS
 
 from .. import api
 from ..report import format_ceam
-from .common import check_writable, config_from, write_json
+from .common import check_writable, parse_set, write_json
 
 
 def add(sub: Any) -> None:
@@ -25,8 +25,8 @@ def add(sub: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     check_writable(args.json)
-    base = config_from(args, gate=False, controller=None)
-    reports = api.ceam(base, controllers=args.controller, plot=args.plot)
+    reports = api.ceam(params=args.config, overrides=parse_set(args.set),
+                       controllers=args.controller, plot=args.plot)
     plots = reports.pop("plots", [])
     for name, r in reports.items():
         print(format_ceam(name, r))
