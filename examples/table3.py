@@ -1,7 +1,7 @@
 """Reproduce the paper's Table 3 in a DataFrame: M1, M2, M3 x Cases 0, 1, 2 on the four-leaf
 clover, the estimated contour error (4) beside the paper's figures, and the true one.
 
-    python examples/table3.py                 # the default 4 s experiment (about 10 s)
+    python examples/table3.py                 # the default 4 s experiment (a few seconds)
     python examples/table3.py --duration 0.5  # shorter
 """
 
