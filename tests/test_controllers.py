@@ -438,3 +438,31 @@ def test_every_tuning_rule_refuses_a_non_positive_argument_by_name(bad: float) -
     for substeps in (0, -2, 1.5, "2"):
         with pytest.raises(ConfigError, match="substeps"):
             PmlsmAxis(params, substeps=substeps)  # type: ignore[arg-type]
+
+
+def test_the_controller_kinds_are_what_every_layer_asks() -> None:
+    """One object per controller (``xy_interfaces_py.controllers``): the configuration's
+    choices, the wire's state names, the coupling gains and the run-time writable parameters
+    all follow from it."""
+    from xy_interfaces_py import contract
+    from xy_interfaces_py.config import CONTROLLERS, PARAMETERS, RUNTIME_WRITABLE
+    from xy_interfaces_py.controllers import KINDS, kind
+    from xy_interfaces_py.errors import ConfigError
+
+    assert CONTROLLERS == tuple(KINDS) == ("M1", "M2", "M3")
+    assert PARAMETERS["experiment.controller"].choices == CONTROLLERS
+    for name, k in KINDS.items():
+        assert contract.STATE_NAMES[name] == k.state
+        config = load_config(None, {"experiment.controller": name})
+        prefix = k.coupling_prefix()
+        assert config.coupling_prefix() == (prefix or "control.")
+        if prefix is None:
+            assert config.coupling_gains().cc == 0.0
+        else:
+            assert config.coupling_gains() == getattr(config.control, k.coupling_gains)
+        for axis in ("x", "y"):
+            assert any(n.startswith(k.axis_prefix(axis)) for n in RUNTIME_WRITABLE)
+    assert {n.split(".")[1] for n in RUNTIME_WRITABLE} == {"cascade", "ladrc", "m2", "m3"}
+    assert kind("M3").is_ladrc and not kind("M2").is_ladrc
+    with pytest.raises(ConfigError, match="experiment.controller"):
+        kind("M9")

@@ -43,11 +43,12 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any, TypeVar
 
+from .controllers import KINDS, kind
 from .errors import ConfigError, reported_as
 from .parameters import ParameterTable, ParamSpec, ParamValue, read_params_file
 from .topology import EXPECTED_BY_PLANT
 
-CONTROLLERS = ("M1", "M2", "M3")
+CONTROLLERS = tuple(KINDS)
 CASES = ("0", "1", "2")
 TRAJECTORIES = ("clover", "circle", "line")
 LAW_FORMS = ("paper", "tracking")
@@ -191,8 +192,8 @@ def build(cls: type[S], values: Mapping[str, object], prefix: str = "",
 
 @dataclass(frozen=True)
 class ExperimentParams(Section):
-    controller: str = param("M3", "M1 (P-PI-PI), M2 (M1 + CCC) or M3 (ACPDC)",
-                            choices=CONTROLLERS)
+    controller: str = param("M3", "; ".join(f"{k.name}: {k.description}"
+                                            for k in KINDS.values()), choices=CONTROLLERS)
     case: str = param("0", "disturbance case of the paper (0, 1, 2)", choices=CASES)
     trajectory: str = param("clover", "reference trajectory", choices=TRAJECTORIES)
     duration_s: float = param(4.0, "length of the run (the stamps' seconds are int32)", "s",
@@ -574,7 +575,7 @@ class ExperimentConfig(Section):
 
     def check(self) -> None:
         period = self.experiment.period_s
-        if self.experiment.controller == "M3":
+        if kind(self.experiment.controller).is_ladrc:
             for axis in AXES:
                 omega_o = getattr(self.control.ladrc, axis).omega_o_rad_s
                 if not (omega_o * period <= MAX_OBSERVER_BANDWIDTH_PERIOD):
@@ -590,17 +591,13 @@ class ExperimentConfig(Section):
 
     def coupling_gains(self) -> CouplingGains:
         """The configured controller's coupling gains (none for M1)."""
-        controller = self.experiment.controller
-        if controller == "M2":
-            return self.control.m2
-        if controller == "M3":
-            return self.control.m3
-        return CouplingGains(0.0, 0.0, 0.0)
+        section = kind(self.experiment.controller).coupling_gains
+        return CouplingGains(0.0, 0.0, 0.0) if section is None else getattr(self.control,
+                                                                             section)
 
     def coupling_prefix(self) -> str:
         """The dotted prefix of the configured controller's coupling gains."""
-        return {"M2": "control.m2.", "M3": "control.m3."}.get(self.experiment.controller,
-                                                               "control.")
+        return kind(self.experiment.controller).coupling_prefix() or "control."
 
 
 PARAMETERS = ParameterTable(parameter_specs(ExperimentConfig))
@@ -612,9 +609,9 @@ PARAMETERS = ParameterTable(parameter_specs(ExperimentConfig))
 #: run started (its core objects are built once).
 RUNTIME_WRITABLE = frozenset(
     spec.name for spec in PARAMETERS
-    if spec.name.startswith(("control.ladrc.x.", "control.ladrc.y.",
-                             "control.cascade.x.", "control.cascade.y.",
-                             "control.m2.", "control.m3.")))
+    if spec.name.startswith(tuple({*(k.axis_prefix(a) for k in KINDS.values() for a in AXES),
+                                   *(p for k in KINDS.values()
+                                     if (p := k.coupling_prefix()) is not None)})))
 
 
 def resolve_values(path: str | Path | None = None,

@@ -50,6 +50,7 @@ from collections.abc import Callable, Sequence
 from typing import Any, NamedTuple
 
 from .config import AXES as AXES  # the axes' names, re-exported for the shells
+from .controllers import KINDS
 from .errors import MessageError
 
 CLOCK = "/clock"
@@ -105,12 +106,8 @@ REFERENCE_POINTS = 16
 TRUTH_NAMES = ("x", "y", "x_load", "y_load")
 COMPENSATION_NAMES = ("x", "y", "contour_error")
 
-#: The controller-state names carried in a command message, per controller.
-STATE_NAMES = {
-    "M3": ("z1", "z2", "z3"),
-    "M1": ("velocity_filtered", "velocity_integrator", "velocity_reference"),
-    "M2": ("velocity_filtered", "velocity_integrator", "velocity_reference"),
-}
+#: The controller-state names carried in a command message, per controller (its kind's).
+STATE_NAMES = {name: k.state for name, k in KINDS.items()}
 
 RUN_COMPLETE = "complete"
 RUN_ABORTED = "aborted"

@@ -1,7 +1,7 @@
 /**:
   ros__parameters:
     experiment:
-      controller: M3  # M1 (P-PI-PI), M2 (M1 + CCC) or M3 (ACPDC): one of M1, M2, M3
+      controller: M3  # M1: P-PI-PI cascade, each axis alone; M2: M1 + cross-coupled control (CCC) on the contour error; M3: ACPDC: LADRC + LESO per axis, active pre-compensation and CCC: one of M1, M2, M3
       case: '0'  # disturbance case of the paper (0, 1, 2): one of 0, 1, 2
       trajectory: clover  # reference trajectory: one of clover, circle, line
       duration_s: 4.0  # length of the run (the stamps' seconds are int32): a finite number > 0 and <= 1e+09 [s]

@@ -52,6 +52,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from xy_interfaces_py.config import ExperimentConfig
+from xy_interfaces_py.controllers import APC_CCC, VELOCITY_CCC, kind
 
 from . import gains
 from .tuning import ladrc_gains, leso_gains_continuous
@@ -103,7 +104,7 @@ def _axis_loops(configs: Sequence[ExperimentConfig], axis: str) -> tuple[Array, 
     m = np.array([p.mass_kg for p in prm])
     b = np.array([p.viscous_n_s_per_m for p in prm])
     zero = np.zeros(n)
-    if configs[0].experiment.controller == "M3":
+    if kind(configs[0].experiment.controller).is_ladrc:
         rows = []
         for config in configs:
             g = gains.ladrc_gains(config, axis)
@@ -146,10 +147,10 @@ def _axis_loops(configs: Sequence[ExperimentConfig], axis: str) -> tuple[Array, 
 def coupling_vectors(config: ExperimentConfig) -> dict[str, Array]:
     """Per axis the gains ``(k_p, k_v, k_a)`` multiplying ``n_i eps`` (see :mod:`.coupling`)."""
     g = config.coupling_gains()
-    controller = config.experiment.controller
-    if controller == "M2":
+    law = kind(config.experiment.controller).coupling
+    if law == VELOCITY_CCC:
         return {"x": np.array([0, g.cc * g.cx, 0]), "y": np.array([0, g.cc * g.cy, 0])}
-    if controller == "M3":
+    if law == APC_CCC:
         return {"x": np.array([g.cc * g.mx, 0, g.cc * g.cx]),
                 "y": np.array([g.cc * g.my, 0, g.cc * g.cy])}
     return {"x": np.zeros(3), "y": np.zeros(3)}
@@ -251,14 +252,14 @@ def _rows_product(a: Array, b: Array) -> Array:
 def ceam_m12(config: ExperimentConfig, theta: float, freq_hz: Array) -> dict[str, Any]:
     """The closed-form CEAM of M1/M2 (module docstring): ``eps / r_x``, ``eps / r_y``,
     ``eps / D_x``, ``eps / D_y`` at ``freq_hz``."""
-    controller = config.experiment.controller
-    if controller == "M3":
+    chosen = kind(config.experiment.controller)
+    if chosen.is_ladrc:
         raise ValueError("ceam_m12 is the cascade's CEAM")
     s = 2j * np.pi * np.asarray(freq_hz, dtype=float)
     c1, c2 = math.sin(theta), math.cos(theta)
     terms = {}
     g = config.coupling_gains()
-    weight = {"x": g.cc * g.cx, "y": g.cc * g.cy} if controller == "M2" else \
+    weight = {"x": g.cc * g.cx, "y": g.cc * g.cy} if chosen.coupling == VELOCITY_CCC else \
         {"x": 0.0, "y": 0.0}
     for ax in ("x", "y"):
         prm = config.plant.axis(ax)

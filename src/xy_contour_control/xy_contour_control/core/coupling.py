@@ -25,6 +25,7 @@ import math
 from xy_interfaces_py.checks import nonnegative
 from xy_interfaces_py.config import CONTROLLERS, ESTIMATES, CouplingGains
 from xy_interfaces_py.contract import ZERO, Compensation
+from xy_interfaces_py.controllers import APC_CCC, VELOCITY_CCC, kind
 from xy_interfaces_py.errors import ConfigError
 from xy_interfaces_py.kernels import kernel
 
@@ -135,11 +136,12 @@ class CouplingLaw:
         self.estimate = estimate
         self.path = path
         g = gains
+        law = kind(controller).coupling
         # per-axis factors multiplying n_i * eps, for each compensation channel
-        if controller == "M2":
+        if law == VELOCITY_CCC:
             self._kv = (g.cc * g.cx, g.cc * g.cy)
             self._kp = self._ka = (0.0, 0.0)
-        elif controller == "M3":
+        elif law == APC_CCC:
             self._kp = (g.cc * g.mx, g.cc * g.my)
             self._ka = (g.cc * g.cx, g.cc * g.cy)
             self._kv = (0.0, 0.0)

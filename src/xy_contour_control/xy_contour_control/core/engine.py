@@ -38,6 +38,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from xy_interfaces_py.config import ExperimentConfig
+from xy_interfaces_py.controllers import kind
 from xy_interfaces_py.errors import InputError, SafetyTrip
 from xy_interfaces_py.kernels import compiled, kernel
 from xy_plant_sim.core.disturbance import sample_loads
@@ -347,7 +348,7 @@ def pack(config: ExperimentConfig, checked: bool = False) -> Packed:
     lim = config.limits
     coupling = experiment.coupling_law(config)
     factors = coupling.factors()
-    named = {"ladrc": 1.0 if config.experiment.controller == "M3" else 0.0,
+    named = {"ladrc": 1.0 if kind(config.experiment.controller).is_ladrc else 0.0,
              "resolution_m": plant.resolution_m, "delay_steps": float(delay), "period_s": dt,
              "max_bad_steps": float(config.control.max_bad_input_steps),
              **dict(zip(("kp_x", "kv_x", "ka_x", "kp_y", "kv_y", "ka_y"), factors)),

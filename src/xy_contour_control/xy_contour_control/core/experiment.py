@@ -23,6 +23,7 @@ from xy_interfaces_py.config import (
     TrajectoryParams,
     load_config,
 )
+from xy_interfaces_py.controllers import kind
 from xy_interfaces_py.errors import reported_as
 from xy_plant_sim.core.plant import XyPlant
 
@@ -57,7 +58,7 @@ def axis_controller(config: ExperimentConfig, axis: str) -> AxisController:
               "max_bad_steps": "control.max_bad_input_steps"}
     force_limit = config.plant.axis(axis).peak_force_n
     max_bad = config.control.max_bad_input_steps
-    if config.experiment.controller == "M3":
+    if kind(config.experiment.controller).is_ladrc:
         where = f"control.ladrc.{axis}."
         names = {**common, "omega_c": where + "omega_c_rad_s", "xi": where + "xi",
                  "omega_o": where + "omega_o_rad_s", "form": "control.ladrc.form",
@@ -82,12 +83,8 @@ def owned_gains(config: ExperimentConfig, owner: str) -> frozenset[str]:
     """The run-time writable parameters (``RUNTIME_WRITABLE``) that ``owner`` uses: an axis
     (``"x"``, ``"y"``) its controller's own gains, ``"coupling"`` the coupling gains of the
     configured controller (none for M1)."""
-    controller = config.experiment.controller
-    if owner == "coupling":
-        prefix = {"M2": "control.m2.", "M3": "control.m3."}.get(controller)
-    else:
-        prefix = (f"control.ladrc.{owner}." if controller == "M3"
-                  else f"control.cascade.{owner}.")
+    chosen = kind(config.experiment.controller)
+    prefix = chosen.coupling_prefix() if owner == "coupling" else chosen.axis_prefix(owner)
     return frozenset(n for n in RUNTIME_WRITABLE if prefix and n.startswith(prefix))
 
 

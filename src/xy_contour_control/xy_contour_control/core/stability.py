@@ -24,6 +24,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from xy_interfaces_py.config import ExperimentConfig
+from xy_interfaces_py.controllers import kind
 from xy_interfaces_py.errors import ConfigError
 
 from .ceam import coupled_system, many_line_polynomials
@@ -63,7 +64,7 @@ def screen(configs: Sequence[ExperimentConfig], angles: int = 19) -> list[bool]:
     thetas = np.linspace(0.0, math.pi / 2, angles)
     kinds: dict[bool, list[int]] = {}  # (one loop size per controller kind)
     for index, config in enumerate(configs):
-        kinds.setdefault(config.experiment.controller == "M3", []).append(index)
+        kinds.setdefault(kind(config.experiment.controller).is_ladrc, []).append(index)
     clear = [False] * len(configs)
     for members in kinds.values():
         try:

@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from xy_interfaces_py.config import ExperimentConfig
+from xy_interfaces_py.controllers import kind
 
 from ..core.ceam import ceam_m3_ideal, coupled_system, disturbance_gain, line_steady_state
 from ..core.experiment import load_experiment
@@ -47,10 +48,10 @@ def report(config: ExperimentConfig, theta: float | None = None,
         "model": "continuous time, ideal current loop, viscous friction only, no encoder "
                  "quantisation, no sampling, coupling delay 0, " + (
                      "continuous LESO (23) with the gains (28)"
-                     if config.experiment.controller == "M3"
+                     if kind(config.experiment.controller).is_ladrc
                      else "velocity filter as a first-order lag"),
     }
-    if config.experiment.controller == "M3":
+    if kind(config.experiment.controller).is_ladrc:
         poly = ceam_m3_ideal(config, math.pi / 4)
         ideal = routh(poly)
         out["ideal_observer"] = {"path_angle_deg": 45.0, "L": poly.tolist(),

@@ -18,6 +18,8 @@ from typing import Any
 
 import numpy as np
 
+from xy_interfaces_py.controllers import kind
+
 from ..core.trace import Trace
 
 UM = 1e6
@@ -136,7 +138,7 @@ def plot_runs(traces: Sequence[Trace], out: str | Path) -> list[Path]:
     save(fig, "axis_errors.png")
 
     # --- commands and disturbance estimate ---------------------------------------------
-    has_m3 = any(tr.config.experiment.controller == "M3" for tr in traces)
+    has_m3 = any(kind(tr.config.experiment.controller).is_ladrc for tr in traces)
     rows = 2 if has_m3 else 1
     fig, axes = plt.subplots(rows, 2, figsize=(11, 3.8 * rows), squeeze=False, sharex=True)
     for j, axis in enumerate(("x", "y")):
@@ -149,8 +151,8 @@ def plot_runs(traces: Sequence[Trace], out: str | Path) -> list[Path]:
         if has_m3:
             ax = axes[1][j]
             for i, tr in enumerate(traces):
-                if tr.config.experiment.controller != "M3":
-                    continue
+                if not kind(tr.config.experiment.controller).is_ladrc:
+                    continue  # (the LESO's disturbance estimate: LADRC controllers only)
                 c = colors[i % len(colors)]
                 ax.plot(tr.data["t"], tr.data[f"{axis}_state2"], color=c, lw=0.6,
                         label=f"{labels[i]} z3 (LESO)")

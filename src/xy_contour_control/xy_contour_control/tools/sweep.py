@@ -41,7 +41,13 @@ from typing import Any
 
 import numpy as np
 
-from xy_interfaces_py.config import PARAMETERS, ExperimentConfig, derive, load_config
+from xy_interfaces_py.config import (
+    CONTROLLERS,
+    PARAMETERS,
+    ExperimentConfig,
+    derive,
+    load_config,
+)
 from xy_interfaces_py.errors import ConfigError, InputError
 from xy_interfaces_py.reading import Each, Maybe, check_shape, load_json, load_yaml, read_text
 
@@ -57,7 +63,7 @@ Point = dict[str, Any]
 ParameterSet = tuple[dict[str, object], dict[str, object]]
 #: What ``--controller`` accepts: the paper's controllers and M3 in the tracking form.
 VARIANTS: dict[str, tuple[str, dict[str, object]]] = {
-    "M1": ("M1", {}), "M2": ("M2", {}), "M3": ("M3", {}),
+    **{name: (name, {}) for name in CONTROLLERS},
     "M3-tracking": ("M3", {"control.ladrc.form": "tracking"})}
 
 
