@@ -204,6 +204,8 @@ class ExperimentParams(Section):
     coupling_delay_steps: int = param(0, "steps between the coupling law's input and its use "
                                       "by the axes (the graph's topics hold 4000 steps: at "
                                       "most 1000)", "", 0, MAX_COUPLING_DELAY_STEPS)
+    stability_gate: bool = param(True, "refuse a configuration CEAM finds unstable, or a "
+                                 "controller without a CEAM loop model (false: run it anyway)")
 
     def check(self) -> None:
         ns = round(self.period_s * 1e9)
@@ -600,7 +602,10 @@ class ExperimentConfig(Section):
         return kind(self.experiment.controller).coupling_prefix() or "control."
 
 
-PARAMETERS = ParameterTable(parameter_specs(ExperimentConfig))
+#: Every parameter: the sections' and those of the controller kinds other packages register
+#: (:mod:`.controllers`; their values reach their kernels' ``constants`` through ``values``).
+PARAMETERS = ParameterTable([*parameter_specs(ExperimentConfig),
+                             *(spec for k in KINDS.values() for spec in k.parameters)])
 
 #: The parameters a user may change while a graph runs (``ros2 param set``, a
 #: ``set_parameters`` call): each axis' own controller gains and the coupling gains. Each is

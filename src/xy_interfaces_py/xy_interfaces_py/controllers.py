@@ -11,10 +11,17 @@ core objects and the fast engine (the law), CEAM and the stability gate (the loo
 
 from __future__ import annotations
 
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import Any
 
-#: The axis laws (``ControllerKind.law``).
-CASCADE, LADRC = "cascade", "ladrc"
+from .parameters import ParamSpec
+
+#: The axis laws (``ControllerKind.law``): the cascade, the LADRC, or a plug-in's own kernel.
+CASCADE, LADRC, KERNEL = "cascade", "ladrc", "kernel"
+#: The entry point group of controller kinds from other packages: each entry point names a
+#: :class:`ControllerKind` (``PD = my_package.pd:KIND``).
+ENTRY_POINTS = "xy_contour_control.controllers"
 #: The coupling laws (``ControllerKind.coupling``): none; a velocity-reference offset ``C_c C_i
 #: n_i eps`` (M2's CCC, eq. 6); a position pre-compensation ``m_i C_c n_i eps`` and an
 #: acceleration feed ``C_i C_c n_i eps`` (M3's APC and CCC, eq. 31).
@@ -35,10 +42,33 @@ class ControllerKind:
     coupling: str
     coupling_gains: str | None
     state: tuple[str, str, str]
+    #: A plug-in's axis law (``law == KERNEL``): a kernel (``xy_interfaces_py.kernels``)
+    #: ``kernel(c, st, dt, ref_p, ref_v, ref_a, meas_p, comp_p, comp_v, comp_a) -> force``
+    #: that updates its state array ``st`` in place; ``constants(values, axis)`` its constant
+    #: array ``c`` from the run's flat parameter values; ``state_size`` the length of ``st``
+    #: (zero at the start); ``state_out`` which three of ``st`` are the trace's and the wire's
+    #: state values.
+    kernel: Callable[..., float] | None = None
+    constants: Callable[[Mapping[str, object], str], tuple[float, ...]] | None = None
+    state_size: int = 0
+    state_out: tuple[int, int, int] = (0, 1, 2)
+    #: Its own parameters (full dotted names, ``control.<axis_gains>.<x|y>.*`` for the axis
+    #: gains an axis node may change while it runs).
+    parameters: tuple[ParamSpec, ...] = ()
+    #: Its tuning knobs: ``(label, low, high, parameter names it sets)``.
+    knobs: tuple[tuple[str, float, float, tuple[str, ...]], ...] = ()
+    #: Its CEAM loop model; None: it has none, and the stability gate refuses it unless the
+    #: run turns the gate off (``experiment.stability_gate: false``).
+    loop_model: Any = None
 
     @property
     def is_ladrc(self) -> bool:
         return self.law == LADRC
+
+    @property
+    def has_model(self) -> bool:
+        """Whether CEAM (and so the stability gate) can judge it."""
+        return self.law != KERNEL or self.loop_model is not None
 
     def coupling_prefix(self) -> str | None:
         """``control.<coupling_gains>.`` (None without coupling)."""
@@ -59,6 +89,34 @@ KINDS: dict[str, ControllerKind] = {k.name: k for k in (
     ControllerKind("M3", "ACPDC: LADRC + LESO per axis, active pre-compensation and CCC",
                    LADRC, "ladrc", APC_CCC, "m3", ("z1", "z2", "z3")),
 )}
+
+
+def _load_plugins() -> None:
+    """Add the kinds other installed packages register (:data:`ENTRY_POINTS`). One that does
+    not load, is not a kind with its own law, or takes a name already taken is left out, with
+    one line on stderr saying why (a broken plug-in must not stop every command)."""
+    import sys
+    from importlib.metadata import entry_points
+
+    for point in entry_points(group=ENTRY_POINTS):
+        try:
+            found = point.load()
+        except Exception as exc:  # noqa: BLE001 (whatever a plug-in's import raises)
+            why = f"it does not load ({type(exc).__name__}: {exc})"
+        else:
+            if not isinstance(found, ControllerKind) or found.law != KERNEL or \
+                    found.kernel is None or found.constants is None:
+                why = "it is not a ControllerKind with law KERNEL, a kernel and constants"
+            elif found.name in KINDS or found.name != point.name:
+                why = f"its name {found.name!r} is taken or is not the entry point's"
+            else:
+                KINDS[found.name] = found
+                continue
+        print(f"xy-contour: controller plug-in {point.name} ({point.value}) left out: {why}",
+              file=sys.stderr)
+
+
+_load_plugins()
 
 
 def kind(name: str) -> ControllerKind:

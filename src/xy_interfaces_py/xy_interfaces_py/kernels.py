@@ -39,7 +39,7 @@ import shutil
 import tempfile
 import threading
 import types
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -91,12 +91,14 @@ def source_digest(fn: Callable[..., Any]) -> str:
     return digest.hexdigest()[:16]
 
 
-def cache_folder(fn: Callable[..., Any]) -> Path | None:
+def cache_folder(fn: Callable[..., Any],
+                 bind: Mapping[str, Callable[..., Any]] | None = None) -> Path | None:
     """Where ``fn``'s compiled code is cached: ``xyc-<name>-<digest>`` (:func:`source_digest`)
     under ``NUMBA_CACHE_DIR`` if the user set one, else under the module's ``__pycache__``,
     else under the temporary folder (the first of them that can be written); the same
     kernel's folders of other digests are removed. None: nowhere writable (no cache)."""
-    name = f"xyc-{fn.__module__}.{fn.__qualname__}"
+    name = f"xyc-{fn.__module__}.{fn.__qualname__}" + "".join(
+        f"+{k}={v.__module__}.{v.__qualname__}" for k, v in sorted((bind or {}).items()))
     source = inspect.getsourcefile(fn)
     roots = [os.environ.get("NUMBA_CACHE_DIR", ""),
              str(Path(source).parent / "__pycache__") if source else "",
@@ -108,7 +110,11 @@ def cache_folder(fn: Callable[..., Any]) -> Path | None:
             continue
         if not os.access(root, os.W_OK):
             continue
-        folder = Path(root) / f"{name}-{source_digest(fn)}"
+        digest = source_digest(fn)
+        if bind:  # (and the bound kernels' files)
+            digest = hashlib.sha256("".join([digest, *(source_digest(v) for _, v in sorted(
+                bind.items()))]).encode()).hexdigest()[:16]
+        folder = Path(root) / f"{name}-{digest}"
         for old in Path(root).glob(f"{name}-*"):
             if old != folder:
                 shutil.rmtree(old, ignore_errors=True)
@@ -116,16 +122,19 @@ def cache_folder(fn: Callable[..., Any]) -> Path | None:
     return None
 
 
-def compiled(fn: Callable[..., Any], **options: Any) -> Any:
+def compiled(fn: Callable[..., Any], bind: Mapping[str, Callable[..., Any]] | None = None,
+             **options: Any) -> Any:
     """The numba dispatcher of the kernel ``fn``, whose calls to other kernels go to their
-    compiled versions (memoised: one dispatcher per kernel and options), cached on disk in
-    :func:`cache_folder`."""
-    key = (fn, tuple(sorted(options.items())))
+    compiled versions (memoised: one dispatcher per kernel, binding and options), cached on
+    disk in :func:`cache_folder`. ``bind``: kernels that replace the kernels of those global
+    names, in ``fn`` and in every kernel it calls (a plug-in's law in the engine's loop)."""
+    binding = tuple(sorted((bind or {}).items()))
+    key = (fn, binding, tuple(sorted(options.items())))
     if key in _COMPILED:
         return _COMPILED[key]
     with _MAKING:  # (reentrant: a kernel's callees are made inside)
         if key not in _COMPILED:
-            _COMPILED[key] = _dispatcher(fn, options)
+            _COMPILED[key] = _dispatcher(fn, dict(binding), options)
     return _COMPILED[key]
 
 
@@ -144,7 +153,8 @@ def runnable(fn: Callable[..., Any], **options: Any) -> Any:
         return fn
 
 
-def _dispatcher(fn: Callable[..., Any], options: dict[str, Any]) -> Any:
+def _dispatcher(fn: Callable[..., Any], bind: dict[str, Callable[..., Any]],
+                options: dict[str, Any]) -> Any:
     global _MISSING
     if _MISSING is not None:  # (tried once: an import that failed fails again)
         raise NumbaMissing(_MISSING)
@@ -158,12 +168,12 @@ def _dispatcher(fn: Callable[..., Any], options: dict[str, Any]) -> Any:
     namespace = dict(fn.__globals__)
     namespace["prange"] = numba.prange  # a kernel's parallel loop (``range`` when interpreted)
     for name, callee in callees(fn).items():
-        namespace[name] = compiled(callee)
+        namespace[name] = compiled(bind.get(name, callee), bind or None)
     clone = types.FunctionType(fn.__code__, namespace, fn.__name__, fn.__defaults__,
                                fn.__closure__)
     clone.__qualname__, clone.__module__ = fn.__qualname__, fn.__module__
     clone.__doc__ = fn.__doc__
-    folder = cache_folder(fn)
+    folder = cache_folder(fn, bind)
     # numba picks the cache folder when the dispatcher is made: NUMBA_CACHE_DIR's setting
     config: Any = numba.config
     previous = config.CACHE_DIR

@@ -8,6 +8,7 @@
       period_s: 0.0001  # control period (10 kHz in the paper): a finite number >= 1e-06 and <= 0.01 [s]
       window_start_s: 0.2  # metrics window start; the window ends at the last sample: a finite number >= 0 [s]
       coupling_delay_steps: 0  # steps between the coupling law's input and its use by the axes (the graph's topics hold 4000 steps: at most 1000): an integer >= 0 and <= 1000
+      stability_gate: true  # refuse a configuration CEAM finds unstable, or a controller without a CEAM loop model (false: run it anyway): true or false
     trajectory:
       clover:
         q_m: 0.0195  # clover size q of eq. (47): a finite number > 0 [m]

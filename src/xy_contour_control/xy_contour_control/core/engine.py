@@ -33,12 +33,13 @@ import math
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from xy_interfaces_py.config import ExperimentConfig
-from xy_interfaces_py.controllers import kind
+from xy_interfaces_py.controllers import KERNEL, kind
 from xy_interfaces_py.errors import InputError, SafetyTrip
 from xy_interfaces_py.kernels import compiled, kernel
 from xy_plant_sim.core.disturbance import sample_loads
@@ -48,6 +49,7 @@ from xy_plant_sim.core.pmlsm import A_PEAK, axis_step
 from . import experiment, limits, metrics
 from .cascade import CascadeAxisController, cascade_law
 from .coupling import coupling_law
+from .kernel_controller import KernelAxisController
 from .ladrc import ladrc_law
 from .limits import CONTOUR, axis_limit, check_travel, contour_beyond, saturation_steps
 from .trace import RAW_COLUMNS, Trace, derive_trace, metrics_document
@@ -59,10 +61,11 @@ Array = NDArray[np.float64]
 #: :data:`.trace.RAW_COLUMNS`.
 METRIC_COLUMNS = ("meas_x", "meas_y", "cmd_x", "cmd_y", "eps_est")
 #: Layout of a scenario's scalars.
-SCALARS = ("ladrc", "resolution_m", "delay_steps", "period_s", "max_bad_steps",
-           "kp_x", "kv_x", "ka_x", "kp_y", "kv_y", "ka_y", "estimate", "path_kind", "path_c0",
-           "path_c1", "min_following_error_m", "following_error_m", "max_velocity_mps",
-           "travel_m", "saturation_steps", "contour_error_m")
+SCALARS = ("ladrc", "kernel", "out0", "out1", "out2", "resolution_m", "delay_steps",
+           "period_s", "max_bad_steps", "kp_x", "kv_x", "ka_x", "kp_y", "kv_y", "ka_y",
+           "estimate", "path_kind", "path_c0", "path_c1", "min_following_error_m",
+           "following_error_m", "max_velocity_mps", "travel_m", "saturation_steps",
+           "contour_error_m")
 #: Layout of an axis controller's constants, M1/M2 and M3: the law kernel's parameters in
 #: its order, the period ``dt`` left out (a test checks them against the signatures).
 CASCADE_LAW = ("kp", "kvp", "kvk", "alpha", "limit")
@@ -91,6 +94,8 @@ COMPENSATION = ("x_p", "x_v", "x_a", "y_p", "y_v", "y_a")
 # Where each of them sits (numba folds these module globals into the compiled code; a test
 # checks them against the layouts and the trace's columns).
 S_LADRC = SCALARS.index("ladrc")
+S_KERNEL = SCALARS.index("kernel")  # a plug-in's law (then its three state values' places)
+S_OUT = SCALARS.index("out0")
 S_RESOLUTION = SCALARS.index("resolution_m")
 S_DELAY = SCALARS.index("delay_steps")
 S_PERIOD = SCALARS.index("period_s")
@@ -177,6 +182,7 @@ def run_steps(axes: Array, laws: Array, scalars: Array, events: Array, plant: Ar
     :data:`LIMIT`) at step ``coupling[C_TRIP_STEP]``. Every array is addressed by the named
     indexes of its layout (:data:`SCALARS`, :data:`COUPLING_STATE`, :data:`GUARD`, ...)."""
     is_ladrc = scalars[S_LADRC] != 0.0
+    is_kernel = scalars[S_KERNEL] != 0.0
     res, delay = scalars[S_RESOLUTION], int(scalars[S_DELAY])
     dt, max_bad = scalars[S_PERIOD], scalars[S_MAX_BAD]
     use = np.zeros(len(COMPENSATION))
@@ -215,7 +221,9 @@ def run_steps(axes: Array, laws: Array, scalars: Array, events: Array, plant: Ar
             cp, cv, ca = use[3 * axis], use[3 * axis + 1], use[3 * axis + 2]
             # the input guard (.guard.InputGuard): the same fast check as the objects
             g = guard[axis]
-            if is_ladrc:
+            if is_kernel:
+                check = rp + rv + ra + meas + cp + cv + ca
+            elif is_ladrc:
                 check = rp + rv + ra + meas + cp + ca
             else:
                 check = rp + meas + cv + rv + ra
@@ -223,7 +231,7 @@ def run_steps(axes: Array, laws: Array, scalars: Array, events: Array, plant: Ar
             if check - check != 0.0:
                 finite = (math.isfinite(rp) and math.isfinite(rv) and math.isfinite(ra)
                           and math.isfinite(meas) and math.isfinite(cv))
-                if is_ladrc:
+                if is_ladrc or is_kernel:
                     finite = finite and math.isfinite(cp) and math.isfinite(ca)
             if finite:
                 g[G_LAST], g[G_LAST + 1], g[G_LAST + 2], g[G_LAST + 3] = rp, rv, ra, meas
@@ -241,7 +249,11 @@ def run_steps(axes: Array, laws: Array, scalars: Array, events: Array, plant: Ar
                 cp, cv, ca = g[G_LAST + 4], g[G_LAST + 5], g[G_LAST + 6]
             law = laws[axis]  # (the law's parameters in its order, dt left out: *_LAW)
             st = ctrl[axis]
-            if is_ladrc:
+            if is_kernel:
+                f = axis_law(law, st, dt, rp, rv, ra, meas, cp, cv, ca)
+                limit = axes[axis, A_PEAK]
+                f = limit if f > limit else -limit if f < -limit else f
+            elif is_ladrc:
                 (f, st[Z_PREDICTED], st[Z_PREDICTED + 1], st[Z_PREDICTED + 2],
                  st[Z_CORRECTED], st[Z_CORRECTED + 1], st[Z_CORRECTED + 2]) = ladrc_law(
                     law[0], law[1], law[2], law[3], law[4], law[5], dt, law[6], law[7],
@@ -278,7 +290,11 @@ def run_steps(axes: Array, laws: Array, scalars: Array, events: Array, plant: Ar
             for axis in range(2):
                 st = ctrl[axis]
                 at = R_STATE + 3 * axis
-                if is_ladrc:
+                if is_kernel:
+                    o = S_OUT
+                    row[at], row[at + 1], row[at + 2] = (
+                        st[int(scalars[o])], st[int(scalars[o + 1])], st[int(scalars[o + 2])])
+                elif is_ladrc:
                     row[at], row[at + 1], row[at + 2] = (
                         st[Z_CORRECTED], st[Z_CORRECTED + 1], st[Z_CORRECTED + 2])
                 else:
@@ -295,6 +311,14 @@ def run_steps(axes: Array, laws: Array, scalars: Array, events: Array, plant: Ar
 
 #: ``numba.prange`` where compiled (see :mod:`xy_interfaces_py.kernels`).
 prange = range
+
+
+@kernel
+def axis_law(c: Array, st: Array, dt: float, ref_p: float, ref_v: float, ref_a: float,
+             meas_p: float, comp_p: float, comp_v: float, comp_a: float) -> float:
+    """Where :func:`run_steps` calls a plug-in kind's law: compiled, this name is bound to
+    the kind's kernel (:func:`_stepper`); unbound it is never called."""
+    return 0.0
 
 
 def run_scenarios(axes: Array, laws: Array, scalars: Array, events: Array, plant: Array,
@@ -318,6 +342,8 @@ class Packed:
     event_state: Array  # (E, 2)
     delay: int
     sources: tuple[str, str]
+    controller: str = "M3"  # (its kind: a plug-in's law is bound into the compiled loop)
+    ctrl_size: int = CTRL_SIZE
 
 
 def pack(config: ExperimentConfig, checked: bool = False) -> Packed:
@@ -329,12 +355,18 @@ def pack(config: ExperimentConfig, checked: bool = False) -> Packed:
     if checked:
         check_travel(config, experiment.trajectory(config))
     dt = config.experiment.period_s
-    laws = np.zeros((2, LAW_SIZE))
+    chosen = kind(config.experiment.controller)
+    controllers = [experiment.axis_controller(config, axis) for axis in "xy"]
+    size = max([LAW_SIZE, *(len(c.constants) for c in controllers
+                            if isinstance(c, KernelAxisController))])
+    laws = np.zeros((2, size))
     sources = []
     for axis in range(2):
-        ctrl = experiment.axis_controller(config, "xy"[axis])
+        ctrl = controllers[axis]
         sources.append(ctrl.guard.source)
-        if isinstance(ctrl, CascadeAxisController):
+        if isinstance(ctrl, KernelAxisController):
+            laws[axis, :len(ctrl.constants)] = ctrl.constants
+        elif isinstance(ctrl, CascadeAxisController):
             g = ctrl.gains
             law = {"kp": g.kp, "kvp": g.kvp, "kvk": g.kvk, "alpha": ctrl.alpha(dt),
                    "limit": ctrl.force_limit_n}
@@ -348,7 +380,9 @@ def pack(config: ExperimentConfig, checked: bool = False) -> Packed:
     lim = config.limits
     coupling = experiment.coupling_law(config)
     factors = coupling.factors()
-    named = {"ladrc": 1.0 if kind(config.experiment.controller).is_ladrc else 0.0,
+    named = {"ladrc": 1.0 if chosen.is_ladrc else 0.0,
+             "kernel": 1.0 if chosen.law == KERNEL else 0.0,
+             **dict(zip(("out0", "out1", "out2"), map(float, chosen.state_out))),
              "resolution_m": plant.resolution_m, "delay_steps": float(delay), "period_s": dt,
              "max_bad_steps": float(config.control.max_bad_input_steps),
              **dict(zip(("kp_x", "kv_x", "ka_x", "kp_y", "kv_y", "ka_y"), factors)),
@@ -363,7 +397,8 @@ def pack(config: ExperimentConfig, checked: bool = False) -> Packed:
     table = np.array(plant.schedule.table, dtype=np.float64).reshape(-1, len(NO_EVENT))
     state = np.array(plant.schedule.state, dtype=np.float64).reshape(-1, 2)
     return Packed(np.array([a.constants for a in plant.axes]), laws, scalars, table, state,
-                  delay, (sources[0], sources[1]))
+                  delay, (sources[0], sources[1]), chosen.name, max(CTRL_SIZE,
+                                                                    chosen.state_size))
 
 
 class _State:
@@ -374,7 +409,7 @@ class _State:
         size = max(1, max(p.events.shape[0] for p in packs))
         depth = max(1, max(p.delay for p in packs))
         self.plant = np.zeros((count, 2, len(PLANT_STATE)))
-        self.ctrl = np.zeros((count, 2, CTRL_SIZE))
+        self.ctrl = np.zeros((count, 2, max(p.ctrl_size for p in packs)))
         self.guard = np.zeros((count, 2, GUARD_SIZE))
         self.coupling = np.zeros((count, len(COUPLING_STATE)))
         self.coupling[:, C_COS] = 1.0  # the held tangent before the first |v*| > 0
@@ -383,7 +418,7 @@ class _State:
         self.event_state = np.full((count, size, 2), math.nan)
         self.event_state[:, :, 0] = math.inf
         for s, p in enumerate(packs):
-            if not p.scalars[S_LADRC]:
+            if not p.scalars[S_LADRC] and not p.scalars[S_KERNEL]:
                 self.ctrl[s, :, Q_PREVIOUS] = math.nan  # no previous reading yet
             self.events[s, :p.events.shape[0]] = p.events
             self.event_state[s, :p.events.shape[0]] = p.event_state
@@ -400,7 +435,8 @@ def _trip(packed: Packed, state: _State, s: int, code: int) -> SafetyTrip:
     axis = code - GUARD_TRIP
     g = state.guard[s, axis]
     rp, rv, ra, meas, cp, cv, ca = (float(v) for v in g[G_TRIPPED:G_TRIPPED + 7])
-    values = ((rp, rv, ra, meas, cp, cv, ca) if packed.scalars[S_LADRC] else
+    values = ((rp, rv, ra, meas, cp, cv, ca)
+              if packed.scalars[S_LADRC] or packed.scalars[S_KERNEL] else
               (rp, meas, cv, rv, ra))
     limit = int(packed.scalars[S_MAX_BAD])
     return SafetyTrip(packed.sources[axis], f"non-finite input for {limit + 1} consecutive "
@@ -460,7 +496,7 @@ def simulate_fast(config: ExperimentConfig,
     state = _State([packed])
     columns = RAW_COLUMNS if full else METRIC_COLUMNS
     out = np.empty((n, len(columns)))
-    step = compiled(run_steps)
+    step = compiled(run_steps, _binding(packed.controller))
     for k0 in range(0, n, SEGMENT_STEPS):
         k1 = min(n, k0 + SEGMENT_STEPS)
         code = step(packed.axes, packed.laws, packed.scalars, state.events[0],
@@ -481,6 +517,14 @@ def simulate_fast(config: ExperimentConfig,
     return Trace(config=config, data=data, wall_s=time.perf_counter() - started)
 
 
+def _binding(controller: str) -> dict[str, Any] | None:
+    """What a plug-in kind binds into the compiled loop: its law as :func:`axis_law`."""
+    chosen = kind(controller) if controller else None
+    if chosen is None or chosen.law != KERNEL:
+        return None
+    return {"axis_law": chosen.kernel}
+
+
 @dataclass
 class Outcome:
     """One scenario of a batch: its metrics (``xyc.metrics/1``), or the trip that ended it."""
@@ -498,13 +542,14 @@ def run_batch(configs: Sequence[ExperimentConfig], group_size: int = 32,
     from .contour import true_contour_error
 
     outcomes: list[Outcome | None] = [None] * len(configs)
-    groups: dict[object, list[int]] = {}
+    groups: dict[tuple[Any, int, float, str], list[int]] = {}
     for index, config in enumerate(configs):
         exp = config.experiment
-        key = (experiment.trajectory(config), exp.steps, exp.period_s)
+        key = (experiment.trajectory(config), exp.steps, exp.period_s, exp.controller
+               if kind(exp.controller).law == KERNEL else "")  # (a plug-in: its own loop)
         groups.setdefault(key, []).append(index)
-    run = compiled(run_scenarios, parallel=True)
-    for members in groups.values():
+    for (_, _, _, controller), members in groups.items():
+        run = compiled(run_scenarios, _binding(controller), parallel=True)
         samples, ref = _reference(configs[members[0]])
         for first in range(0, len(members), group_size):
             chunk = members[first:first + group_size]
@@ -514,7 +559,11 @@ def run_batch(configs: Sequence[ExperimentConfig], group_size: int = 32,
             # the kernel writes a step's row through the transposed view
             columns = np.empty((len(chunk), len(METRIC_COLUMNS), ref.shape[0]))
             status = np.zeros(len(chunk), dtype=np.int64)
-            run(np.stack([p.axes for p in packed]), np.stack([p.laws for p in packed]),
+            width = max(p.laws.shape[1] for p in packed)
+            laws = np.stack([p.laws if p.laws.shape[1] == width else
+                             np.pad(p.laws, ((0, 0), (0, width - p.laws.shape[1])))
+                             for p in packed])
+            run(np.stack([p.axes for p in packed]), laws,
                 np.stack([p.scalars for p in packed]), state.events, state.plant, state.ctrl,
                 state.guard, state.event_state, state.coupling, state.rings, ref,
                 columns.transpose(0, 2, 1), status)

@@ -23,20 +23,21 @@ from xy_interfaces_py.config import (
     TrajectoryParams,
     load_config,
 )
-from xy_interfaces_py.controllers import kind
+from xy_interfaces_py.controllers import KERNEL, kind
 from xy_interfaces_py.errors import reported_as
 from xy_plant_sim.core.plant import XyPlant
 
 from .cascade import CascadeAxisController
 from .coupling import CouplingLaw
 from .gains import cascade_gains, ladrc_gains
+from .kernel_controller import KernelAxisController
 from .ladrc import LadrcAxisController
 from .stability import check_stable
 from .trajectory import Trajectory, make_trajectory
 
 DEFAULT_CONFIG = Path(__file__).resolve().parents[1] / "config" / "experiment.yaml"
 
-AxisController = CascadeAxisController | LadrcAxisController
+AxisController = CascadeAxisController | LadrcAxisController | KernelAxisController
 
 
 def trajectory(config: ExperimentConfig) -> Trajectory:
@@ -58,7 +59,13 @@ def axis_controller(config: ExperimentConfig, axis: str) -> AxisController:
               "max_bad_steps": "control.max_bad_input_steps"}
     force_limit = config.plant.axis(axis).peak_force_n
     max_bad = config.control.max_bad_input_steps
-    if kind(config.experiment.controller).is_ladrc:
+    chosen = kind(config.experiment.controller)
+    if chosen.law == KERNEL:  # (a plug-in's own law)
+        assert chosen.constants is not None
+        with reported_as(chosen.axis_prefix(axis), common):
+            return KernelAxisController(chosen, axis, chosen.constants(config.values, axis),
+                                        force_limit, max_bad)
+    if chosen.is_ladrc:
         where = f"control.ladrc.{axis}."
         names = {**common, "omega_c": where + "omega_c_rad_s", "xi": where + "xi",
                  "omega_o": where + "omega_o_rad_s", "form": "control.ladrc.form",

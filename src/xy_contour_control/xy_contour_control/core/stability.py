@@ -64,7 +64,8 @@ def screen(configs: Sequence[ExperimentConfig], angles: int = 19) -> list[bool]:
     thetas = np.linspace(0.0, math.pi / 2, angles)
     kinds: dict[bool, list[int]] = {}  # (one loop size per controller kind)
     for index, config in enumerate(configs):
-        kinds.setdefault(kind(config.experiment.controller).is_ladrc, []).append(index)
+        if kind(config.experiment.controller).has_model:  # (the others: check_stable says)
+            kinds.setdefault(kind(config.experiment.controller).is_ladrc, []).append(index)
     clear = [False] * len(configs)
     for members in kinds.values():
         try:
@@ -83,7 +84,16 @@ def check_stable(config: ExperimentConfig, clear: bool | None = None) -> None:
     """The stability gate: ConfigError naming the failing Routh entry if CEAM finds the
     configured controller unstable on some straight line (a set :func:`clearly_stable`
     finds stable passes at once; ``clear``: that screen's verdict, where the caller has it
-    already, :func:`screen`)."""
+    already, :func:`screen`). A controller without a CEAM loop model (a plug-in's, unless it
+    brings one) is refused; ``experiment.stability_gate: false`` opens the gate for the run."""
+    if not config.experiment.stability_gate:
+        return
+    chosen = kind(config.experiment.controller)
+    if not chosen.has_model:
+        raise ConfigError("experiment.controller",
+                          "a controller with a CEAM loop model for the stability gate (or "
+                          "--set experiment.stability_gate=false to run it unjudged)",
+                          chosen.name)
     if clearly_stable(config) if clear is None else clear:
         return
     table, theta = stability(config)

@@ -283,8 +283,10 @@ def table3_runs(config: ExperimentConfig | None = None, *, engine: str = "fast",
     """The nine runs of :func:`table3` (cases outer, controllers inner)."""
     base = dict(_config(config, configure_kwargs, gate=False).values)
     runs = []
+    from .report import PAPER_CONTROLLERS
+
     for case in CASES:
-        for controller in CONTROLLERS:
+        for controller in PAPER_CONTROLLERS:
             chosen = configure(overrides={**base, "experiment.controller": controller,
                                           "experiment.case": case,
                                           "experiment.trajectory": "clover"})
@@ -643,6 +645,8 @@ def tune(config: ExperimentConfig | None = None, *, controller: str = "M3",
     if controller not in CONTROLLERS:
         raise InputError(f"controller expects one of {', '.join(CONTROLLERS)}, got "
                          f"{controller!r}")
+    if not KNOBS.get(controller):
+        raise InputError(f"{controller} has no tuning knobs (its ControllerKind.knobs)")
     base = _config(config, {**configure_kwargs, "controller": controller}
                    if config is None else configure_kwargs)
     case_list = choices(cases, CASES, "cases") or []
@@ -726,7 +730,9 @@ def calibrate(config: ExperimentConfig | None = None, *, fit: Mapping[str, objec
     found = _optimise(goal, base, workers, client, scheduler, connect_timeout_s, seed,
                       population, generations, time_budget_s, verbose)
     values = {**base.values, **found.parameters}
-    points = sweeps.points(list(CONTROLLERS), list(CASES), lambda variant: [({}, {})])
+    from .report import PAPER_CONTROLLERS
+
+    points = sweeps.points(list(PAPER_CONTROLLERS), list(CASES), lambda variant: [({}, {})])
     executor = _executor(workers, client, scheduler, connect_timeout_s)
     results: dict[int, dict[str, Any]] = {}
     try:
@@ -941,10 +947,12 @@ def ceam(config: ExperimentConfig | None = None, *, controllers: str | Sequence[
     model's report: the Routh table and verdict, the disturbance-to-contour-error gains,
     the predictions (:func:`.ceam_report.report`); ``plot``: the Bode and Fig. 3 figures
     written to that folder (their paths under ``"plots"``)."""
+    from xy_interfaces_py.controllers import kind
+
     from . import ceam_report
 
-    names = list(CONTROLLERS) if controllers == "all" else choices(
-        controllers, CONTROLLERS, "controllers") or []
+    names = [n for n in CONTROLLERS if kind(n).has_model] if controllers == "all" else \
+        choices(controllers, CONTROLLERS, "controllers") or []
     if config is not None and configure_kwargs:
         raise InputError(f"give either config= or {', '.join(sorted(configure_kwargs))}, "
                          "not both")

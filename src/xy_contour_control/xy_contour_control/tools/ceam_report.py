@@ -11,6 +11,7 @@ import numpy as np
 
 from xy_interfaces_py.config import ExperimentConfig
 from xy_interfaces_py.controllers import kind
+from xy_interfaces_py.errors import InputError
 
 from ..core.ceam import ceam_m3_ideal, coupled_system, disturbance_gain, line_steady_state
 from ..core.experiment import load_experiment
@@ -22,7 +23,13 @@ REPORT_FREQUENCIES_HZ = (1.0, 5.0, 22.0, 100.0)
 
 def report(config: ExperimentConfig, theta: float | None = None,
            speed_mps: float | None = None) -> dict[str, Any]:
-    """Everything ``xyc ceam`` prints, with units, for the configured controller."""
+    """Everything ``xyc ceam`` prints, with units, for the configured controller (an
+    InputError, one line, for a controller without a CEAM loop model)."""
+    chosen = kind(config.experiment.controller)
+    if not chosen.has_model:
+        raise InputError(f"{chosen.name} has no CEAM loop model: CEAM cannot analyse it, and "
+                         "the stability gate refuses it unless a run sets "
+                         "experiment.stability_gate=false")
     if theta is None:
         theta = config.trajectory.line.angle_rad
     speed = speed_mps if speed_mps is not None else config.trajectory.line.speed_mps

@@ -10,7 +10,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from xy_interfaces_py.config import CASES, CONTROLLERS
+from xy_interfaces_py.config import CASES
 
 #: Table 3 of the paper: (eps_max, eps_rms) in um per controller and case.
 PAPER_TABLE3 = {
@@ -18,6 +18,8 @@ PAPER_TABLE3 = {
     "M2": {"0": (11.5, 5.11), "1": (14.0, 6.51), "2": (16.0, 7.06)},
     "M3": {"0": (8.0, 1.79), "1": (9.0, 1.62), "2": (7.5, 1.97)},
 }
+#: The paper's controllers (Table 3 has no others).
+PAPER_CONTROLLERS = tuple(PAPER_TABLE3)
 
 #: A metrics object (``xyc.metrics/1``) as JSON-like data.
 Metrics = Mapping[str, Any]
@@ -65,7 +67,7 @@ def format_table3(results: Sequence[Metrics]) -> str:
              f"{'d_rms%':>7} {'paper':>7}"]
     for case in CASES:
         base = by[("M1", case)]["contour_error_um"]["estimated"]
-        for controller in CONTROLLERS:
+        for controller in PAPER_CONTROLLERS:
             r = by[(controller, case)]["contour_error_um"]
             est, true = r["estimated"], r["true"]
             pmax, prms = PAPER_TABLE3[controller][case]

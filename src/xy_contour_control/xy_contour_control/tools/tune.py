@@ -36,6 +36,7 @@ import numpy as np
 
 from xy_interfaces_py.checks import number
 from xy_interfaces_py.config import ExperimentConfig
+from xy_interfaces_py.controllers import KINDS
 from xy_interfaces_py.errors import InputError
 
 from .sweep import figures, run_points
@@ -102,6 +103,16 @@ KNOBS: dict[str, list[tuple[Knob, Callable[[ExperimentConfig], float]]]] = {
          lambda c: c.control.cascade.velocity_h),
     ],
 }
+
+
+def _first(names: Sequence[str]) -> Callable[[ExperimentConfig], float]:
+    return lambda c: number(names[0], c.values[names[0]])
+
+
+# a plug-in kind's knobs: each sets its parameters, and starts where the first of them is
+KNOBS.update({name: [(Knob(label, low, high, _set(*names)), _first(names))
+                     for label, low, high, names in k.knobs]
+              for name, k in KINDS.items() if name not in KNOBS})
 
 
 def decode(controller: str, x: Sequence[float]) -> dict[str, object]:
