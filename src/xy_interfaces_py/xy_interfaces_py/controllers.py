@@ -13,7 +13,6 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any
 
 from .parameters import ParamSpec
 
@@ -57,9 +56,6 @@ class ControllerKind:
     parameters: tuple[ParamSpec, ...] = ()
     #: Its tuning knobs: ``(label, low, high, parameter names it sets)``.
     knobs: tuple[tuple[str, float, float, tuple[str, ...]], ...] = ()
-    #: Its CEAM loop model; None: it has none, and the stability gate refuses it unless the
-    #: run turns the gate off (``experiment.stability_gate: false``).
-    loop_model: Any = None
 
     @property
     def is_ladrc(self) -> bool:
@@ -67,8 +63,10 @@ class ControllerKind:
 
     @property
     def has_model(self) -> bool:
-        """Whether CEAM (and so the stability gate) can judge it."""
-        return self.law != KERNEL or self.loop_model is not None
+        """Whether CEAM (and so the stability gate) can judge it: the built-in laws only (a
+        plug-in cannot bring a loop model yet; the gate refuses it unless the run sets
+        ``experiment.stability_gate: false``)."""
+        return self.law != KERNEL
 
     def coupling_prefix(self) -> str | None:
         """``control.<coupling_gains>.`` (None without coupling)."""
