@@ -48,16 +48,18 @@ def _xyc(installed: Path | None, *argv: str, env: dict[str, str] | None = None,
                           env=_env(installed, env))
 
 
-def test_both_engines_run_the_plugin_to_the_same_bits(installed: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize("name", ["PD", "PDC"])  # (PDC: its own coupling law too)
+def test_both_engines_run_the_plugin_to_the_same_bits(installed: Path, tmp_path: Path,
+                                                      name: str) -> None:
     out = {}
     for engine in ("fast", "reference"):
-        done = _xyc(installed, "sim", "--controller", "PD", "--case", "2", *SHORT, *OPEN,
+        done = _xyc(installed, "sim", "--controller", name, "--case", "2", *SHORT, *OPEN,
                     "--set", "disturbance.case2_time_s=0.05", "--set",
                     "experiment.coupling_delay_steps=2", "--engine", engine, "--json",
                     str(tmp_path / f"{engine}.json"), "--trace", str(tmp_path / f"{engine}.csv"))
         assert done.returncode == 0, done.stderr
         out[engine] = json.loads((tmp_path / f"{engine}.json").read_text())
-    assert out["fast"] == out["reference"] and out["fast"]["controller"] == "PD"
+    assert out["fast"] == out["reference"] and out["fast"]["controller"] == name
     assert (tmp_path / "fast.csv").read_bytes() == (tmp_path / "reference.csv").read_bytes()
 
 
@@ -87,11 +89,15 @@ def test_its_parameters_are_the_params_files_and_its_gains_are_writable(
             "c = load_experiment(None, {'experiment.controller': 'PD', "
             "'experiment.stability_gate': False})\n"
             "print(sorted(owned_gains(c, 'x')), sorted(owned_gains(c, 'coupling')))\n"
+            "c = load_experiment(None, {'experiment.controller': 'PDC', "
+            "'experiment.stability_gate': False})\n"
+            "print(sorted(owned_gains(c, 'coupling')))\n"
             "print(PARAMETERS['control.pd.x.zeta'].default)\n")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                           env=_env(installed), timeout=120)
     assert done.returncode == 0, done.stderr
-    own, default = done.stdout.splitlines()
+    own, own_coupling, default = done.stdout.splitlines()
+    assert own_coupling == "['control.pdc.ca', 'control.pdc.cv']"
     assert own == ("['control.pd.x.omega_n_rad_s', 'control.pd.x.zeta'] "
                    "['control.m2.cc', 'control.m2.cx', 'control.m2.cy']")
     assert default == "1.0"
@@ -102,11 +108,11 @@ def test_its_parameters_are_the_params_files_and_its_gains_are_writable(
 @pytest.mark.slow  # (the batch loop with the plug-in's law compiled: about 10 s the first time)
 def test_a_sweep_and_a_tune_run_the_plugin(installed: Path, tmp_path: Path) -> None:
     out = tmp_path / "s.json"
-    done = _xyc(installed, "sweep", "--controller", "PD,M2", *SHORT, *OPEN, "--vary",
+    done = _xyc(installed, "sweep", "--controller", "PD,M2,PDC", *SHORT, *OPEN, "--vary",
                 "control.pd.x.omega_n_rad_s=300:600:3", "--workers", "2", "--json", str(out))
     assert done.returncode == 0, done.stderr
     points = json.loads(out.read_text())["points"]
-    assert [p["variant"] for p in points] == ["PD"] * 3 + ["M2"] * 3
+    assert [p["variant"] for p in points] == ["PD"] * 3 + ["M2"] * 3 + ["PDC"] * 3
     assert all(p["status"] == "ok" for p in points)
     pd_rms = [p["metrics"]["contour_error_um"]["true"]["rms"] for p in points[:3]]
     assert len(set(pd_rms)) == 3  # (the varied gain reaches the kernel)
@@ -124,10 +130,12 @@ def test_a_sweep_and_a_tune_run_the_plugin(installed: Path, tmp_path: Path) -> N
 
 
 @pytest.mark.slow
-def test_the_graph_runs_the_plugin_to_xyc_sims_bits(installed: Path, tmp_path: Path) -> None:
+@pytest.mark.parametrize("name", ["PD", "PDC"])
+def test_the_graph_runs_the_plugin_to_xyc_sims_bits(installed: Path, tmp_path: Path,
+                                                    name: str) -> None:
     domain = free_domain()
     try:
-        done = _xyc(installed, "graph", "--controller", "PD", "--case", "1", *SHORT, *OPEN,
+        done = _xyc(installed, "graph", "--controller", name, "--case", "1", *SHORT, *OPEN,
                     "--bag", str(tmp_path / "bag"), "--domain-id", str(domain),
                     "--compare-offline", env=env_for(domain))
     finally:

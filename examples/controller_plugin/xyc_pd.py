@@ -1,5 +1,6 @@
-"""A controller of your own beside M1, M2 and M3: a PD law with acceleration feedforward on
-each axis, M2's velocity CCC as its coupling. Install this folder (``pip install -e
+"""Controllers of your own beside M1, M2 and M3: PD, a PD law with acceleration feedforward
+on each axis and M2's velocity CCC as its coupling; PDC, the same axes with a coupling law of
+its own (:func:`blended_ccc`, a kernel as the axis law is). Install this folder (``pip install -e
 examples/controller_plugin``) and ``xyc``, the nodes and the Python API know ``PD``:
 
     .venv/bin/pip install --no-build-isolation -e examples/controller_plugin
@@ -22,7 +23,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 
-from xy_interfaces_py.controllers import KERNEL, VELOCITY_CCC, ControllerKind
+from xy_interfaces_py.controllers import COUPLING_KERNEL, KERNEL, VELOCITY_CCC, ControllerKind
 from xy_interfaces_py.kernels import kernel
 from xy_interfaces_py.parameters import ParamSpec
 
@@ -73,4 +74,34 @@ KIND = ControllerKind(
     knobs=(("omega_n [rad/s]", 100.0, 1500.0, ("control.pd.x.omega_n_rad_s",
                                                 "control.pd.y.omega_n_rad_s")),
            ("zeta", 0.3, 2.0, ("control.pd.x.zeta", "control.pd.y.zeta"))),
+)
+
+
+@kernel
+def blended_ccc(c, eps, cos_theta, sin_theta, ref_vx, ref_vy, ref_ax, ref_ay):  # type: ignore[no-untyped-def]
+    """A coupling law of one's own: velocity and acceleration cross-coupling together along
+    the path normal ``n = (-sin theta, cos theta)``: ``dv_i = C_v n_i eps``, ``da_i = C_a
+    n_i eps``. ``c = (C_v, C_a)``."""
+    nx, ny = -sin_theta * eps, cos_theta * eps
+    return 0.0, c[0] * nx, c[1] * nx, 0.0, c[0] * ny, c[1] * ny
+
+
+def blended_constants(values: Mapping[str, object]) -> tuple[float, ...]:
+    return (float(values["control.pdc.cv"]),  # type: ignore[arg-type]
+            float(values["control.pdc.ca"]))  # type: ignore[arg-type]
+
+
+#: The same PD axes with the blended coupling law above.
+KIND_OWN_COUPLING = ControllerKind(
+    name="PDC", description="PD per axis, blended velocity and acceleration CCC",
+    law=KERNEL, axis_gains="pd", coupling=COUPLING_KERNEL, coupling_gains="pdc",
+    state=KIND.state, kernel=pd_law, constants=constants, state_size=4,
+    state_out=(0, 1, 2),
+    parameters=(ParamSpec("control.pdc.cv", 150.0, "PDC velocity CCC gain C_v", "1/s",
+                          0.0, None),
+                ParamSpec("control.pdc.ca", 40000.0, "PDC acceleration CCC gain C_a",
+                          "1/s^2", 0.0, None)),
+    coupling_kernel=blended_ccc, coupling_constants=blended_constants,
+    knobs=(("C_v [1/s]", 0.0, 1000.0, ("control.pdc.cv",)),
+           ("C_a [1/s^2]", 0.0, 4.0e5, ("control.pdc.ca",))),
 )

@@ -43,7 +43,7 @@ from functools import cached_property
 from pathlib import Path
 from typing import Any, TypeVar
 
-from .controllers import KINDS, kind
+from .controllers import COUPLING_KERNEL, KINDS, kind
 from .errors import ConfigError, reported_as
 from .parameters import ParameterTable, ParamSpec, ParamValue, read_params_file
 from .topology import EXPECTED_BY_PLANT
@@ -593,9 +593,10 @@ class ExperimentConfig(Section):
 
     def coupling_gains(self) -> CouplingGains:
         """The configured controller's coupling gains (none for M1)."""
-        section = kind(self.experiment.controller).coupling_gains
-        return CouplingGains(0.0, 0.0, 0.0) if section is None else getattr(self.control,
-                                                                             section)
+        chosen = kind(self.experiment.controller)
+        if chosen.coupling_gains is None or chosen.coupling == COUPLING_KERNEL:
+            return CouplingGains(0.0, 0.0, 0.0)  # (a plug-in's own law: its own constants)
+        return getattr(self.control, chosen.coupling_gains)
 
     def coupling_prefix(self) -> str:
         """The dotted prefix of the configured controller's coupling gains."""

@@ -25,6 +25,8 @@ ENTRY_POINTS = "xy_contour_control.controllers"
 #: n_i eps`` (M2's CCC, eq. 6); a position pre-compensation ``m_i C_c n_i eps`` and an
 #: acceleration feed ``C_i C_c n_i eps`` (M3's APC and CCC, eq. 31).
 NO_COUPLING, VELOCITY_CCC, APC_CCC = "none", "velocity_ccc", "apc_ccc"
+#: A plug-in's own coupling law (``ControllerKind.coupling``): its ``coupling_kernel``.
+COUPLING_KERNEL = "kernel"
 
 
 @dataclass(frozen=True)
@@ -54,6 +56,13 @@ class ControllerKind:
     #: Its own parameters (full dotted names, ``control.<axis_gains>.<x|y>.*`` for the axis
     #: gains an axis node may change while it runs).
     parameters: tuple[ParamSpec, ...] = ()
+    #: A plug-in's own coupling law (``coupling == COUPLING_KERNEL``): a kernel
+    #: ``coupling_kernel(c, eps, cos_theta, sin_theta, ref_vx, ref_vy, ref_ax, ref_ay) ->
+    #: (dp_x, dv_x, da_x, dp_y, dv_y, da_y)`` of the contour error estimate ``eps`` (the run's
+    #: ``control.contour_estimate``) and the reference's tangent, with its constant array
+    #: ``c = coupling_constants(values)``.
+    coupling_kernel: Callable[..., tuple[float, ...]] | None = None
+    coupling_constants: Callable[[Mapping[str, object]], tuple[float, ...]] | None = None
     #: Its tuning knobs: ``(label, low, high, parameter names it sets)``.
     knobs: tuple[tuple[str, float, float, tuple[str, ...]], ...] = ()
 
@@ -66,7 +75,7 @@ class ControllerKind:
         """Whether CEAM (and so the stability gate) can judge it: the built-in laws only (a
         plug-in cannot bring a loop model yet; the gate refuses it unless the run sets
         ``experiment.stability_gate: false``)."""
-        return self.law != KERNEL
+        return self.law != KERNEL and self.coupling != COUPLING_KERNEL
 
     def coupling_prefix(self) -> str | None:
         """``control.<coupling_gains>.`` (None without coupling)."""
@@ -105,6 +114,9 @@ def _load_plugins() -> None:
             if not isinstance(found, ControllerKind) or found.law != KERNEL or \
                     found.kernel is None or found.constants is None:
                 why = "it is not a ControllerKind with law KERNEL, a kernel and constants"
+            elif found.coupling == COUPLING_KERNEL and (found.coupling_kernel is None or
+                                                        found.coupling_constants is None):
+                why = "its coupling law is its own but it brings no coupling_kernel and constants"
             elif found.name in KINDS or found.name != point.name:
                 why = f"its name {found.name!r} is taken or is not the entry point's"
             else:

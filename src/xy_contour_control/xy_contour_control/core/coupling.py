@@ -22,10 +22,12 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from xy_interfaces_py.checks import nonnegative
 from xy_interfaces_py.config import CONTROLLERS, ESTIMATES, CouplingGains
 from xy_interfaces_py.contract import ZERO, Compensation
-from xy_interfaces_py.controllers import APC_CCC, VELOCITY_CCC, kind
+from xy_interfaces_py.controllers import APC_CCC, COUPLING_KERNEL, VELOCITY_CCC, kind
 from xy_interfaces_py.errors import ConfigError
 from xy_interfaces_py.kernels import kernel
 
@@ -124,7 +126,8 @@ class CouplingLaw:
     ``Trajectory.path_constants`` (the foot point estimate searches along it)."""
 
     def __init__(self, controller: str, gains: CouplingGains, estimate: str = "tangent",
-                 path: tuple[float, float, float] = (PATH_LINE, 0.0, 0.0)) -> None:
+                 path: tuple[float, float, float] = (PATH_LINE, 0.0, 0.0),
+                 constants: tuple[float, ...] = ()) -> None:
         if controller not in CONTROLLERS:
             raise ConfigError("controller", "M1, M2 or M3", controller)
         if estimate not in ESTIMATES:
@@ -151,6 +154,10 @@ class CouplingLaw:
         self._sin = 0.0
         self._factors = self.factors()
         self._estimate = (float(ESTIMATES.index(estimate)), *path)
+        #: a plug-in's own coupling law and its constants (``ControllerKind.coupling_kernel``)
+        chosen = kind(controller)
+        self.custom = chosen.coupling_kernel if law == COUPLING_KERNEL else None
+        self.constants = np.asarray(constants, dtype=np.float64)
 
     def factors(self) -> tuple[float, float, float, float, float, float]:
         """``(kp_x, kv_x, ka_x, kp_y, kv_y, ka_y)``: what multiplies ``n_i eps`` per channel."""
@@ -169,4 +176,7 @@ class CouplingLaw:
         eps, self._cos, self._sin, px, vx, ax, py, vy, ay = coupling_law(
             self._cos, self._sin, *self._factors, *self._estimate, t, ref_x, ref_y, ref_vx,
             ref_vy, ref_ax, ref_ay, meas_x, meas_y)
+        if self.custom is not None:
+            px, vx, ax, py, vy, ay = (float(v) for v in self.custom(
+                self.constants, eps, self._cos, self._sin, ref_vx, ref_vy, ref_ax, ref_ay))
         return eps, (px, vx, ax), (py, vy, ay)

@@ -61,7 +61,8 @@ Array = NDArray[np.float64]
 #: :data:`.trace.RAW_COLUMNS`.
 METRIC_COLUMNS = ("meas_x", "meas_y", "cmd_x", "cmd_y", "eps_est")
 #: Layout of a scenario's scalars.
-SCALARS = ("ladrc", "kernel", "out0", "out1", "out2", "resolution_m", "delay_steps",
+SCALARS = ("ladrc", "kernel", "out0", "out1", "out2", "own_coupling", "resolution_m",
+           "delay_steps",
            "period_s", "max_bad_steps", "kp_x", "kv_x", "ka_x", "kp_y", "kv_y", "ka_y",
            "estimate", "path_kind", "path_c0", "path_c1", "min_following_error_m",
            "following_error_m", "max_velocity_mps", "travel_m", "saturation_steps",
@@ -96,6 +97,8 @@ COMPENSATION = ("x_p", "x_v", "x_a", "y_p", "y_v", "y_a")
 S_LADRC = SCALARS.index("ladrc")
 S_KERNEL = SCALARS.index("kernel")  # a plug-in's law (then its three state values' places)
 S_OUT = SCALARS.index("out0")
+S_OWN_COUPLING = SCALARS.index("own_coupling")  # a plug-in's coupling law: its constants
+S_END = len(SCALARS)  # (after the named scalars)
 S_RESOLUTION = SCALARS.index("resolution_m")
 S_DELAY = SCALARS.index("delay_steps")
 S_PERIOD = SCALARS.index("period_s")
@@ -202,6 +205,9 @@ def run_steps(axes: Array, laws: Array, scalars: Array, events: Array, plant: Ar
             scalars[e0 + 2], scalars[e0 + 3], k * dt, rx, ry, rvx, rvy, rax, ray, mx, my)
         coupling[C_COS] = cos_t
         coupling[C_SIN] = sin_t
+        if scalars[S_OWN_COUPLING] != 0.0:
+            c0, c1, c2, c3, c4, c5 = coupling_plugin(scalars[S_END:], eps, cos_t, sin_t, rvx,
+                                                     rvy, rax, ray)
         if contour_beyond(eps, scalars[S_CONTOUR]):
             coupling[C_TRIP_STEP], coupling[C_TRIP_VALUE] = k, eps
             coupling[C_TRIP_LIMIT] = scalars[S_CONTOUR]
@@ -321,6 +327,15 @@ def axis_law(c: Array, st: Array, dt: float, ref_p: float, ref_v: float, ref_a: 
     return 0.0
 
 
+@kernel
+def coupling_plugin(c: Array, eps: float, cos_theta: float, sin_theta: float, ref_vx: float,
+                    ref_vy: float, ref_ax: float, ref_ay: float
+                    ) -> tuple[float, float, float, float, float, float]:
+    """Where :func:`run_steps` calls a plug-in kind's coupling law (bound as
+    :func:`axis_law` is); unbound it is never called."""
+    return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+
+
 def run_scenarios(axes: Array, laws: Array, scalars: Array, events: Array, plant: Array,
                   ctrl: Array, guard: Array, event_state: Array, coupling: Array,
                   rings: Array, ref: Array, out: Array, status: Array) -> None:
@@ -383,6 +398,7 @@ def pack(config: ExperimentConfig, checked: bool = False) -> Packed:
     named = {"ladrc": 1.0 if chosen.is_ladrc else 0.0,
              "kernel": 1.0 if chosen.law == KERNEL else 0.0,
              **dict(zip(("out0", "out1", "out2"), map(float, chosen.state_out))),
+             "own_coupling": 1.0 if coupling.custom is not None else 0.0,
              "resolution_m": plant.resolution_m, "delay_steps": float(delay), "period_s": dt,
              "max_bad_steps": float(config.control.max_bad_input_steps),
              **dict(zip(("kp_x", "kv_x", "ka_x", "kp_y", "kv_y", "ka_y"), factors)),
@@ -393,7 +409,8 @@ def pack(config: ExperimentConfig, checked: bool = False) -> Packed:
              "max_velocity_mps": lim.max_velocity_mps, "travel_m": lim.travel_m,
              "saturation_steps": saturation_steps(config),
              "contour_error_m": lim.contour_error_m}
-    scalars = np.array([named[name] for name in SCALARS], dtype=np.float64)
+    scalars = np.array([*(named[name] for name in SCALARS), *coupling.constants],
+                       dtype=np.float64)
     table = np.array(plant.schedule.table, dtype=np.float64).reshape(-1, len(NO_EVENT))
     state = np.array(plant.schedule.state, dtype=np.float64).reshape(-1, 2)
     return Packed(np.array([a.constants for a in plant.axes]), laws, scalars, table, state,
@@ -518,11 +535,15 @@ def simulate_fast(config: ExperimentConfig,
 
 
 def _binding(controller: str) -> dict[str, Any] | None:
-    """What a plug-in kind binds into the compiled loop: its law as :func:`axis_law`."""
+    """What a plug-in kind binds into the compiled loop: its law as :func:`axis_law`, its
+    coupling law (if its own) as :func:`coupling_plugin`."""
     chosen = kind(controller) if controller else None
     if chosen is None or chosen.law != KERNEL:
         return None
-    return {"axis_law": chosen.kernel}
+    bound: dict[str, Any] = {"axis_law": chosen.kernel}
+    if chosen.coupling_kernel is not None:
+        bound["coupling_plugin"] = chosen.coupling_kernel
+    return bound
 
 
 @dataclass

@@ -98,9 +98,11 @@ def owned_gains(config: ExperimentConfig, owner: str) -> frozenset[str]:
 def coupling_law(config: ExperimentConfig) -> CouplingLaw:
     with reported_as(config.coupling_prefix(), {"controller": "experiment.controller",
                                                 "contour_estimate": "control.contour_estimate"}):
+        chosen = kind(config.experiment.controller)
+        own = chosen.coupling_constants(config.values) if chosen.coupling_constants else ()
         return CouplingLaw(config.experiment.controller, config.coupling_gains(),
                            config.control.contour_estimate,
-                           trajectory(config).path_constants())
+                           trajectory(config).path_constants(), own)
 
 
 def plant(config: ExperimentConfig) -> XyPlant:
