@@ -37,7 +37,7 @@ def test_single_process_graph_equals_offline(tmp_path: Path, domain_id: int, con
 
 
 @pytest.mark.parametrize("estimate", ["circle", "foot_point"])
-@pytest.mark.parametrize("controller", ["M2", "M3"])
+@pytest.mark.parametrize("controller", ["M1", "M2", "M3"])
 def test_the_graph_equals_offline_with_each_contour_estimate(
         tmp_path: Path, domain_id: int, controller: str, estimate: str) -> None:
     """The coupling node runs the estimate at the graph's rate, to the offline bits."""
