@@ -98,11 +98,37 @@ KINDS: dict[str, ControllerKind] = {k.name: k for k in (
 )}
 
 
+def _any_registered() -> bool:
+    """Whether any installed distribution on ``sys.path`` names the group at all (its
+    ``entry_points.txt`` holds ``[xy_contour_control.controllers]``): reading those small
+    files is about ten times cheaper than ``importlib.metadata``'s scan, which every node
+    process would otherwise pay at start-up for nothing."""
+    import glob
+    import os
+    import sys
+
+    header = f"[{ENTRY_POINTS}]"
+    for folder in sys.path:
+        if not folder or not os.path.isdir(folder):
+            continue
+        for path in glob.glob(os.path.join(glob.escape(folder), "*-info", "entry_points.txt")):
+            try:
+                with open(path, encoding="utf-8", errors="replace") as stream:
+                    if header in stream.read():
+                        return True
+            except OSError:
+                continue
+    return False
+
+
 def _load_plugins() -> None:
     """Add the kinds other installed packages register (:data:`ENTRY_POINTS`). One that does
     not load, is not a kind with its own law, or takes a name already taken is left out, with
     one line on stderr saying why (a broken plug-in must not stop every command)."""
     import sys
+
+    if not _any_registered():
+        return
     from importlib.metadata import entry_points
 
     for point in entry_points(group=ENTRY_POINTS):
