@@ -17,7 +17,7 @@ import xy_contour_control as xyc
 from xy_interfaces_py.config import ESTIMATES
 
 
-def table(duration: float | None) -> pd.DataFrame:
+def table(duration: float | None, workers: int | None = None) -> pd.DataFrame:
     overrides = {} if duration is None else {
         "experiment.duration_s": duration,
         "experiment.window_start_s": min(0.2, duration / 4)}
@@ -27,7 +27,7 @@ def table(duration: float | None) -> pd.DataFrame:
             base = xyc.configure(controller=controller, overrides=overrides,
                                  preset="y-bandwidth" if at else None, at=at)
             done = xyc.sweep(base, vary={"control.contour_estimate": list(ESTIMATES)},
-                             controllers=[controller], cases="0,1,2")
+                             controllers=[controller], cases="0,1,2", workers=workers)
             frame = done.frame()
             frame["plant"] = plant
             parts.append(frame)
@@ -45,8 +45,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--duration", type=float, help="run length [s]")
     parser.add_argument("--markdown", action="store_true", help="a Markdown table")
+    parser.add_argument("--workers", type=int, help="local worker processes (default: one "
+                        "per core; 1: in this process)")
     args = parser.parse_args()
-    result = table(args.duration)
+    result = table(args.duration, args.workers)
     result = result.reindex(columns=list(ESTIMATES), level=1)
     if args.markdown:  # (a table for the docs, without a dependency for it)
         heads = ["plant", "controller", "case",

@@ -305,8 +305,8 @@ def _sim_without_numba(tmp_path: Path, *args: str) -> subprocess.CompletedProces
                           capture_output=True, text=True, timeout=240, env=env, cwd=tmp_path)
 
 
-@pytest.mark.parametrize("trajectory", [
-    "line", pytest.param("clover", marks=pytest.mark.slow)])  # (the clover's table: ~10 s)
+@pytest.mark.parametrize("trajectory", [  # (a curve's table, interpreted: ~5 s for the circle)
+    "line", pytest.param("circle", marks=pytest.mark.slow)])
 def test_the_reference_engine_runs_without_numba_and_to_the_same_bits(
         tmp_path: Path, trajectory: str) -> None:
     args = ["--trajectory", trajectory, "--duration", "0.05", "--controller", "M3",

@@ -50,7 +50,8 @@ def test_robustness_sweep_example(tmp_path: Path) -> None:
 
 
 def test_contour_estimates_example() -> None:
-    done = _run(str(EXAMPLES / "contour_estimates.py"), "--duration", "0.05", "--markdown")
+    done = _run(str(EXAMPLES / "contour_estimates.py"), "--duration", "0.05", "--markdown",
+                "--workers", "1")
     assert done.returncode == 0, done.stderr
     rows = [line for line in done.stdout.splitlines() if line.startswith("| ") and
             "plant" not in line and "---" not in line]

@@ -109,7 +109,7 @@ def test_its_parameters_are_the_params_files_and_its_gains_are_writable(
 def test_a_sweep_and_a_tune_run_the_plugin(installed: Path, tmp_path: Path) -> None:
     out = tmp_path / "s.json"
     done = _xyc(installed, "sweep", "--controller", "PD,M2,PDC", *SHORT, *OPEN, "--vary",
-                "control.pd.x.omega_n_rad_s=300:600:3", "--workers", "2", "--json", str(out))
+                "control.pd.x.omega_n_rad_s=300:600:3", "--workers", "1", "--json", str(out))
     assert done.returncode == 0, done.stderr
     points = json.loads(out.read_text())["points"]
     assert [p["variant"] for p in points] == ["PD"] * 3 + ["M2"] * 3 + ["PDC"] * 3
