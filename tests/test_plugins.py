@@ -48,6 +48,7 @@ def _xyc(installed: Path | None, *argv: str, env: dict[str, str] | None = None,
                           env=_env(installed, env))
 
 
+@pytest.mark.slow  # (each kind's loop compiled: about 10 s the first time)
 @pytest.mark.parametrize("name", ["PD", "PDC"])  # (PDC: its own coupling law too)
 def test_both_engines_run_the_plugin_to_the_same_bits(installed: Path, tmp_path: Path,
                                                       name: str) -> None:
