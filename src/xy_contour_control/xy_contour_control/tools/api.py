@@ -561,10 +561,10 @@ def sweep(config: ExperimentConfig | None = None, *,
 
 
 @dataclass
-class TuneResult:
-    """``xyc tune``: the best knob values (``knobs``, by label), the parameters they set, the
-    tuned configuration, the objective before and after, and per case the start's and the
-    tuned gains' runs (``runs``: ``start`` and ``tuned``, sweep points)."""
+class _Searched:
+    """What a search (:func:`tune`, :func:`calibrate`) leaves: the best knob values (by
+    label), the parameters they set, the configuration they make, the objective before and
+    after, and how the search went."""
 
     controller: str
     cases: list[str]
@@ -577,17 +577,24 @@ class TuneResult:
     generations: int
     wall_s: float
     stopped_by: str
-    runs: dict[str, list[dict[str, Any]]]
-    settings: dict[str, object]
+
+    def write(self, path: str | Path) -> Path:
+        """The configuration as a params file every entry point reads."""
+        write_params(path, self.config)
+        return Path(path)
+
+
+@dataclass
+class TuneResult(_Searched):
+    """``xyc tune``: the search (:class:`_Searched`) and per case the start's and the tuned
+    gains' runs (``runs``: ``start`` and ``tuned``, sweep points)."""
+
+    runs: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
+    settings: dict[str, object] = field(default_factory=dict)
 
     def frame(self) -> pd.DataFrame:
         """Per case, the start's and the tuned gains' figures (one row a case and run)."""
         return _runs_frame(self.runs)
-
-    def write(self, path: str | Path) -> Path:
-        """The tuned configuration as a params file every entry point reads."""
-        write_params(path, self.config)
-        return Path(path)
 
     def document(self) -> dict[str, Any]:
         """The ``xyc.tune/1`` object (``xyc tune --json``)."""
@@ -667,34 +674,19 @@ def tune(config: ExperimentConfig | None = None, *, controller: str = "M3",
 
 
 @dataclass
-class Calibration:
-    """``xyc tune --fit``: the fitted plant parameters, the calibrated configuration, the
-    search's figures, and what it predicts for every controller and case beside Table 3
-    (``predictions``)."""
+class Calibration(_Searched):
+    """``xyc tune --fit``: the search (:class:`_Searched`; its knobs are the fitted
+    parameters), the targets ``fit``, and what the calibrated plant predicts for every
+    controller and case beside Table 3 (``predictions``)."""
 
-    controller: str
-    cases: list[str]
-    fit: dict[str, float]
-    knobs: dict[str, float]
-    parameters: dict[str, object]
-    config: ExperimentConfig
-    objective: float
-    start_objective: float
-    evaluations: int
-    generations: int
-    wall_s: float
-    stopped_by: str
-    predictions: list[dict[str, Any]]
+    fit: dict[str, float] = field(default_factory=dict)
+    predictions: list[dict[str, Any]] = field(default_factory=list)
 
     def frame(self) -> pd.DataFrame:
         """The predictions, one row a controller and case."""
         import pandas as pd
 
         return pd.DataFrame(self.predictions)
-
-    def write(self, path: str | Path) -> Path:
-        write_params(path, self.config)
-        return Path(path)
 
     def document(self) -> dict[str, Any]:
         """The ``xyc.calibration/1`` object (``xyc tune --fit ... --json``)."""
@@ -750,11 +742,11 @@ def calibrate(config: ExperimentConfig | None = None, *, fit: Mapping[str, objec
         rows.append({"controller": p["controller"], "case": p["case"], "status": r["status"],
                      **sweeps.figures(r.get("metrics")), "paper_eps_max_um": paper_max,
                      "paper_eps_rms_um": paper_rms})
-    return Calibration(controller, case_list, dict(targets),
+    return Calibration(controller, case_list,
                        dict(zip((name for name, _, _ in bounds), found.x)), found.parameters,
-                       load_config(None, values),
-                       found.objective, found.start_objective, found.evaluations,
-                       found.generations, found.wall_s, found.stopped_by, rows)
+                       load_config(None, values), found.objective, found.start_objective,
+                       found.evaluations, found.generations, found.wall_s, found.stopped_by,
+                       fit=dict(targets), predictions=rows)
 
 
 def fit_targets(fit: Mapping[str, object]) -> tuple[tuple[str, float], ...]:
